@@ -1,0 +1,1 @@
+"""One module per `panotrack` sub-command; each exposes `register(subparsers)`."""

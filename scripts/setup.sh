@@ -1,0 +1,28 @@
+#!/usr/bin/env bash
+# Installs everything panotrack needs on a fresh Debian machine (idempotent):
+# Debian chromium for the browser tests, a virtual environment in .venv with the package and its
+# test extras, and the pose model in the cache (`panotrack model fetch`).
+set -euo pipefail
+cd "$(dirname "$0")/.."
+
+if ! command -v chromium >/dev/null 2>&1; then
+  if [ "$(id -u)" = "0" ]; then
+    echo "[setup] installing Debian chromium (browser tests)"
+    apt-get update -qq >/dev/null
+    DEBIAN_FRONTEND=noninteractive apt-get install -y -qq chromium >/dev/null
+  else
+    echo "[setup] chromium missing: run 'sudo apt-get install chromium' for the browser tests" >&2
+  fi
+fi
+
+if [ ! -x .venv/bin/python ]; then
+  echo "[setup] creating .venv"
+  python3 -m venv .venv
+fi
+echo "[setup] installing panotrack into .venv"
+.venv/bin/python -m pip install --quiet --disable-pip-version-check -e '.[test]' 2>&1 | grep -v "is ignored" || true
+.venv/bin/python -c "import pipeline, app, cv2, onnxruntime, viser, filterpy" \
+  || { echo "[setup] install failed" >&2; exit 1; }
+
+echo "[setup] provisioning the pose model"
+.venv/bin/panotrack model fetch
