@@ -30,10 +30,13 @@ class DetectorConfig:
     tile_band: tuple[float, float] = (0.25, 0.75)
     tile_input_size: tuple[int, int] | None = None  # (w, h) fed to the model; None = chosen by strategy
     roi_size: tuple[int, int] = (576, 192)  # paper: ROI 576x192 at full resolution
+    roi_follow_gate_px: float = 288.0  # ROI follows its own target only this far (half the crop)
     merge_threshold: float = 0.9  # paper: theta_1 for eq. 1
     score_threshold: float = 0.25  # person box confidence
     nms_iou: float = 0.45
     keypoint_threshold: float = 0.3  # a joint counts as seen above this score
+    threads: int = 0  # onnxruntime intra-op threads; 0 = every core this process may use
+    thread_spinning: bool = True  # busy-wait between ops (faster; False is kinder to a shared CPU)
 
 
 @dataclass(frozen=True)
@@ -51,6 +54,23 @@ class TrackerConfig:
     confirm_after: int = 5  # a track counts after more than this many corrections
     delete_trace: float = 3.0  # deleted when trace(P) >= this
     default_person_height_m: float = 1.5  # initial neck height when no neck is seen
+    # --- added by the tracker (pipeline/tracking/) -------------------------------------------
+    # Pixel values above are the ref code's at 1920 px wide; they scale with W / pixel_ref_width
+    # so a 640-wide video keeps the same angular noise and gates.
+    pixel_ref_width: int = 1920
+    process_neck_var: float = 1e-4  # Q on the neck height per step (it barely changes)
+    process_ref_dt_s: float = 1.0 / 30.0  # Q is "per step" at this frame period; scaled by dt / this
+    sigma_alpha: float = 0.5  # Merwe scaled sigma points (filterpy MerweScaledSigmaPoints)
+    sigma_beta: float = 2.0
+    sigma_kappa: float = 0.0
+    association: str = "gnn"  # "gnn" (Hungarian, scipy) or "greedy" (ref code)
+    distance: str = "mahalanobis"  # association cost: "mahalanobis" (d^2), "nll" (d^2 + ln det S), "pixel"
+    backend: str = "batched"  # "batched" (vectorised UT, same maths) or "filterpy" (one UKF object per track)
+    max_gap_s: float = 1.0  # a timestamp jump larger than this re-initialises every track
+    # "ref": no birth within birth_min_px of a predicted ankle; "gated": ... unless the detection is
+    # also outside that track's Mahalanobis gate (someone stepping out from behind another person)
+    birth_rule: str = "gated"
+    tentative_max_misses: int = 10  # an unconfirmed track missed this many frames in a row is dropped
 
 
 @dataclass(frozen=True)
@@ -63,6 +83,60 @@ class TargetConfig:
     reid_train_samples: int = 10  # ref code: classifier trains on 10 samples
     crop_height_factor: float = 1.25  # body crop height = 1.25 (ankle_v - neck_v)
     crop_width_factor: float = 0.25  # width = a quarter of the height
+    # --- added by the tracker (pipeline/tracking/target.py, reid.py) ------------------------
+    reid_accept: float = 0.70  # appearance similarity (0..1) a track needs to inherit the target
+    reid_margin: float = 0.05  # ... and it must beat its similarity to every other known person by this
+    reid_update_min: float = 0.55  # the model only learns from target crops at least this similar
+    reid_learning_rate: float = 0.05  # running-mean rate once trained
+    lost_after_misses: int = 15  # the target counts as lost after this many frames without a detection
+    min_crop_px: int = 8  # body crops narrower/shorter than this are not used for appearance
+
+
+@dataclass(frozen=True)
+class EgomotionConfig:
+    """Robot pose for the ground frame: odometry, or the yaw seen in the panorama (tracker section)."""
+
+    mode: str = "visual"  # "visual" (yaw from the panorama), "none" (robot frame = ground frame, paper)
+    band: tuple[float, float] = (0.30, 0.50)  # rows (fractions of H) of the horizon band: walls, above people's legs
+    band_width_px: int = 512  # the band is downscaled to this many columns
+    band_height_px: int = 32
+    min_score: float = 0.3  # normalised correlation peak below this: no reliable estimate, yaw kept
+    max_step_deg: float = 30.0  # a frame-to-frame turn larger than this is rejected as a bad estimate
+    keyframe_deg: float = 20.0  # new keyframe once the turn since the last one exceeds this
+    keyframe_min_score: float = 0.6  # ... or the match against it gets this weak
+
+
+@dataclass(frozen=True)
+class ScorerConfig:
+    """Matching tracks to ground truth (M1/M2/M3, MOT metrics); docs/scorer.md explains the gate."""
+
+    # A reported track is on the annotated person when both gates hold: bearing, and range
+    # relative to distance (a fixed metric gate would be too strict far away, where one pixel
+    # of ankle error is tens of centimetres).
+    gate_bearing_deg: float = 10.0
+    gate_range_abs_m: float = 0.5
+    gate_range_rel: float = 0.25
+    distance_bin_m: float = 1.0  # error-vs-distance bins (paper Fig. 6-7)
+    mot_confirmed_only: bool = True  # MOT metrics count confirmed tracks only
+
+
+@dataclass(frozen=True)
+class MPLTConfig:
+    """The MPLT-style baseline (Yang et al., as the paper ran it): four 90 deg pinhole views."""
+
+    views: int = 4  # front, left, back, right, non-overlapping 90 deg each
+    # Each view is W/views x H pixels (480x960 from 1920x960, as the paper ran it), fed to the pose
+    # model at that size rounded up to multiples of 32 (None) or at this (w, h).
+    model_input: tuple[int, int] | None = None
+    person_height_m: float = 1.70  # constant height of the pinhole model
+    process_var: float = 0.05  # constant-velocity KF, per step (m^2)
+    measurement_var_m2: float = 0.09
+    gate_m: float = 1.5  # association gate on ground distance
+    appearance_weight: float = 0.5  # cost = (1-w) d/gate + w * Bhattacharyya distance
+    hist_bins: tuple[int, int] = (16, 8)  # hue x saturation histogram
+    confirm_hits: int = 3
+    max_misses: int = 10
+    reid_max_distance: float = 0.5  # Bhattacharyya distance to re-assign a lost target
 
 
 @dataclass(frozen=True)
@@ -71,3 +145,4 @@ class PanotrackConfig:
     detector: DetectorConfig = field(default_factory=DetectorConfig)
     tracker: TrackerConfig = field(default_factory=TrackerConfig)
     target: TargetConfig = field(default_factory=TargetConfig)
+    egomotion: EgomotionConfig = field(default_factory=EgomotionConfig)

@@ -1,0 +1,129 @@
+"""The paper's comparison, run here: FULL, TILES, ROI and the MPLT baseline on the same videos.
+
+For each video and strategy: a fresh tracker reads the frames, its FrameResults go to a tracks
+JSONL (DIR/tracks/<video>.<strategy>.jsonl), which is scored against the video's annotation file
+exactly as `panotrack score` does (over the frames processed). Speed is frames per second of the
+per-frame processing alone (decoding the video is not counted), all strategies sharing one pose
+model session.
+"""
+from __future__ import annotations
+
+import json
+import os
+import platform
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Callable, Iterator
+
+import numpy as np
+
+from pipeline.atomic import atomic_write_text
+from pipeline.config import ScorerConfig
+from pipeline.errors import InputError
+from pipeline.sources import open_source
+from pipeline.scoring.evaluate import Evaluation, evaluate_files
+from pipeline.scoring.paper_metrics import average_scores
+from pipeline.types import FrameResult
+
+Processor = Callable[[np.ndarray, int, float], FrameResult]
+
+
+@dataclass(frozen=True)
+class BenchVideo:
+    name: str
+    video: Path
+    annotations: Path
+
+
+@dataclass
+class RunResult:
+    video: str
+    strategy: str
+    tracks_path: Path
+    frames: int
+    seconds: float
+    evaluation: Evaluation
+    per_frame_ms: list[float] = field(default_factory=list)
+
+    @property
+    def fps(self) -> float:
+        return self.frames / self.seconds if self.seconds > 0 else 0.0
+
+    def to_json(self) -> dict:
+        d = self.evaluation.to_json(with_sequence=True)
+        d.update(video=self.video, strategy=self.strategy, tracks=str(self.tracks_path), frames_processed=self.frames,
+                 fps=round(self.fps, 3), ms_per_frame_median=round(float(np.median(self.per_frame_ms)), 2) if self.per_frame_ms else None)
+        return d
+
+
+def read_video(path: Path, max_frames: int | None = None) -> Iterator[tuple[int, float, np.ndarray]]:
+    """(index, t seconds, BGR frame) for the first max_frames frames (video, folder or image)."""
+    with open_source(path) as source:
+        for fr in source:
+            if max_frames is not None and fr.index >= max_frames:
+                break
+            yield fr.index, fr.t, fr.image
+
+
+def run_one(processor: Processor, video: BenchVideo, strategy: str, out_dir: Path, max_frames: int | None,
+            gt_source: str, config: ScorerConfig) -> RunResult:
+    lines, times = [], []
+    for index, t, frame in read_video(video.video, max_frames):
+        t0 = time.perf_counter()
+        result = processor(frame, index, t)
+        times.append((time.perf_counter() - t0) * 1000.0)
+        lines.append(json.dumps(result.to_json()))
+    if not lines:
+        raise InputError(f"{video.video}: no frames could be read")
+    tracks_path = out_dir / "tracks" / f"{video.name}.{strategy}.jsonl"
+    atomic_write_text(tracks_path, "\n".join(lines) + "\n")
+    ev = evaluate_files(tracks_path, video.annotations, gt_source, config, name=video.name, frame_limit=len(lines))
+    return RunResult(video.name, strategy, tracks_path, len(lines), sum(times) / 1000.0, ev, times)
+
+
+def run_bench(videos: list[BenchVideo], strategies: list[str], make_processor: Callable[[str, BenchVideo], Processor],
+              out_dir: Path, max_frames: int | None = None, gt_source: str = "keypoints",
+              config: ScorerConfig = ScorerConfig(), log: Callable[[str], None] = lambda s: None) -> list[RunResult]:
+    runs = []
+    for v in videos:
+        for s in strategies:
+            log(f"{v.name}: {s} ...")
+            r = run_one(make_processor(s, v), v, s, out_dir, max_frames, gt_source, config)
+            sc = r.evaluation.score
+            log(f"{v.name}: {s}: M1 {sc.m1:.3f}  M2 {sc.m2:.3f}  M3 {'-' if sc.m3 is None else f'{sc.m3:.3f}'}  {r.fps:.2f} fps")
+            runs.append(r)
+    return runs
+
+
+def summarise(runs: list[RunResult], strategies: list[str]) -> dict:
+    """results[strategy][video] = {M1, M2, M3, fps, ...}, plus results[strategy]['average']."""
+    out: dict = {}
+    for s in strategies:
+        mine = [r for r in runs if r.strategy == s]
+        table = {}
+        for r in mine:
+            sc = r.evaluation.score
+            table[r.video] = {"M1": sc.m1, "M2": sc.m2, "M3": sc.m3, "fps": r.fps, "frag": sc.frag,
+                              "detection_range_m": sc.detection_range_m, "frames": r.frames,
+                              "mot": r.evaluation.mot}
+        avg = average_scores([r.evaluation.score for r in mine])
+        frames = sum(r.frames for r in mine)
+        secs = sum(r.seconds for r in mine)
+        avg["fps"] = frames / secs if secs > 0 else None
+        table["average"] = avg
+        out[s] = table
+    return out
+
+
+def machine() -> dict:
+    try:
+        cores = len(os.sched_getaffinity(0))
+    except AttributeError:
+        cores = os.cpu_count()
+    try:
+        load = os.getloadavg()[0]
+    except OSError:
+        load = None
+    return {"cpu": platform.processor() or platform.machine(), "cores": cores, "load_1min": load,
+            "python": platform.python_version()}

@@ -1,0 +1,99 @@
+"""`panotrack serve [SOURCE]`: one FastAPI app under uvicorn, the tracker on a source, a 3D view.
+
+Binds 127.0.0.1 unless told otherwise (then a token is required) and prints the one URL to
+open. Everything a user can get wrong (a missing SOURCE, a taken port, a missing model, a
+non-loopback host without a token) is checked before the server starts and reported as one line.
+"""
+from __future__ import annotations
+
+import logging
+import socket
+import sys
+import threading
+
+from pipeline.errors import InputError
+
+from ._common import add_json_flag, add_model_flag, print_json
+
+
+def register(sub) -> None:
+    p = sub.add_parser("serve", help="run the tracker on a video, folder, camera or stream and serve the live 3D view")
+    p.add_argument("source", nargs="?", default=None, metavar="SOURCE",
+                   help="video file, folder of frames, camera (/dev/videoN or an index) or RTSP/HTTP URL "
+                        "(default: the built-in demo scene)")
+    p.add_argument("--host", default="127.0.0.1", help="address to bind (default 127.0.0.1; anything else needs --token)")
+    p.add_argument("--port", type=int, default=8000, help="port (default 8000; 0 = any free port)")
+    p.add_argument("--token", default=None, help="access token required on every request (default: $PANOTRACK_TOKEN)")
+    p.add_argument("--data-dir", action="append", default=None, metavar="DIR",
+                   help="folder whose files the API may open (repeatable; default: the current folder)")
+    p.add_argument("--annotations", default="annotations", metavar="DIR", help="ground-truth folder (default ./annotations)")
+    p.add_argument("--strategy", default="tiles", choices=("full", "tiles", "roi"), help="detection strategy (default tiles)")
+    p.add_argument("--viser-port", type=int, default=0, help="internal port of the 3D view on 127.0.0.1 (default: any free)")
+    p.add_argument("--log-level", default="warning", choices=("debug", "info", "warning", "error"))
+    add_model_flag(p)
+    add_json_flag(p)
+    p.set_defaults(func=_serve)
+
+
+def bind_socket(host: str, port: int) -> socket.socket:
+    """Bind now (so the printed URL has the real port and a taken port is a clear error)."""
+    family = socket.AF_INET6 if ":" in host else socket.AF_INET
+    sock = socket.socket(family, socket.SOCK_STREAM)
+    sock.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 1)
+    try:
+        sock.bind((host, port))
+    except OSError as exc:
+        sock.close()
+        if exc.errno in (98, 48):  # EADDRINUSE (Linux, macOS)
+            raise InputError(f"--port {port}: already in use on {host}; choose another (or --port 0)") from None
+        raise InputError(f"--host {host} --port {port}: cannot bind ({exc.strerror})") from None
+    sock.listen(128)
+    sock.set_inheritable(True)
+    return sock
+
+
+def _serve(args) -> int:
+    import uvicorn
+
+    from app.server.main import create_app
+    from app.server.settings import Settings, is_loopback
+    from app.server.source_open import open_source_spec
+    from pipeline import model_store
+
+    settings = Settings.from_env(
+        host=args.host, port=args.port, token=args.token,
+        data_dirs=tuple(args.data_dir) if args.data_dir else None,
+        annotations_dir=args.annotations, model_path=args.model, default_strategy=args.strategy,
+        source=args.source, viser_port=args.viser_port,
+    )
+    model_store.check_model(settings.model_path)  # ModelError with the fix, before anything starts
+    say = (lambda s: None) if args.json else (lambda s: print(s, flush=True))
+    if args.source is None:
+        say("panotrack: preparing the default scene (rendered once, then cached)...")
+    opened = open_source_spec(args.source, settings, trusted=True)  # a bad SOURCE fails here, clearly
+    if opened.frames is not None:
+        opened.frames.close()
+    sock = bind_socket(settings.host, settings.port)
+    port = sock.getsockname()[1]
+    shown_host = settings.host if ":" not in settings.host else f"[{settings.host}]"
+    url = f"http://{shown_host}:{port}/" + (f"?token={settings.token}" if settings.token else "")
+    logging.basicConfig(level=args.log_level.upper(), format="panotrack: %(message)s")
+    app = create_app(settings)
+    config = uvicorn.Config(app, log_level=args.log_level, lifespan="on", timeout_graceful_shutdown=3,
+                            ws_ping_interval=20, ws_ping_timeout=20)
+    server = uvicorn.Server(config)
+    if args.json:
+        print_json({"url": url, "host": settings.host, "port": port, "source": opened.label})
+        sys.stdout.flush()
+    else:
+        where = "" if is_loopback(settings.host) else "  (reachable from the network: keep the token secret)"
+        say(f"panotrack: serving {opened.label}")
+        say(f"panotrack: open {url}{where}")
+    try:
+        server.run(sockets=[sock])
+    finally:
+        sock.close()
+    left = [t.name for t in threading.enumerate() if t is not threading.main_thread() and not t.daemon]
+    if left:
+        print(f"panotrack: warning: threads still running at exit: {', '.join(left)}", file=sys.stderr)
+    return 0

@@ -1,0 +1,121 @@
+"""`panotrack track VIDEO`: detect and track people, write the tracks JSONL (DESIGN.md contract)."""
+from __future__ import annotations
+
+import json
+import os
+import sys
+import time
+from dataclasses import replace
+from pathlib import Path
+
+import numpy as np
+
+from pipeline.atomic import AtomicOutput
+from pipeline.config import PanotrackConfig
+from pipeline.errors import InputError
+from pipeline.sources import open_source
+from pipeline.strategies import STRATEGY_NAMES
+
+from ._common import add_json_flag, add_model_flag, print_json
+
+
+def register(sub) -> None:
+    p = sub.add_parser("track", help="track people in an equirectangular video and write tracks JSONL")
+    p.add_argument("input", metavar="VIDEO", help="video file or folder of frames")
+    p.add_argument("--strategy", choices=STRATEGY_NAMES, default="roi", help="detection strategy (default: roi)")
+    p.add_argument("--out", metavar="FILE", required=True, help="tracks JSONL to write (atomically, at the end)")
+    p.add_argument("--odometry", metavar="CSV", default=None,
+                   help="robot odometry CSV with columns t,x,y,yaw (s, m, m, rad); default: yaw from the panorama")
+    p.add_argument("--egomotion", choices=("visual", "none"), default=None,
+                   help="without --odometry: estimate the yaw from the panorama (visual, default) or not at all (none)")
+    p.add_argument("--association", choices=("gnn", "greedy"), default=None, help="data association (default: gnn)")
+    p.add_argument("--target-rule", choices=("first", "closest_ahead"), default=None,
+                   help="who becomes the target (default: first person detected, as in the paper)")
+    p.add_argument("--max-frames", type=int, default=None, metavar="N", help="stop after N frames")
+    p.add_argument("--detections", action="store_true", help="also write each frame's raw detections")
+    add_model_flag(p)
+    add_json_flag(p)
+    p.set_defaults(func=run)
+
+
+def _progress(done: int, total: int | None, t0: float) -> None:
+    fps = done / max(time.perf_counter() - t0, 1e-9)
+    if total:
+        n = 30
+        k = int(n * min(done, total) / total)
+        sys.stderr.write(f"\r[{'#' * k}{'.' * (n - k)}] {done}/{total} frames {fps:5.1f} fps")
+    else:
+        sys.stderr.write(f"\r{done} frames {fps:5.1f} fps")
+    sys.stderr.flush()
+
+
+def run(args) -> int:
+    from pipeline.pose import PoseEstimator
+    from pipeline.runner import TrackingPipeline
+    from pipeline.tracking.odometry import CsvOdometry
+
+    if args.max_frames is not None and args.max_frames <= 0:
+        raise InputError("--max-frames must be a positive number of frames")
+    config = PanotrackConfig()
+    if args.association:
+        config = replace(config, tracker=replace(config.tracker, association=args.association))
+    if args.target_rule:
+        config = replace(config, target=replace(config.target, rule=args.target_rule))
+    odometry = CsvOdometry(args.odometry) if args.odometry else None
+    if odometry is not None and odometry.skipped_rows:
+        print(f"panotrack: warning: {odometry.summary()}; first: {odometry.messages[0]}", file=sys.stderr)
+    os.environ.setdefault("OPENCV_FFMPEG_LOGLEVEL", "-8")
+    src = open_source(args.input)
+    estimator = PoseEstimator(args.model, config.detector)
+    pipe = TrackingPipeline(config, estimator, args.strategy, odometry=odometry, egomotion=args.egomotion)
+    total = src.frame_count
+    if total and args.max_frames:
+        total = min(total, args.max_frames)
+    show = not args.json and sys.stderr.isatty() or os.environ.get("PANOTRACK_PROGRESS") == "1"
+    timings: dict[str, list[float]] = {}
+    target_ids: list[int] = []
+    track_ids: set[int] = set()
+    n = 0
+    t0 = time.perf_counter()
+    with AtomicOutput(args.out) as out, src:
+        with open(out.tmp, "w", encoding="utf-8") as fh:
+            for frame in src:
+                res = pipe.process(frame.image, frame.index, frame.t)
+                fh.write(json.dumps(res.to_json(with_detections=args.detections)) + "\n")
+                for k, v in res.timing_ms.items():
+                    timings.setdefault(k, []).append(v)
+                track_ids |= {tr.id for tr in res.tracks if tr.confirmed}
+                if res.target_id is not None and (not target_ids or target_ids[-1] != res.target_id):
+                    target_ids.append(res.target_id)
+                n += 1
+                if show and (n % 5 == 0 or n == total):
+                    _progress(n, total, t0)
+                if args.max_frames is not None and n >= args.max_frames:
+                    break
+            fh.flush()
+            os.fsync(fh.fileno())
+        if n == 0:
+            raise InputError(f"{args.input}: no frame could be read")
+        out.commit()
+    if show:
+        sys.stderr.write("\n")
+    wall = time.perf_counter() - t0
+    summary = {
+        "input": str(args.input),
+        "out": str(Path(args.out)),
+        "strategy": args.strategy,
+        "frames": n,
+        "skipped_frames": src.skipped,
+        "confirmed_tracks": len(track_ids),
+        "target_ids": target_ids,
+        "target_id_changes": max(0, len(target_ids) - 1),
+        "fps": round(n / wall, 2),
+        "timing_ms_median": {k: round(float(np.median(v)), 3) for k, v in timings.items()},
+        **{k: v for k, v in pipe.summary().items() if k != "frames"},
+    }
+    if args.json:
+        print_json(summary)
+    else:
+        print(f"{args.input}: {n} frames, {len(track_ids)} confirmed tracks, target ids {target_ids}, "
+              f"{summary['fps']} fps [{args.strategy}]; tracks written to {os.path.abspath(args.out)}")
+    return 0

@@ -1,0 +1,424 @@
+"""REST routes of the annotation panel (web_static/annotate.html), mounted under /api.
+
+    GET  /api/videos                              videos in the data folders
+    GET  /api/videos/{name}                       frame count, fps, size; annotation / tracks present
+    GET  /api/videos/{name}/frames/{i}.jpg        frame i (0-based) as JPEG at full resolution
+    GET  /api/annotations/{name}                  the annotation document (version 0 if none yet)
+    PUT  /api/annotations/{name}                  save; the body's `version` is the base version:
+                                                  stale -> 409 with the current document
+    POST /api/annotations/{name}/interpolate      a document with keyframe gaps filled (not saved)
+    GET  /api/annotations/{name}/prefill/{i}      proposals from the tracker's output for frame i
+    GET  /api/annotations/{name}/export/coco      COCO-keypoints JSON
+    GET  /api/annotations/{name}/export/csv       the paper-style CSV (?target_only=true)
+    POST /api/annotations/{name}/score            the scorer on the saved file vs the tracker's output
+    POST /api/videos/{name}/track?strategy=roi    run the tracker over the video in the background
+    GET  /api/videos/{name}/track                 that job's progress (DELETE cancels it)
+
+`name` is a file name in one of the data folders (no '/' or '..': 400); its annotations live in
+`annotations_dir/<stem>.json`, its tracker output in `<stem>.tracks.jsonl` in the annotations
+folder or beside the video (`panotrack track VIDEO --out annotations/<stem>.tracks.jsonl`).
+A bad body never reaches the file: 413 when too large, 422 naming the field when invalid.
+"""
+from __future__ import annotations
+
+import json
+import threading
+from dataclasses import dataclass, field
+from pathlib import Path
+
+from fastapi import APIRouter, Depends, HTTPException, Query, Request
+from fastapi.responses import JSONResponse, Response
+from starlette.concurrency import run_in_threadpool
+from starlette.requests import HTTPConnection
+
+from pipeline.annotation_tools import interpolate_annotations, prefill_from_frame_result, to_coco, to_csv
+from pipeline.annotations import AnnotationSet, parse_annotations
+from pipeline.errors import InputError
+
+from .annotation_store import AnnotationStore, VersionConflict
+from .deps import get_settings
+from .paths import PathNotAllowed, resolve_data_path
+from .settings import STRATEGIES, Settings
+from .track_job import TrackJob
+from .video_frames import VideoFrames, VideoInfo
+
+router = APIRouter(tags=["annotations"])
+
+VIDEO_SUFFIXES = (".mp4", ".avi", ".mkv", ".mov", ".webm", ".m4v", ".mpg", ".mpeg")
+TRACKS_SUFFIX = ".tracks.jsonl"
+
+
+@dataclass
+class PanelState:
+    """Per-app state of the panel's routes (kept on app.state.panel, never a module global)."""
+
+    store: AnnotationStore
+    frames: VideoFrames = field(default_factory=VideoFrames)
+    tracks_cache: dict = field(default_factory=dict)  # path -> (mtime, {frame: line dict})
+    tracks_lock: threading.Lock = field(default_factory=threading.Lock)
+    jobs: dict = field(default_factory=dict)  # video stem -> TrackJob
+    jobs_lock: threading.Lock = field(default_factory=threading.Lock)
+
+    def close(self) -> None:
+        """Stop tracking jobs and release the open videos (the app's shutdown calls this)."""
+        with self.jobs_lock:
+            jobs = list(self.jobs.values())
+        for job in jobs:
+            job.cancel()
+        self.frames.close()
+
+
+_create_lock = threading.Lock()  # only guards the one-time creation of app.state.panel
+
+
+def get_panel(conn: HTTPConnection, settings: Settings = Depends(get_settings)) -> PanelState:
+    st = getattr(conn.app.state, "panel", None)
+    if st is None:
+        with _create_lock:
+            st = getattr(conn.app.state, "panel", None)
+            if st is None:
+                st = PanelState(AnnotationStore(settings.annotations_dir))
+                conn.app.state.panel = st
+    return st
+
+
+# -- names and files -------------------------------------------------------------------------
+
+
+@dataclass(frozen=True)
+class Video:
+    name: str
+    path: Path
+    stem: str
+
+
+def _video(name: str, settings: Settings) -> Video:
+    if "/" in name or "\\" in name or ".." in name or name.startswith("."):
+        raise HTTPException(400, f"video name {name!r}: a plain file name in a data folder is expected (no '/', '\\', '..' or leading '.')")
+    try:
+        path = resolve_data_path(name, settings, field="video")
+    except PathNotAllowed as exc:
+        raise HTTPException(400, str(exc)) from None
+    except InputError as exc:
+        raise HTTPException(404, str(exc)) from None
+    if not path.is_file():
+        raise HTTPException(404, f"video: {name!r} is not a file")
+    return Video(name, path, Path(name).stem)
+
+
+def _info(panel: PanelState, video: Video) -> VideoInfo:
+    try:
+        return panel.frames.info(video.path)
+    except InputError as exc:
+        raise HTTPException(422, str(exc)) from None
+
+
+def _tracks_path(video: Video, settings: Settings) -> Path | None:
+    for p in (settings.annotations_dir / f"{video.stem}{TRACKS_SUFFIX}", video.path.with_name(f"{video.stem}{TRACKS_SUFFIX}")):
+        if p.is_file():
+            return p
+    return None
+
+
+def _session_for(conn: HTTPConnection, video: Video):
+    """A recorded session of the server playing this very file (its results can prefill)."""
+    sessions = getattr(conn.app.state, "sessions", None)
+    if sessions is None:
+        return None
+    for sess in sessions.list():
+        try:
+            if getattr(sess, "kind", "") == "recorded" and Path(sess.source).resolve() == video.path:
+                return sess
+        except (OSError, TypeError, ValueError):
+            continue
+    return None
+
+
+def _tracks_frames(panel: PanelState, path: Path) -> dict[int, dict]:
+    """frame -> decoded line of a tracks JSONL, re-read only when the file changes."""
+    mtime = path.stat().st_mtime
+    with panel.tracks_lock:
+        hit = panel.tracks_cache.get(path)
+        if hit and hit[0] == mtime:
+            return hit[1]
+    frames: dict[int, dict] = {}
+    with open(path, encoding="utf-8") as fh:
+        for n, line in enumerate(fh, start=1):
+            if not line.strip():
+                continue
+            try:
+                obj = json.loads(line)
+                frames[int(obj["frame"])] = obj
+            except (json.JSONDecodeError, KeyError, TypeError, ValueError):
+                raise HTTPException(422, f"{path.name}: line {n}: not a tracks JSONL record (needs field 'frame')") from None
+    with panel.tracks_lock:
+        panel.tracks_cache[path] = (mtime, frames)
+    return frames
+
+
+# -- videos ----------------------------------------------------------------------------------
+
+
+@router.get("/videos")
+def list_videos(settings: Settings = Depends(get_settings), panel: PanelState = Depends(get_panel)):
+    seen: dict[str, dict] = {}
+    for root in settings.data_dirs:
+        for p in sorted(root.iterdir()):
+            if p.name in seen or p.name.startswith(".") or not p.is_file() or p.suffix.lower() not in VIDEO_SUFFIXES:
+                continue
+            v = Video(p.name, p, p.stem)
+            seen[p.name] = {
+                "name": p.name,
+                "bytes": p.stat().st_size,
+                "annotated": panel.store.exists(v.stem),
+                "tracks": _tracks_path(v, settings) is not None,
+            }
+    return {"videos": list(seen.values())}
+
+
+@router.get("/videos/{name}")
+def video_info(name: str, request: Request, settings: Settings = Depends(get_settings), panel: PanelState = Depends(get_panel)):
+    v = _video(name, settings)
+    info = _info(panel, v)
+    tracks = _tracks_path(v, settings)
+    session = _session_for(request, v)
+    return {
+        "name": v.name,
+        "frames": info.frames,
+        "fps": info.fps,
+        "width": info.width,
+        "height": info.height,
+        "annotation_file": f"{v.stem}.json",
+        "annotated": panel.store.exists(v.stem),
+        "tracks_file": None if tracks is None else tracks.name,
+        "session": None if session is None else session.id,  # a server session playing this video
+    }
+
+
+@router.get("/videos/{name}/frames/{index}.jpg", response_class=Response)
+def video_frame(name: str, index: int, settings: Settings = Depends(get_settings), panel: PanelState = Depends(get_panel)):
+    v = _video(name, settings)
+    info = _info(panel, v)
+    if not 0 <= index < info.frames:
+        raise HTTPException(404, f"frame {index}: the video has frames 0..{info.frames - 1}")
+    data = panel.frames.jpeg(v.path, index)
+    if data is None:
+        raise HTTPException(404, f"frame {index}: could not be decoded (the file may end early)")
+    return Response(data, media_type="image/jpeg", headers={"Cache-Control": "private, max-age=3600"})
+
+
+# -- annotation documents --------------------------------------------------------------------
+
+
+@router.get("/annotations/{name}")
+def get_annotations(name: str, settings: Settings = Depends(get_settings), panel: PanelState = Depends(get_panel)):
+    v = _video(name, settings)
+    return _load(panel, v).to_json()
+
+
+@router.put("/annotations/{name}")
+async def put_annotations(
+    name: str, request: Request, settings: Settings = Depends(get_settings), panel: PanelState = Depends(get_panel)
+):
+    v = _video(name, settings)
+    raw = await _read_json(request, settings.max_annotation_bytes)
+    if not isinstance(raw, dict) or "version" not in raw:
+        raise HTTPException(422, "body: field 'version' (the version this edit is based on) is required")
+    info = await run_in_threadpool(_info, panel, v)
+    doc = _validate(raw, v, info)
+    base = doc.version
+    try:
+        result = await run_in_threadpool(panel.store.save, v.stem, doc, base)
+    except VersionConflict as exc:
+        return JSONResponse(status_code=409, content={"detail": str(exc), "document": exc.current.to_json()})
+    except InputError as exc:  # the file on disk is unreadable: say so, never overwrite it
+        raise HTTPException(500, f"annotation file: {exc}") from None
+    return {**result.document.to_json(), "changed": result.changed}
+
+
+@router.post("/annotations/{name}/interpolate")
+async def interpolate(
+    name: str,
+    request: Request,
+    track_id: int | None = Query(None, description="only this track (default: every track)"),
+    max_gap: int | None = Query(None, ge=2, description="leave gaps longer than this many frames empty"),
+    settings: Settings = Depends(get_settings),
+    panel: PanelState = Depends(get_panel),
+):
+    v = _video(name, settings)
+    raw = await _read_json(request, settings.max_annotation_bytes)
+    info = await run_in_threadpool(_info, panel, v)
+    doc = _validate(raw, v, info)
+    out = interpolate_annotations(doc, None if track_id is None else [track_id], max_gap)
+    return out.to_json()
+
+
+@router.get("/annotations/{name}/prefill/{index}")
+def prefill(name: str, index: int, request: Request, settings: Settings = Depends(get_settings), panel: PanelState = Depends(get_panel)):
+    """The tracker's people in frame `index`: from the tracks file, else from a server session
+    playing this video (frames it has processed so far)."""
+    v = _video(name, settings)
+    info = _info(panel, v)
+    if not 0 <= index < info.frames:
+        raise HTTPException(404, f"frame {index}: the video has frames 0..{info.frames - 1}")
+    path = _tracks_path(v, settings)
+    if path is not None:
+        line, source = _tracks_frames(panel, path).get(index), path.name
+    else:
+        session = _session_for(request, v)
+        if session is None:
+            raise HTTPException(
+                404,
+                f"no tracker output for {v.name}: press Track, or run `panotrack track {v.name} --out "
+                f"{settings.annotations_dir.name}/{v.stem}{TRACKS_SUFFIX}`",
+            )
+        result = session.result_at(index)
+        line, source = (None if result is None else result.to_json()), f"session {session.id}"
+    people = [] if line is None else [a.to_json() for a in prefill_from_frame_result(line)]
+    return {"frame": index, "tracks_file": source, "in_tracks": line is not None, "people": people}
+
+
+@router.get("/annotations/{name}/export/coco")
+def export_coco(name: str, settings: Settings = Depends(get_settings), panel: PanelState = Depends(get_panel)):
+    v = _video(name, settings)
+    body = json.dumps(to_coco(_load(panel, v)), indent=1)
+    return Response(body, media_type="application/json", headers=_attachment(f"{v.stem}.coco.json"))
+
+
+@router.get("/annotations/{name}/export/csv")
+def export_csv(
+    name: str, target_only: bool = False, settings: Settings = Depends(get_settings), panel: PanelState = Depends(get_panel)
+):
+    v = _video(name, settings)
+    return Response(to_csv(_load(panel, v), target_only), media_type="text/csv", headers=_attachment(f"{v.stem}.csv"))
+
+
+@router.post("/annotations/{name}/score")
+def score(name: str, settings: Settings = Depends(get_settings), panel: PanelState = Depends(get_panel)):
+    from pipeline.scoring.evaluate import evaluate_files
+
+    v = _video(name, settings)
+    tracks = _tracks_path(v, settings)
+    if tracks is None:
+        raise HTTPException(404, f"no tracker output for {v.name} to score against ({v.stem}{TRACKS_SUFFIX})")
+    ann_path = panel.store.path_for(v.stem)
+    if not ann_path.is_file():
+        raise HTTPException(422, f"{v.name} has no saved annotations yet")
+    try:
+        ev = evaluate_files(tracks, ann_path, name=v.name)
+    except InputError as exc:
+        raise HTTPException(422, str(exc).replace(str(settings.annotations_dir) + "/", "")) from None
+    version = _load(panel, v).version
+    return {"video": v.name, "tracks_file": tracks.name, "annotations_version": version, **ev.to_json()}
+
+
+# -- running the tracker ---------------------------------------------------------------------
+
+
+@router.post("/videos/{name}/track", status_code=202)
+def start_tracking(
+    name: str,
+    request: Request,
+    strategy: str = Query("roi", description="full, tiles or roi"),
+    settings: Settings = Depends(get_settings),
+    panel: PanelState = Depends(get_panel),
+):
+    v = _video(name, settings)
+    if strategy not in STRATEGIES:
+        raise HTTPException(422, f"strategy must be one of {', '.join(STRATEGIES)}, not {strategy!r}")
+    _info(panel, v)
+    sessions = getattr(request.app.state, "sessions", None)  # the same processors as the sessions use
+    if sessions is not None:
+        make = sessions.factory
+    else:
+        from .processing import pipeline_factory
+
+        make = pipeline_factory(settings)
+    with panel.jobs_lock:
+        job = panel.jobs.get(v.stem)
+        if job is None or not job.running:
+            out = settings.annotations_dir / f"{v.stem}{TRACKS_SUFFIX}"
+            job = TrackJob(v.path, out, strategy, lambda s: make(s, {})).start()
+            panel.jobs[v.stem] = job
+    return job.info()
+
+
+@router.get("/videos/{name}/track")
+def tracking_status(name: str, settings: Settings = Depends(get_settings), panel: PanelState = Depends(get_panel)):
+    v = _video(name, settings)
+    with panel.jobs_lock:
+        job = panel.jobs.get(v.stem)
+    return {"state": "idle"} if job is None else job.info()
+
+
+@router.delete("/videos/{name}/track")
+def cancel_tracking(name: str, settings: Settings = Depends(get_settings), panel: PanelState = Depends(get_panel)):
+    v = _video(name, settings)
+    with panel.jobs_lock:
+        job = panel.jobs.get(v.stem)
+    if job is None:
+        return {"state": "idle"}
+    job.cancel()
+    return job.info()
+
+
+# -- helpers ---------------------------------------------------------------------------------
+
+
+def _load(panel: PanelState, v: Video) -> AnnotationSet:
+    try:
+        doc = panel.store.load(v.stem, v.name)
+    except InputError as exc:
+        raise HTTPException(500, f"annotation file: {exc}") from None
+    if not doc.video:
+        doc.video = v.name
+    return doc
+
+
+async def _read_json(request: Request, limit: int):
+    """The body decoded as JSON; 413 past `limit` bytes, counted as they arrive."""
+    declared = request.headers.get("content-length")
+    if declared is not None and declared.isdigit() and int(declared) > limit:
+        raise HTTPException(413, f"body is {int(declared)} bytes; the limit is {limit}")
+    chunks, size = [], 0
+    async for chunk in request.stream():
+        size += len(chunk)
+        if size > limit:
+            raise HTTPException(413, f"body is over the limit of {limit} bytes")
+        chunks.append(chunk)
+    try:
+        return json.loads(b"".join(chunks))
+    except (json.JSONDecodeError, UnicodeDecodeError) as exc:
+        where = f" (line {exc.lineno}: {exc.msg})" if isinstance(exc, json.JSONDecodeError) else ""
+        raise HTTPException(422, f"body is not valid JSON{where}") from None
+
+
+def _validate(raw, v: Video, info: VideoInfo) -> AnnotationSet:
+    """parse_annotations plus what only the server knows: the video's name, size and length."""
+    if isinstance(raw, dict):
+        raw = {k: v for k, v in raw.items() if k != "changed"}  # a field of PUT's answer, not of the file
+    try:
+        doc = parse_annotations(raw, "body")
+    except InputError as exc:
+        raise HTTPException(422, str(exc)) from None
+    if doc.video and doc.video != v.name:
+        raise HTTPException(422, f"body: field 'video' is {doc.video!r}, not {v.name!r}")
+    doc.video = v.name
+    for fid, im in sorted(doc.images.items()):
+        if fid >= info.frames:
+            raise HTTPException(422, f"body: images: frame {fid} is past the end of the video (frames 0..{info.frames - 1})")
+        if (im.width, im.height) != (info.width, info.height):
+            raise HTTPException(
+                422, f"body: images: frame {fid} is {im.width}x{im.height} but the video is {info.width}x{info.height}"
+            )
+    seen: set[tuple[int, int]] = set()
+    for i, a in enumerate(doc.annotations):
+        key = (a.image_id, a.track_id)
+        if key in seen:
+            raise HTTPException(422, f"body: annotations[{i}]: track {a.track_id} is annotated twice in frame {a.image_id}")
+        seen.add(key)
+    return doc
+
+
+def _attachment(filename: str) -> dict:
+    return {"Content-Disposition": f'attachment; filename="{filename}"'}

@@ -1,0 +1,89 @@
+"""`create_app(settings) -> FastAPI`: the one app `panotrack serve` runs under uvicorn.
+
+Composition only (FastAPI "bigger applications"): routers per resource, shared state on
+`app.state` read through the dependencies in `deps.py`, settings from `settings.py`.
+
+    /                 web_static/index.html (the viewer page), /annotate.html (the panel)
+    /api/...          sessions REST API (sessions_api), annotations (annotations_api, panel's)
+    /ws/tracks        JSON WebSocket of frame results (stream_api)
+    /viser/           the viser client, its WebSocket proxied at /viser/ws (same origin)
+    /docs             OpenAPI docs
+"""
+from __future__ import annotations
+
+import logging
+from contextlib import asynccontextmanager
+from pathlib import Path
+
+from fastapi import FastAPI, Request
+from fastapi.responses import JSONResponse
+from fastapi.staticfiles import StaticFiles
+
+from pipeline.errors import PanotrackError
+
+from .auth import TokenMiddleware
+from .deps import get_sessions, get_settings  # noqa: F401  (re-exported for routers)
+from .paths import DataFileNotFound, PathNotAllowed, resolve_data_path  # noqa: F401  (the one safe resolver)
+from .settings import Settings
+
+log = logging.getLogger("panotrack.server")
+
+WEB_STATIC = Path(__file__).resolve().parents[2] / "web_static"
+
+
+def create_app(settings: Settings | None = None, processor_factory=None) -> FastAPI:
+    """processor_factory: (strategy, params) -> processor; default pipeline.runner.TrackingPipeline."""
+    settings = settings or Settings()
+
+    @asynccontextmanager
+    async def lifespan(app: FastAPI):
+        from .sessions import SessionManager
+
+        scene = None
+        if settings.enable_viser:
+            from .scene_view import SceneView
+
+            scene = SceneView(settings)
+        app.state.scene = scene
+        app.state.sessions = SessionManager(settings, scene, processor_factory)
+        try:
+            if settings.open_default_session:
+                app.state.sessions.open_startup_session()
+            yield
+        finally:
+            if getattr(app.state, "panel", None) is not None:  # annotation panel: jobs, open videos
+                app.state.panel.close()
+            app.state.sessions.close_all()
+            if scene is not None:
+                scene.stop()
+
+    app = FastAPI(
+        title="panotrack server",
+        version="0.1.0",
+        description="Runs the people tracker on recorded or live 360° video; REST API for sessions, "
+        "a JSON WebSocket of frame results (/ws/tracks) and a 3D viser view (/viser/).",
+        lifespan=lifespan,
+    )
+    app.state.settings = settings
+    app.state.sessions = None
+    app.state.scene = None
+
+    @app.exception_handler(PanotrackError)
+    async def user_error(request: Request, exc: PanotrackError) -> JSONResponse:
+        """A user's mistake: a 4xx with the one-line message, never a 500."""
+        code = 403 if isinstance(exc, PathNotAllowed) else 404 if isinstance(exc, DataFileNotFound) else 400
+        return JSONResponse({"detail": str(exc)}, status_code=code)
+
+    from . import annotations_api, sessions_api, stream_api, viser_proxy
+
+    app.include_router(sessions_api.router, prefix="/api")
+    app.include_router(annotations_api.router, prefix="/api")
+    app.include_router(stream_api.router)
+    app.include_router(viser_proxy.router)
+
+    if settings.token:
+        app.add_middleware(TokenMiddleware, token=settings.token)
+    if WEB_STATIC.is_dir():
+        # last: the static mount at "/" only answers what no router did
+        app.mount("/", StaticFiles(directory=WEB_STATIC, html=True), name="web_static")
+    return app

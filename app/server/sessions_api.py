@@ -1,0 +1,208 @@
+"""REST API for sessions: create / list / control / delete, frame images, exports.
+
+A user's mistake (a bad source, a path outside the data dirs, an unknown strategy) is a 4xx
+with a one-line `detail`; the server never dies of one.
+"""
+from __future__ import annotations
+
+import asyncio
+from pathlib import Path
+from typing import Literal
+
+from fastapi import APIRouter, Depends, HTTPException, Query, Response
+from pydantic import BaseModel, Field
+
+from pipeline.errors import InputError
+
+from . import recording
+from .deps import get_sessions, get_settings
+from .frame_store import IMAGE_EXT, VIDEO_EXT
+from .overlays import render_overlay
+from .processing import apply_params, tunable_params
+from .sessions import Session, SessionManager, result_jsonl
+from .settings import STRATEGIES, Settings
+
+router = APIRouter(tags=["sessions"])
+
+
+class SessionCreate(BaseModel):
+    source: str | None = Field(None, description="file or folder under a data dir, camera index, /dev/videoN or stream URL; "
+                                                 "null = the default scene")
+    strategy: Literal["full", "tiles", "roi"] | None = None
+    params: dict[str, float | int | str | bool] = Field(default_factory=dict)
+    autoplay: bool = True
+    realtime: bool = Field(True, description="pace recorded sources at their fps x speed (false: as fast as processing allows)")
+
+
+class SessionControl(BaseModel):
+    action: Literal["play", "pause", "step", "seek", "speed", "activate"]
+    value: float | None = Field(None, description="step: frames (default 1, may be negative); seek: frame index; speed: factor")
+
+
+class SessionConfig(BaseModel):
+    strategy: Literal["full", "tiles", "roi"] | None = None
+    params: dict[str, float | int | str | bool] = Field(default_factory=dict)
+
+
+def get_session(session_id: str, sessions: SessionManager = Depends(get_sessions)) -> Session:
+    try:
+        return sessions.get(session_id)
+    except KeyError:
+        raise HTTPException(404, f"no session {session_id!r}") from None
+
+
+def _info(s: Session, sessions: SessionManager) -> dict:
+    d = s.info()
+    d["active"] = s.id == sessions.active_id
+    return d
+
+
+@router.get("/info")
+def server_info(settings: Settings = Depends(get_settings), sessions: SessionManager = Depends(get_sessions)) -> dict:
+    """What the page needs to start: the active session, strategies, tunable parameters."""
+    return {
+        "active_session": sessions.active_id,
+        "startup_error": sessions.startup_error,
+        "strategies": list(STRATEGIES),
+        "params": sorted(tunable_params()),
+        "viser": sessions.scene is not None,
+        "token_required": settings.token_required,
+    }
+
+
+@router.get("/files")
+def list_files(settings: Settings = Depends(get_settings)) -> dict:
+    """Videos and frame folders under the data dirs (names usable as `source`)."""
+    out = []
+    for root in settings.data_dirs:
+        for p in sorted(root.rglob("*")):
+            if len(out) >= 500:
+                break
+            if any(part.startswith(".") for part in p.relative_to(root).parts):
+                continue
+            rel = p.relative_to(root).as_posix()
+            if p.is_file() and p.suffix.lower() in VIDEO_EXT:
+                out.append({"name": rel, "kind": "video"})
+            elif p.is_dir() and any(c.suffix.lower() in IMAGE_EXT for c in p.iterdir() if c.is_file()):
+                out.append({"name": rel, "kind": "frames"})
+    return {"files": out}
+
+
+@router.get("/sessions")
+def list_sessions(sessions: SessionManager = Depends(get_sessions)) -> list[dict]:
+    return [_info(s, sessions) for s in sessions.list()]
+
+
+@router.post("/sessions", status_code=201)
+def create_session(body: SessionCreate, settings: Settings = Depends(get_settings),
+                   sessions: SessionManager = Depends(get_sessions)) -> dict:
+    from .source_open import open_source_spec
+
+    apply_params_check(body.params)
+    opened = open_source_spec(body.source, settings, trusted=False)
+    s = sessions.create(opened, strategy=body.strategy, params=body.params, autoplay=body.autoplay, realtime=body.realtime)
+    return _info(s, sessions)
+
+
+def apply_params_check(params: dict) -> None:
+    from pipeline.config import PanotrackConfig
+
+    apply_params(PanotrackConfig(), params)  # raises InputError naming a bad parameter
+
+
+@router.get("/sessions/{session_id}")
+def session_info(s: Session = Depends(get_session), sessions: SessionManager = Depends(get_sessions)) -> dict:
+    return _info(s, sessions)
+
+
+@router.delete("/sessions/{session_id}", status_code=204)
+def delete_session(session_id: str, sessions: SessionManager = Depends(get_sessions)) -> Response:
+    try:
+        sessions.delete(session_id)
+    except KeyError:
+        raise HTTPException(404, f"no session {session_id!r}") from None
+    return Response(status_code=204)
+
+
+@router.post("/sessions/{session_id}/control")
+def control_session(body: SessionControl, s: Session = Depends(get_session),
+                    sessions: SessionManager = Depends(get_sessions)) -> dict:
+    a, v = body.action, body.value
+    if a == "play":
+        s.play()
+    elif a == "pause":
+        s.pause()
+    elif a == "step":
+        s.step(int(v) if v is not None else 1)
+    elif a == "seek":
+        if v is None:
+            raise InputError("seek: value (frame index) is required")
+        s.seek(int(v))
+    elif a == "speed":
+        if v is None:
+            raise InputError("speed: value (factor) is required")
+        s.set_speed(float(v))
+    elif a == "activate":
+        sessions.activate(s.id)
+    return _info(s, sessions)
+
+
+@router.patch("/sessions/{session_id}/config")
+def configure_session(body: SessionConfig, s: Session = Depends(get_session),
+                      sessions: SessionManager = Depends(get_sessions)) -> dict:
+    """Change strategy and/or main parameters at run time (tracker state is kept)."""
+    apply_params_check({**s.params, **body.params})
+    s.configure(strategy=body.strategy, params=body.params)
+    return _info(s, sessions)
+
+
+@router.get("/sessions/{session_id}/frames/{index}")
+def frame_result(index: int, detections: bool = True, s: Session = Depends(get_session)) -> dict:
+    """One processed frame (tracks JSONL schema, plus the raw detections)."""
+    r = s.result_at(index)
+    if r is None:
+        raise HTTPException(404, f"frame {index} of session {s.id} is not processed (yet)")
+    return r.to_json(with_detections=detections)
+
+
+@router.get("/sessions/{session_id}/frame.jpg", response_class=Response,
+            responses={200: {"content": {"image/jpeg": {}}}})
+async def frame_image(s: Session = Depends(get_session), index: int | None = None,
+                      overlays: bool = True, width: int = Query(1280, ge=64, le=8192), quality: int = Query(80, ge=10, le=100)):
+    """The panorama of a frame (default: the one shown now) with overlays, as JPEG."""
+    got = s.image_at(index)
+    if got is None:
+        raise HTTPException(404, "no image for that frame (not processed yet, or a live frame that is gone)")
+    i, img = got
+    # encoding takes a few ms: off the event loop so streams and other tabs do not stall
+    jpg = await asyncio.to_thread(render_overlay, img, s.result_at(i), width, quality=quality, overlays=overlays)
+    return Response(jpg, media_type="image/jpeg", headers={"X-Frame-Index": str(i), "Cache-Control": "no-store"})
+
+
+@router.get("/sessions/{session_id}/tracks.jsonl", response_class=Response)
+def export_tracks(s: Session = Depends(get_session)):
+    """All processed frames as tracks JSONL (DESIGN.md schema)."""
+    return Response(result_jsonl(s.results()), media_type="application/x-ndjson",
+                    headers={"Content-Disposition": f'attachment; filename="{_stem(s)}.tracks.jsonl"'})
+
+
+@router.get("/sessions/{session_id}/recording.viser", response_class=Response)
+async def export_viser(s: Session = Depends(get_session), settings: Settings = Depends(get_settings)):
+    """The session's 3D view as a `.viser` recording (play it with /viser/?playbackPath=...)."""
+    data = await asyncio.to_thread(recording.session_recording, s, settings.trail_length)
+    return Response(data, media_type="application/octet-stream",
+                    headers={"Content-Disposition": f'attachment; filename="{_stem(s)}.viser"'})
+
+
+@router.get("/sessions/{session_id}/recording.html", response_class=Response)
+async def export_html(s: Session = Depends(get_session), settings: Settings = Depends(get_settings)):
+    """A standalone HTML file that plays the session's 3D view (opens from disk, no server)."""
+    data = await asyncio.to_thread(recording.session_recording, s, settings.trail_length)
+    html = recording.standalone_html(data, title=f"panotrack: {s.label}")
+    return Response(html, media_type="text/html",
+                    headers={"Content-Disposition": f'attachment; filename="{_stem(s)}.html"'})
+
+
+def _stem(s: Session) -> str:
+    name = Path(s.source).stem if s.kind == "recorded" else "live"
+    return "".join(c if c.isalnum() or c in "-_." else "_" for c in name) or "session"

@@ -1,0 +1,73 @@
+"""Server settings in one place (FastAPI "bigger applications": one Settings, one dependency).
+
+`Settings` is a frozen dataclass built once by `panotrack serve` (or a test) and handed to
+`create_app`; routes read it through the `get_settings` dependency, never from a global.
+"""
+from __future__ import annotations
+
+import ipaddress
+import os
+from dataclasses import dataclass, field
+from pathlib import Path
+
+from pipeline.errors import InputError
+
+STRATEGIES = ("full", "tiles", "roi")
+LOOPBACK_NAMES = ("localhost",)
+
+
+def is_loopback(host: str) -> bool:
+    """True for 127.0.0.0/8, ::1 and "localhost": only then may the server run without a token."""
+    if host in LOOPBACK_NAMES:
+        return True
+    try:
+        return ipaddress.ip_address(host).is_loopback
+    except ValueError:
+        return False
+
+
+@dataclass(frozen=True)
+class Settings:
+    host: str = "127.0.0.1"
+    port: int = 8000
+    token: str | None = None  # required (query ?token= or header X-Panotrack-Token) when not loopback
+    data_dirs: tuple[Path, ...] = field(default_factory=lambda: (Path.cwd(),))
+    annotations_dir: Path = field(default_factory=lambda: Path("annotations"))
+    cache_dir: Path | None = None  # None = pipeline.model_store default (~/.cache/panotrack)
+    model_path: str | None = None  # None = $PANOTRACK_MODEL, else the cache
+    default_strategy: str = "tiles"
+    source: str | None = None  # the session opened at start-up (None = the default scene)
+    open_default_session: bool = True  # False in API tests that make their own sessions
+    viser_port: int = 0  # internal viser port on 127.0.0.1 (0 = pick a free one)
+    enable_viser: bool = True
+    result_cache_frames: int = 100_000  # recorded sessions cache every result; a bound for sanity
+    trail_length: int = 30  # frames of trail per track in the 3D view
+    max_annotation_bytes: int = 16 * 1024 * 1024  # annotation panel: PUT bodies above this get 413
+
+    def __post_init__(self) -> None:
+        if self.default_strategy not in STRATEGIES:
+            raise InputError(f"--strategy must be one of {', '.join(STRATEGIES)}, not {self.default_strategy!r}")
+        if not (0 <= int(self.port) <= 65535):
+            raise InputError(f"--port must be 0..65535, not {self.port}")
+        if not is_loopback(self.host) and not self.token:
+            raise InputError(
+                f"--host {self.host} is not loopback: a --token is required (or set PANOTRACK_TOKEN)"
+            )
+        object.__setattr__(self, "data_dirs", tuple(Path(d).resolve() for d in self.data_dirs))
+        object.__setattr__(self, "annotations_dir", Path(self.annotations_dir).resolve())
+        for d in self.data_dirs:
+            if not d.is_dir():
+                raise InputError(f"--data-dir {d} is not a folder")
+
+    @property
+    def token_required(self) -> bool:
+        return bool(self.token)
+
+    @classmethod
+    def from_env(cls, **overrides) -> "Settings":
+        """Settings with PANOTRACK_TOKEN / PANOTRACK_MODEL as fallbacks for unset values."""
+        if overrides.get("token") is None and os.environ.get("PANOTRACK_TOKEN"):
+            overrides["token"] = os.environ["PANOTRACK_TOKEN"]
+        if overrides.get("model_path") is None and os.environ.get("PANOTRACK_MODEL"):
+            overrides["model_path"] = os.environ["PANOTRACK_MODEL"]
+        return cls(**{k: v for k, v in overrides.items() if v is not None})

@@ -1,0 +1,78 @@
+"""SOURCE string -> an opened source for a session, with its ground truth when there is one.
+
+    None                       the default scene (pipeline.scenes: rendered once, then cached)
+    "0", "/dev/video2", URL    a live source (pipeline.live_sources.LiveSource)
+    a file or folder name      a recorded source; through the API it must resolve under the data
+                               dirs (paths.resolve_data_path); from the command line any path.
+
+Ground truth: `<annotations_dir>/<video stem>.json` when it exists (the panel's files), or the
+annotation the scene generator wrote for a rendered scene.
+"""
+from __future__ import annotations
+
+import logging
+from dataclasses import dataclass
+from pathlib import Path
+
+from pipeline.annotations import AnnotationSet, load_annotations
+from pipeline.errors import InputError, PanotrackError
+from pipeline.live_sources import LiveSource, describe, is_live_spec
+
+from .frame_store import RecordedFrames
+from .paths import resolve_data_path
+from .settings import Settings
+
+log = logging.getLogger("panotrack.server")
+
+
+@dataclass
+class OpenedSource:
+    spec: str
+    label: str
+    frames: RecordedFrames | None = None
+    live: LiveSource | None = None
+    annotations: AnnotationSet | None = None
+    annotation_path: Path | None = None
+
+
+def default_scene() -> tuple[Path, Path | None]:
+    """(video, annotation) of the default rendered scene, rendering it on first use."""
+    try:
+        from pipeline.scenes.cache import ensure_scene
+        from pipeline.scenes.suite import DEFAULT_SCENE
+    except ImportError as exc:
+        raise PanotrackError(f"the default scene is not available ({exc}); give a SOURCE") from exc
+    video, ann = ensure_scene(DEFAULT_SCENE)
+    return Path(video), (Path(ann) if ann else None)
+
+
+def open_source_spec(spec: str | None, settings: Settings, *, trusted: bool = False, live_kwargs: dict | None = None) -> OpenedSource:
+    if spec is None or str(spec).strip() == "":
+        video, ann = default_scene()
+        return _recorded(video, settings, label=f"default scene ({video.name})", annotation=ann)
+    spec = str(spec).strip()
+    if is_live_spec(spec):
+        return OpenedSource(spec=spec, label=describe(spec), live=LiveSource(spec, **(live_kwargs or {})))
+    if trusted:
+        path = Path(spec).expanduser().resolve()
+        if not path.exists():
+            raise InputError(f"SOURCE {spec}: no such file or folder (nor a camera index, /dev/videoN or URL)")
+    else:
+        path = resolve_data_path(spec, settings, field="source")
+    return _recorded(path, settings, label=path.name)
+
+
+def _recorded(path: Path, settings: Settings, label: str, annotation: Path | None = None) -> OpenedSource:
+    frames = RecordedFrames(path)
+    ann_path = annotation
+    own = settings.annotations_dir / f"{path.stem}.json"
+    if own.is_file():
+        ann_path = own  # the panel's file wins over the generator's: it is what people corrected
+    anns = None
+    if ann_path is not None and ann_path.is_file():
+        try:
+            anns = load_annotations(ann_path)
+        except PanotrackError as exc:
+            log.warning("ground truth %s not used: %s", ann_path, exc)
+            ann_path = None
+    return OpenedSource(spec=str(path), label=label, frames=frames, annotations=anns, annotation_path=ann_path)

@@ -1,0 +1,85 @@
+"""The panel's "Track" action: run the tracker over one whole video in a background thread and
+write `annotations_dir/<stem>.tracks.jsonl` (the file prefill and score read).
+
+The file appears only when every frame is done (pipeline.atomic.AtomicOutput: temp + rename), so
+a half-tracked video is never scored. The loop is bounded by the video's length and checks a
+stop event between frames; `cancel()` ends it within one frame.
+"""
+from __future__ import annotations
+
+import json
+import os
+import threading
+import time
+from pathlib import Path
+from typing import Callable
+
+from pipeline.atomic import AtomicOutput
+from pipeline.errors import PanotrackError
+
+
+class TrackJob:
+    def __init__(self, video: Path, out: Path, strategy: str, make_pipeline: Callable[[str], object]):
+        self.video, self.out, self.strategy = video, out, strategy
+        self._make = make_pipeline
+        self._stop = threading.Event()
+        self._lock = threading.Lock()
+        self.state, self.message, self.done, self.total = "running", "", 0, None
+        self.started = time.time()
+        self._thread = threading.Thread(target=self._run, name=f"track-{video.name}", daemon=True)
+
+    def start(self) -> "TrackJob":
+        self._thread.start()
+        return self
+
+    def cancel(self, timeout: float = 10.0) -> None:
+        self._stop.set()
+        self._thread.join(timeout)
+
+    @property
+    def running(self) -> bool:
+        return self._thread.is_alive()
+
+    def info(self) -> dict:
+        with self._lock:
+            return {"state": self.state, "strategy": self.strategy, "done": self.done, "total": self.total,
+                    "message": self.message, "tracks_file": self.out.name, "seconds": round(time.time() - self.started, 1)}
+
+    def _set(self, **kw) -> None:
+        with self._lock:
+            for k, v in kw.items():
+                setattr(self, k, v)
+
+    def _run(self) -> None:
+        from pipeline.sources import open_source
+
+        try:
+            src = open_source(self.video)
+            self._set(total=src.frame_count)
+            pipe = self._make(self.strategy)
+            n = 0
+            with AtomicOutput(self.out) as out, src:
+                with open(out.tmp, "w", encoding="utf-8") as fh:
+                    for frame in src:
+                        if self._stop.is_set():
+                            raise _Cancelled()
+                        res = pipe.process(frame.image, frame.index, frame.t)
+                        fh.write(json.dumps(res.to_json()) + "\n")
+                        n += 1
+                        self._set(done=n)
+                    fh.flush()
+                    os.fsync(fh.fileno())
+                if n == 0:
+                    raise PanotrackError(f"{self.video.name}: no frame could be read")
+                out.commit()
+            self._set(state="done", message=f"{n} frames tracked with {self.strategy}")
+        except _Cancelled:
+            self._set(state="cancelled", message="cancelled")
+        except PanotrackError as exc:
+            self._set(state="error", message=str(exc))
+        except Exception as exc:  # a bug in a stage: report it on the panel instead of dying silently
+            self._set(state="error", message=f"{type(exc).__name__}: {exc}")
+
+
+class _Cancelled(Exception):
+    pass

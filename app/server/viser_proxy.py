@@ -1,0 +1,81 @@
+"""The viser client and its WebSocket, served from our own origin.
+
+viser listens on 127.0.0.1:<internal port>; the browser never talks to it directly (and never
+to a share tunnel). `/viser/` returns viser's single-file client; `/viser/ws` relays its
+WebSocket byte for byte, passing the `viser-v<version>` subprotocol through. The page opens
+`/viser/?websocket=ws(s)://<our host>/viser/ws`. Recordings play with `/viser/?playbackPath=...`.
+"""
+from __future__ import annotations
+
+import asyncio
+import logging
+from functools import lru_cache
+
+from fastapi import APIRouter, WebSocket, WebSocketDisconnect
+from fastapi.responses import HTMLResponse
+
+log = logging.getLogger("panotrack.server")
+router = APIRouter(tags=["3d view"])
+
+
+@lru_cache(maxsize=1)
+def _client_html() -> str:
+    from .recording import viser_client_html
+
+    return viser_client_html()
+
+
+@router.get("/viser/", response_class=HTMLResponse, include_in_schema=False)
+def viser_client() -> HTMLResponse:
+    return HTMLResponse(_client_html())
+
+
+@router.websocket("/viser/ws")
+@router.websocket("/viser/")
+async def viser_ws(ws: WebSocket):
+    import websockets
+
+    scene = ws.app.state.scene
+    if scene is None:
+        await ws.close(code=1011, reason="3D view disabled")
+        return
+    offered = list(ws.scope.get("subprotocols") or [])
+    proto = next((p for p in offered if p.startswith("viser-v")), None)
+    try:
+        upstream = await websockets.connect(
+            f"ws://127.0.0.1:{scene.port}", subprotocols=[proto] if proto else None,
+            max_size=None, compression=None, open_timeout=5,
+        )
+    except Exception as exc:
+        log.warning("viser proxy: cannot reach the 3D view: %s", exc)
+        await ws.close(code=1011, reason="3D view unavailable")
+        return
+    await ws.accept(subprotocol=proto)
+
+    async def browser_to_viser():
+        while True:
+            msg = await ws.receive()
+            if msg["type"] == "websocket.disconnect":
+                return
+            data = msg.get("bytes")
+            await upstream.send(data if data is not None else msg.get("text", ""))
+
+    async def viser_to_browser():
+        async for data in upstream:
+            if isinstance(data, (bytes, bytearray)):
+                await ws.send_bytes(bytes(data))
+            else:
+                await ws.send_text(data)
+
+    tasks = [asyncio.create_task(browser_to_viser()), asyncio.create_task(viser_to_browser())]
+    try:
+        await asyncio.wait(tasks, return_when=asyncio.FIRST_COMPLETED)
+    finally:
+        for t in tasks:
+            t.cancel()
+        await asyncio.gather(*tasks, return_exceptions=True)
+        await upstream.close()
+        try:
+            await ws.close()
+        except (RuntimeError, WebSocketDisconnect):
+            pass  # already closed by the browser

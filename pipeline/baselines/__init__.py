@@ -1,0 +1,1 @@
+"""Baselines the paper compares against (mplt: Yang et al.'s four-pinhole-camera tracker)."""

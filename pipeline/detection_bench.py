@@ -1,0 +1,160 @@
+"""Timing and recall of the detection strategies (what `panotrack bench-detect` reports).
+
+Per strategy, over the same frames after `warmup` untimed ones:
+    stage ms     = mean over frames of DetectionResult.timing_ms[stage]
+    fps          = 1000 / mean(total ms)          (the detection stage end to end, decode excluded)
+    model share  = mean(inference) / mean(total); everything else is pre/post-processing + merge
+"""
+from __future__ import annotations
+
+import os
+from dataclasses import dataclass, field, replace
+
+import numpy as np
+
+from .camera import EquirectCamera
+from .config import DetectorConfig
+from .detection_recall import recall_panoramas, recalled, reference_people
+from .pose import PoseEstimator
+from .strategies import make_strategy
+
+STAGES = ("preprocess", "inference", "postprocess", "merge", "total")
+
+
+@dataclass
+class StrategyTiming:
+    strategy: str
+    frames: int
+    ms: dict[str, float]
+    detections_per_frame: float
+    extra: dict = field(default_factory=dict)
+
+    @property
+    def fps(self) -> float:
+        return 1000.0 / self.ms["total"] if self.ms["total"] > 0 else float("inf")
+
+    @property
+    def model_share(self) -> float:
+        return self.ms["inference"] / self.ms["total"] if self.ms["total"] > 0 else 0.0
+
+    def to_json(self) -> dict:
+        return {
+            "strategy": self.strategy,
+            "frames": self.frames,
+            "ms": {k: round(v, 3) for k, v in self.ms.items()},
+            "fps": round(self.fps, 2),
+            "model_share": round(self.model_share, 4),
+            "non_model_share": round(1.0 - self.model_share, 4),
+            "detections_per_frame": round(self.detections_per_frame, 2),
+            **self.extra,
+        }
+
+
+def time_strategy(
+    name: str,
+    estimator: PoseEstimator,
+    config: DetectorConfig,
+    frames: list[np.ndarray],
+    n_frames: int,
+    warmup: int = 3,
+) -> StrategyTiming:
+    """Run a fresh strategy over n_frames (cycling through `frames`) after `warmup` untimed frames."""
+    strategy = make_strategy(name, estimator, config)
+    H, W = frames[0].shape[:2]
+    camera = EquirectCamera(W, H)
+    rows: list[dict[str, float]] = []
+    count = 0
+    for k in range(warmup + n_frames):
+        r = strategy.detect(frames[k % len(frames)], camera)
+        if k >= warmup:
+            rows.append(r.timing_ms)
+            count += len(r.detections)
+    ms = {s: float(np.mean([row.get(s, 0.0) for row in rows])) for s in STAGES}
+    ms["total_median"] = float(np.median([row["total"] for row in rows]))
+    return StrategyTiming(name, n_frames, ms, count / max(1, n_frames))
+
+
+@dataclass
+class TileSizeResult:
+    size: tuple[int, int]
+    recall: float
+    recall_by_hfov: dict[float, float]
+    references: int
+    ms: float
+
+    def to_json(self) -> dict:
+        return {
+            "size": f"{self.size[0]}x{self.size[1]}",
+            "recall": round(self.recall, 4),
+            "recall_by_hfov_deg": {f"{k:g}": round(v, 4) for k, v in self.recall_by_hfov.items()},
+            "references": self.references,
+            "ms": round(self.ms, 2),
+            "fps": round(1000.0 / self.ms, 2) if self.ms > 0 else None,
+        }
+
+
+def recall_study(
+    estimator: PoseEstimator,
+    config: DetectorConfig,
+    tile_sizes: list[tuple[int, int]],
+    repeats: int = 2,
+    log=lambda s: None,
+) -> tuple[list[TileSizeResult], dict]:
+    """Recall (detection_recall.py) and mean ms of TILES at each tile input size, and of FULL and ROI
+    (ROI steered onto each reference person in turn: the recall of the crop around a target)."""
+    log("rendering the recall panoramas")
+    panos = recall_panoramas()
+    refs = [reference_people(estimator, p) for p in panos]
+    n_refs = sum(len(r) for r in refs)
+
+    def run(strategy_name: str, cfg: DetectorConfig) -> tuple[list[bool], list[float], float]:
+        strategy = make_strategy(strategy_name, estimator, cfg)
+        hits: list[bool] = []
+        hfovs: list[float] = []
+        times: list[float] = []
+        for rep in range(repeats):
+            for pano, rr in zip(panos, refs):
+                res = strategy.detect(pano.image, pano.camera)
+                times.append(res.timing_ms["total"])
+                if rep == 0:
+                    hits += recalled(res, rr)
+                    hfovs += [r.hfov_deg for r in rr]
+        return hits, hfovs, float(np.mean(times[len(panos):] if repeats > 1 else times))
+
+    def by_hfov(hits, hfovs):
+        out = {}
+        for h in sorted(set(hfovs)):
+            sel = [x for x, hh in zip(hits, hfovs) if hh == h]
+            out[h] = float(np.mean(sel)) if sel else 0.0
+        return out
+
+    results = []
+    for size in tile_sizes:
+        log(f"TILES at {size[0]}x{size[1]}")
+        hits, hfovs, ms = run("tiles", replace(config, tile_input_size=size))
+        results.append(TileSizeResult(size, float(np.mean(hits)), by_hfov(hits, hfovs), n_refs, ms))
+    log("FULL")
+    hits, hfovs, ms = run("full", config)
+    full = {"recall": round(float(np.mean(hits)), 4), "recall_by_hfov_deg": {f"{k:g}": round(v, 4) for k, v in by_hfov(hits, hfovs).items()}, "ms": round(ms, 2)}
+
+    log("ROI (crop steered onto each reference person)")
+    roi_hits, roi_hfovs = [], []
+    for pano, rr in zip(panos, refs):
+        for r in rr:
+            strategy = make_strategy("roi", estimator, config)
+            strategy.set_target((r.neck[0], (r.neck[1] + r.ankle[1]) / 2.0))
+            res = strategy.detect(pano.image, pano.camera)
+            roi_hits += recalled(res, [r])
+            roi_hfovs.append(r.hfov_deg)
+    roi = {"target_recall": round(float(np.mean(roi_hits)), 4), "recall_by_hfov_deg": {f"{k:g}": round(v, 4) for k, v in by_hfov(roi_hits, roi_hfovs).items()}}
+    return results, {"full": full, "roi": roi, "references": n_refs, "panoramas": len(panos)}
+
+
+def machine() -> dict:
+    try:
+        load = [round(x, 2) for x in os.getloadavg()]
+    except OSError:
+        load = None
+    from .pose import available_cores
+
+    return {"cores": available_cores(), "load_avg_1_5_15": load}

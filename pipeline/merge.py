@@ -1,0 +1,78 @@
+"""Duplicate removal between crops (paper eq. 1), wrap-aware.
+
+    S(B1, B2) = |B1 ∩ B2| / min(|B1|, |B2|)
+
+on the torso box: the box around the seen shoulders, neck and hips. Dividing by the smaller box
+makes a half-person cut by a tile border (a small box inside the whole one) score ~1. Two
+skeletons from different crops with S >= threshold (paper: 0.9) are one person; the one with the
+more complete skeleton (larger sum of joint scores, then higher box score) is kept.
+"""
+from __future__ import annotations
+
+import numpy as np
+
+from .types import KP, Box, Skeleton
+from .wrap import box_intersection_area, circular_mean_u, du_wrap, normalize_box
+
+TORSO_JOINTS = (KP["left_shoulder"], KP["right_shoulder"], KP["left_hip"], KP["right_hip"])
+
+
+def points_box(us, vs, width: float) -> Box:
+    """Smallest box around points on the cylinder: u measured from their circular mean."""
+    us = np.asarray(us, dtype=float)
+    vs = np.asarray(vs, dtype=float)
+    c = circular_mean_u(us, width)
+    d = du_wrap(us, c, width)
+    return normalize_box((c + d.min(), vs.min(), c + d.max(), vs.max()), width)
+
+
+def torso_box(skeleton: Skeleton, width: float, kp_threshold: float = 0.3) -> Box:
+    """Box of the seen shoulders, neck (their midpoint, inside their box) and hips.
+
+    Fewer than two torso joints seen -> the model's person box, so every skeleton has a box.
+    """
+    kp = skeleton.keypoints
+    seen = [j for j in TORSO_JOINTS if kp[j, 2] > kp_threshold]
+    if len(seen) < 2:
+        return normalize_box(skeleton.box, width)
+    return points_box(kp[seen, 0], kp[seen, 1], width)
+
+
+def box_area(box: Box) -> float:
+    return max(0.0, box[2] - box[0]) * max(0.0, box[3] - box[1])
+
+
+def merge_score(b1: Box, b2: Box, width: float) -> float:
+    """S = |B1 ∩ B2| / min(|B1|, |B2|) on the cylinder of circumference `width`; 0 for empty boxes."""
+    smaller = min(box_area(normalize_box(b1, width)), box_area(normalize_box(b2, width)))
+    if smaller <= 0.0:
+        return 0.0
+    return box_intersection_area(b1, b2, width) / smaller
+
+
+def skeleton_quality(skeleton: Skeleton) -> tuple[float, float]:
+    return (float(np.sum(skeleton.keypoints[:, 2])), float(skeleton.score))
+
+
+def merge_duplicates(
+    skeletons: list[Skeleton],
+    width: float,
+    threshold: float = 0.9,
+    kp_threshold: float = 0.3,
+    across_sources_only: bool = True,
+) -> list[Skeleton]:
+    """Keep one skeleton per person. Greedy, best first: a skeleton is dropped when its torso box
+    scores S >= threshold with one already kept (from another crop, as in the paper: NMS has
+    already separated people within one crop)."""
+    order = sorted(skeletons, key=skeleton_quality, reverse=True)
+    boxes = {id(s): torso_box(s, width, kp_threshold) for s in order}
+    kept: list[Skeleton] = []
+    for s in order:
+        duplicate = any(
+            (not across_sources_only or k.source != s.source)
+            and merge_score(boxes[id(s)], boxes[id(k)], width) >= threshold
+            for k in kept
+        )
+        if not duplicate:
+            kept.append(s)
+    return kept

@@ -1,0 +1,172 @@
+"""The one place the per-frame pipeline is composed (the server, the bench and `panotrack track`
+call it):
+
+    frame --strategy.detect--> detections --ego-motion--> robot pose --tracker--> tracks
+          --target / re-id--> target id --strategy.set_target--> (ROI crop of the next frame)
+
+`TrackingPipeline.process(frame, index, t)` returns the FrameResult of the tracks JSONL contract
+(DESIGN.md): positions in the robot frame at that instant, velocities in the robot's axes; the
+ground-frame position, the robot pose and the target's confidence ride in `extra`. `timing_ms`
+holds the detection sub-stages (as the strategy reports them) plus egomotion, track, reid, total.
+"""
+from __future__ import annotations
+
+import time
+from dataclasses import replace
+
+import numpy as np
+
+from .camera import EquirectCamera
+from .config import CameraConfig, PanotrackConfig
+from .errors import InputError
+from .tracking.egomotion import VisualYawEstimator
+from .tracking.frames import IDENTITY, Pose2D
+from .tracking.odometry import OdometrySource
+from .tracking.target import TargetManager, TargetStatus
+from .tracking.tracker import Tracker, TrackState
+from .tracking.ukf import observe_states
+from .types import DetectionResult, FrameResult, TrackOutput
+from .wrap import circular_mean_u
+
+
+class TrackingPipeline:
+    """Stateful per-video pipeline. `strategy` is a name ("full", "tiles", "roi") or an object with
+    `detect(frame, camera) -> DetectionResult` and `set_target(pixel)` (e.g. a simulator)."""
+
+    def __init__(self, config: PanotrackConfig | None = None, estimator=None, strategy_name: str = "tiles",
+                 camera_config: CameraConfig | None = None, odometry: OdometrySource | None = None, *,
+                 strategy=None, model_path=None, egomotion: str | None = None):
+        self.config = config or PanotrackConfig()
+        if camera_config is not None:
+            self.config = replace(self.config, camera=camera_config)
+        strategy = strategy if strategy is not None else strategy_name
+        if isinstance(strategy, str):
+            from .pose import PoseEstimator
+            from .strategies import make_strategy
+
+            if estimator is None:
+                estimator = PoseEstimator(model_path, self.config.detector)
+            self.strategy = make_strategy(strategy, estimator, self.config.detector)
+            self.strategy_name = strategy
+        else:
+            self.strategy = strategy
+            self.strategy_name = getattr(strategy, "name", "custom")
+        self.odometry = odometry
+        mode = egomotion or self.config.egomotion.mode
+        if mode not in ("visual", "none"):
+            raise InputError(f"egomotion mode must be 'visual' or 'none', not {mode!r}")
+        self.egomotion_mode = "odometry" if odometry is not None else mode
+        self.camera: EquirectCamera | None = None
+        self.tracker: Tracker | None = None
+        self.target: TargetManager | None = None
+        self.yaw: VisualYawEstimator | None = None
+        self.pose: Pose2D = IDENTITY
+        self.frames = 0
+        self.odometry_misses = 0
+        self._last_boxes: list = []
+
+    # ------------------------------------------------------------------------------------------
+    def _setup(self, width: int, height: int) -> None:
+        cam = EquirectCamera.for_frame(width, height, self.config.camera)
+        if self.camera is not None and (cam.width, cam.height) != (self.camera.width, self.camera.height):
+            raise InputError(f"frame size changed from {self.camera.width}x{self.camera.height} to {width}x{height} mid-video")
+        if self.camera is None:
+            self.camera = cam
+            self.tracker = Tracker(cam, self.config.tracker)
+            self.target = TargetManager(cam, self.config.target)
+            if self.egomotion_mode == "visual":
+                self.yaw = VisualYawEstimator(self.config.egomotion)
+
+    def _robot_pose(self, frame: np.ndarray, t: float, boxes) -> Pose2D:
+        if self.odometry is not None:
+            pose = self.odometry.pose_at(t)
+            if pose is None:
+                self.odometry_misses += 1
+                return self.pose
+            return pose
+        if self.yaw is not None:
+            return self.yaw.update(frame, boxes)
+        return IDENTITY
+
+    def process(self, frame: np.ndarray, index: int, t: float) -> FrameResult:
+        t_start = time.perf_counter()
+        if not isinstance(frame, np.ndarray) or frame.ndim < 2:
+            raise InputError(f"frame {index}: not an image array")
+        self._setup(frame.shape[1], frame.shape[0])
+        det: DetectionResult = self.strategy.detect(frame, self.camera)
+        timing = {f"detect_{k}" if not k.startswith("detect") else k: float(v) for k, v in det.timing_ms.items()}
+        timing["detect"] = (time.perf_counter() - t_start) * 1e3
+
+        t0 = time.perf_counter()
+        # people move; mask where they are now and where the tracks were
+        boxes = [d.box for d in det.detections] + self._last_boxes
+        self.pose = self._robot_pose(frame, t, boxes)
+        t1 = time.perf_counter()
+        tracks = self.tracker.step(det.detections, t, self.pose)
+        t2 = time.perf_counter()
+        status = self.target.update(tracks, frame, self.pose)
+        t3 = time.perf_counter()
+        self.strategy.set_target(self._target_pixel(tracks, status))
+        outputs = [self._output(tr, status) for tr in tracks]
+        self._last_boxes = [o.box for o in outputs if o.box is not None]
+        timing.update(egomotion=(t1 - t0) * 1e3, track=(t2 - t1) * 1e3, reid=(t3 - t2) * 1e3)
+        timing["total"] = (time.perf_counter() - t_start) * 1e3
+        self.frames += 1
+        extra = {"robot_pose": self.pose.to_list(), **{k: v for k, v in status.to_json().items() if k != "target_id"}}
+        return FrameResult(
+            frame=index, t=t, image_size=(self.camera.width, self.camera.height), strategy=self.strategy_name,
+            target_id=status.target_id, tracks=outputs, timing_ms=timing, detections=det.detections, extra=extra,
+        )
+
+    # ------------------------------------------------------------------------------------------
+    def _pixels(self, tr: TrackState) -> np.ndarray:
+        return observe_states(self.camera, self.pose, tr.x[None])[0]
+
+    def _target_pixel(self, tracks: list[TrackState], status: TargetStatus):
+        """Body centre of the target (between its neck and ankles) for the ROI crop, or None."""
+        if status.target_id is None:
+            return None
+        tr = next((t for t in tracks if t.id == status.target_id), None)
+        if tr is None:
+            return None
+        nu, nv, au, av = self._pixels(tr)
+        u = circular_mean_u([nu, au], self.camera.width) if self.camera.wraps else 0.5 * (nu + au)
+        return (float(u), float(0.5 * (nv + av)))
+
+    def _output(self, tr: TrackState, status: TargetStatus) -> TrackOutput:
+        x, y = tr.robot_position(self.pose)
+        vx, vy = tr.robot_velocity(self.pose)
+        nu, nv, au, av = self._pixels(tr)
+        det = tr.detection if tr.misses == 0 else None
+        is_target = status.target_id is not None and tr.id == status.target_id
+        extra = {
+            "world": [round(float(tr.x[0]), 4), round(float(tr.x[1]), 4)],
+            "pos_var": round(float(tr.P[0, 0] + tr.P[1, 1]), 5),
+            "misses": int(tr.misses),
+            "age": int(tr.age),
+        }
+        if is_target:
+            extra["target_confidence"] = round(float(status.confidence), 4)
+        return TrackOutput(
+            id=tr.id, confirmed=tr.confirmed, is_target=is_target, x=x, y=y, height=float(tr.x[4]), vx=vx, vy=vy,
+            neck=(float(nu), float(nv)), ankle=(float(au), float(av)),
+            box=None if det is None else det.box, keypoints=None if det is None else det.keypoints, extra=extra,
+        )
+
+    # ------------------------------------------------------------------------------------------
+    def summary(self) -> dict:
+        """Counters for the --json summary of `panotrack track`."""
+        out = {
+            "frames": self.frames,
+            "tracks_created": self.tracker.stats.births if self.tracker else 0,
+            "target_id_changes": self.target.changes if self.target else 0,
+            "target_reid_refusals": self.target.reid_refusals if self.target else 0,
+            "tracker": self.tracker.stats.to_json() if self.tracker else {},
+            "egomotion": self.egomotion_mode,
+        }
+        if self.yaw is not None:
+            out["visual_yaw"] = self.yaw.stats()
+        if self.odometry is not None:
+            out["odometry_skipped_rows"] = getattr(self.odometry, "skipped_rows", 0)
+            out["odometry_out_of_range"] = self.odometry_misses
+        return out

@@ -1,0 +1,166 @@
+"""People as upright billboards, warped into the panorama by per-pixel ray casting.
+
+A person at (x, y) (robot frame), range rho, bearing theta_p, is a vertical plane through the
+body axis facing the camera: normal n = (cos theta_p, sin theta_p, 0), lateral axis
+e = (sin theta_p, -cos theta_p, 0) (the camera's right, the person's left). The ray of column
+c (azimuth theta_c) and row r (elevation phi_r) meets it at horizontal distance
+rho / cos(theta_c - theta_p), at
+
+    l = rho tan(theta_p - theta_c)                      lateral offset (m)
+    z = h + rho tan(phi_r) / cos(theta_c - theta_p)     height (m)
+
+and samples the cut-out at (cut-out pixels, a right, b down)
+
+    b = b_A - (z - k) / s
+    a = a_A + l / s + (a_N - a_A) (z - k) / (h_N - k)
+
+with s = (h_N - k) / (b_A - b_N) metres per cut-out pixel: the cut-out's ankle midpoint A lands
+exactly on (x, y, k) and its neck N exactly on (x, y, h_N), the 3D points whose projections are
+the ground truth (the shear term keeps a leaning photo's neck on the body axis). People are
+drawn far to near over the background, each pixel only where the billboard is nearer than the
+background's depth. A far person samples a pre-shrunk copy of the cut-out (INTER_AREA pyramid)
+so that a 400-px photo becomes a 40-px person without aliasing.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import cv2
+import numpy as np
+
+from ..camera import EquirectCamera
+from .people import CutOut
+from .script import PersonTruth
+
+MAX_LEVEL = 4  # cut-out pyramid: 1, 1/2, ..., 1/16
+
+
+@dataclass
+class PreparedCutOut:
+    """A cut-out with its pyramid (level i is 2^-i the size), premultiplied float BGR + alpha."""
+
+    cutout: CutOut
+    levels: list[np.ndarray]  # (h_i, w_i, 4) float32: B*a, G*a, R*a, a (a in 0..1)
+
+    @classmethod
+    def of(cls, c: CutOut) -> "PreparedCutOut":
+        f = c.bgra.astype(np.float32)
+        a = f[..., 3:4] / 255.0
+        pm = np.concatenate([f[..., :3] * a, a], axis=2)
+        levels = [pm]
+        for _ in range(MAX_LEVEL):
+            h, w = levels[-1].shape[:2]
+            if min(h, w) < 8:
+                break
+            levels.append(cv2.resize(levels[-1], (max(1, w // 2), max(1, h // 2)), interpolation=cv2.INTER_AREA))
+        return cls(c, levels)
+
+
+class PeopleRenderer:
+    """Draws people into a frame. Pure per call; the ray tables are computed once."""
+
+    def __init__(self, camera: EquirectCamera):
+        self.camera = camera
+        W, H = camera.width, camera.height
+        theta, _ = camera.pixel_to_bearing(np.arange(W) + 0.5, 0.0)
+        _, phi = camera.pixel_to_bearing(0.0, np.arange(H) + 0.5)
+        self.theta = np.radians(theta)  # column centres' azimuth (robot frame)
+        self.tan_phi = np.tan(np.radians(phi))
+
+    def billboard_window(self, c: CutOut, p: PersonTruth) -> tuple[np.ndarray, slice] | None:
+        """Columns (wrapped indices) and rows that the person's billboard can cover."""
+        cam = self.camera
+        h, k = cam.height_m, cam.ankle_height_m
+        rho = math.hypot(p.x, p.y)
+        if rho < 0.3:
+            return None
+        (aN, bN), (aA, bA) = c.neck, c.ankle
+        s = (p.neck_height - k) / (bA - bN)
+        hgt, wid = c.bgra.shape[:2]
+        z_top, z_bot = k + bA * s, k - (hgt - bA) * s
+        shear = (aN - aA) / (p.neck_height - k)
+        ls = [(a - aA - shear * (z - k)) * s for a in (0.0, wid) for z in (z_top, z_bot)]
+        th = math.atan2(p.y, p.x)
+        W = cam.width
+        # bearing th - atan(l / rho) -> column; the +-1 px margin covers bilinear footprints
+        u_lo = (math.pi - (th - math.atan(min(ls) / rho))) / (2 * math.pi) * W
+        u_hi = (math.pi - (th - math.atan(max(ls) / rho))) / (2 * math.pi) * W
+        cols = np.arange(int(math.floor(u_lo)) - 1, int(math.ceil(u_hi)) + 1) % W
+        g_min = math.cos(math.atan(max(abs(min(ls)), abs(max(ls))) / rho))
+        tops = [(z_top - h) / rho, (z_top - h) * g_min / rho]
+        bots = [(z_bot - h) / rho, (z_bot - h) * g_min / rho]
+        tp = -self.tan_phi
+        r0 = int(np.searchsorted(tp, -max(tops), side="left")) - 1
+        r1 = int(np.searchsorted(tp, -min(bots), side="right")) + 1
+        return cols, slice(max(0, r0), min(cam.height, r1))
+
+    def draw(self, frame: np.ndarray, depth: np.ndarray | None, prepared: PreparedCutOut, p: PersonTruth) -> None:
+        """Composite one person into frame (H x W x 3 uint8) in place."""
+        cam = self.camera
+        c = prepared.cutout
+        win = self.billboard_window(c, p)
+        if win is None:
+            return
+        cols, rows = win
+        h, k = cam.height_m, cam.ankle_height_m
+        rho = math.hypot(p.x, p.y)
+        th = math.atan2(p.y, p.x)
+        (aN, bN), (aA, bA) = c.neck, c.ankle
+        s = (p.neck_height - k) / (bA - bN)
+        shear = (aN - aA) / (p.neck_height - k)
+        dth = np.remainder(th - self.theta[cols] + math.pi, 2 * math.pi) - math.pi  # theta_p - theta_c
+        g = np.cos(dth)
+        l = rho * np.tan(dth)
+        z = h + rho * self.tan_phi[rows][:, None] / g[None, :]
+        # pyramid level: cut-out pixels per panorama pixel (laterally) ~ 2*pi*rho / (s W)
+        ratio = 2 * math.pi * rho / (s * cam.width)
+        level = int(np.clip(math.floor(math.log2(max(ratio, 1e-6))), 0, len(prepared.levels) - 1))
+        img = prepared.levels[level]
+        f = 1.0 / 2**level
+        a = aA + l[None, :] / s + shear * (z - k)
+        b = bA - (z - k) / s
+        # continuous cut-out coordinates -> the scaled level's pixel-centre indices
+        mapa = (a * f - 0.5).astype(np.float32)
+        mapb = (b * f - 0.5).astype(np.float32)
+        samp = cv2.remap(img, mapa, mapb, cv2.INTER_LINEAR, borderMode=cv2.BORDER_CONSTANT, borderValue=(0, 0, 0, 0))
+        alpha = samp[..., 3]
+        if depth is not None:
+            hidden = depth[rows][:, cols] < (rho / g)[None, :]
+            alpha = np.where(hidden, 0.0, alpha)
+        if not np.any(alpha > 0):
+            return
+        ix = np.ix_(np.arange(rows.start, rows.stop), cols)
+        dst = frame[ix].astype(np.float32)
+        colour = np.where(hidden[..., None], 0.0, samp[..., :3]) if depth is not None else samp[..., :3]
+        out = colour + dst * (1.0 - alpha[..., None])
+        frame[ix] = np.clip(out + 0.5, 0, 255).astype(np.uint8)
+
+    def draw_all(self, frame: np.ndarray, depth: np.ndarray | None, people: list[tuple[PreparedCutOut, PersonTruth]]) -> None:
+        """Far to near: a nearer person covers a farther one."""
+        for prepared, p in sorted(people, key=lambda cp: -math.hypot(cp[1].x, cp[1].y)):
+            self.draw(frame, depth, prepared, p)
+
+
+class SceneRenderer:
+    """Frame i of a scene: background for the robot's pose, then the people at their truth."""
+
+    def __init__(self, scene, cutouts: list[CutOut] | None = None, cache=None):
+        from .background import BackgroundRenderer, build_environment
+        from .people import scene_people
+
+        self.scene = scene
+        self.camera = scene.camera()
+        variants = cutouts if cutouts is not None else scene_people(cache)
+        self.prepared = [PreparedCutOut.of(c) for c in variants]
+        self.environment = build_environment(scene)
+        self.background = BackgroundRenderer(self.environment, self.camera)
+        self.people = PeopleRenderer(self.camera)
+
+    def render(self, frame: int) -> tuple[np.ndarray, list[PersonTruth]]:
+        """-> (H x W x 3 uint8 BGR image, the frame's ground truth)."""
+        truth = self.scene.truth_at(frame)
+        bg, depth = self.background.render(self.scene.robot_pose_at(frame))
+        img = bg.copy()
+        self.people.draw_all(img, depth, [(self.prepared[p.appearance % len(self.prepared)], p) for p in truth])
+        return img, truth

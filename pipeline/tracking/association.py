@@ -1,0 +1,155 @@
+"""Data association: which detection belongs to which track (paper: GNN with eq. 6 gating).
+
+Costs come from a pluggable distance (like norfair's): a function of the tracks' predicted
+measurements and the observations returning an (N tracks, M observations) matrix. Gates:
+
+    pixel gate (paper eq. 6):  sqrt(min(|du|, W - |du|)^2 + dv^2) <= gate_px      (neck to neck,
+                               ankle to ankle when a neck is missing)
+    Mahalanobis gate:          d^2 = y^T S^-1 y <= gate_mahalanobis2,  y wrapped on u
+
+`assign_gnn` is the globally optimal assignment (Hungarian, scipy.optimize.linear_sum_assignment);
+`assign_greedy` takes the cheapest pair first, as the reference code did.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Callable
+
+import numpy as np
+from scipy.optimize import linear_sum_assignment
+
+from .ukf import _IS_U, MeasurementPrediction, wrap_residual
+
+# Cost of a forbidden pair: larger than any gated cost, finite so the solver stays well posed.
+FORBIDDEN = 1e9
+
+
+@dataclass
+class Observations:
+    """M observations: z (M, 4) [neck_u, neck_v, ankle_u, ankle_v], NaN where a part is not seen."""
+
+    z: np.ndarray
+
+    @property
+    def has_neck(self) -> np.ndarray:
+        return np.isfinite(self.z[:, 0])
+
+    @property
+    def has_ankle(self) -> np.ndarray:
+        return np.isfinite(self.z[:, 2])
+
+    def __len__(self) -> int:
+        return self.z.shape[0]
+
+
+def dims_of(has_neck: bool, has_ankle: bool) -> tuple[int, ...]:
+    return (0, 1) * bool(has_neck) + (2, 3) * bool(has_ankle)
+
+
+def mahalanobis2(pred: MeasurementPrediction, obs: Observations, period: float | None) -> np.ndarray:
+    """d^2_ij = y_ij^T S_i^-1 y_ij on the parts observation j has (wrapped innovation)."""
+    N, M = pred.z.shape[0], len(obs)
+    out = np.full((N, M), np.inf)
+    if N == 0 or M == 0:
+        return out
+    patterns = {}
+    for j in range(M):
+        patterns.setdefault(dims_of(obs.has_neck[j], obs.has_ankle[j]), []).append(j)
+    for dims, cols in patterns.items():
+        if not dims:
+            continue
+        idx = list(dims)
+        Sinv = np.linalg.inv(pred.S[:, idx][:, :, idx])  # (N, d, d)
+        y = wrap_residual(obs.z[cols][:, idx][None, :, :], pred.z[:, idx][:, None, :], _IS_U[idx], period)
+        out[:, cols] = np.einsum("nmi,nij,nmj->nm", y, Sinv, y)
+    return out
+
+
+def neg_log_likelihood(pred: MeasurementPrediction, obs: Observations, period: float | None) -> np.ndarray:
+    """d^2 + ln det S (twice the Gaussian -log-likelihood up to a constant): the reference code's cost."""
+    d2 = mahalanobis2(pred, obs, period)
+    if d2.size == 0:
+        return d2
+    out = d2.copy()
+    for j in range(len(obs)):
+        idx = list(dims_of(obs.has_neck[j], obs.has_ankle[j]))
+        if idx:
+            out[:, j] += np.linalg.slogdet(pred.S[:, idx][:, :, idx])[1]
+    return out
+
+
+def pixel_distance_matrix(pred: MeasurementPrediction, obs: Observations, period: float | None) -> np.ndarray:
+    """Paper eq. 6 between predicted and observed neck (ankle when the neck is missing)."""
+    N, M = pred.z.shape[0], len(obs)
+    out = np.full((N, M), np.inf)
+    if N == 0 or M == 0:
+        return out
+    use_ankle = ~obs.has_neck & obs.has_ankle
+    cols = np.where(use_ankle, 2, 0)
+    zo = np.stack([obs.z[np.arange(M), cols], obs.z[np.arange(M), cols + 1]], axis=1)  # (M, 2)
+    du = pred.z[:, cols] - zo[None, :, 0]  # (N, M)
+    dv = pred.z[:, cols + 1] - zo[None, :, 1]
+    if period is not None:
+        du = np.abs(du) % period
+        du = np.minimum(du, period - du)
+    d = np.hypot(du, dv)
+    d[:, ~(obs.has_neck | obs.has_ankle)] = np.inf
+    return d
+
+
+DISTANCES: dict[str, Callable] = {
+    "mahalanobis": mahalanobis2,
+    "nll": neg_log_likelihood,
+    "pixel": pixel_distance_matrix,
+}
+
+
+def gated_costs(pred: MeasurementPrediction, obs: Observations, period: float | None, *,
+                distance: str | Callable = "mahalanobis", gate_px: float, gate_mahalanobis2: float):
+    """(cost, allowed, d2): the chosen distance, the pairs inside both gates, and Mahalanobis d^2."""
+    fn = DISTANCES[distance] if isinstance(distance, str) else distance
+    d2 = mahalanobis2(pred, obs, period)
+    dpx = pixel_distance_matrix(pred, obs, period)
+    allowed = (dpx <= gate_px) & (d2 <= gate_mahalanobis2)
+    cost = d2 if fn is mahalanobis2 else (dpx if fn is pixel_distance_matrix else fn(pred, obs, period))
+    return cost, allowed, d2
+
+
+def assign_gnn(cost: np.ndarray, allowed: np.ndarray, miss_cost=None) -> list[tuple[int, int]]:
+    """Global nearest neighbour: the assignment of minimum total cost, leaving a track unmatched
+    at miss_cost (per track, default: the largest allowed cost + 1).
+
+    Each track row also gets its own "missed" column, so the solver weighs cost_ij against
+    leaving track i without a detection; without it, a square problem would be forced to pair
+    every track and would prefer two poor pairs over one good pair and a miss.
+    """
+    N, M = cost.shape
+    if cost.size == 0 or not allowed.any():
+        return []
+    if miss_cost is None:
+        miss_cost = float(np.max(cost[allowed])) + 1.0
+    miss = np.broadcast_to(np.asarray(miss_cost, dtype=float), (N,))
+    aug = np.full((N, M + N), FORBIDDEN)
+    aug[:, :M] = np.where(allowed, cost, FORBIDDEN)
+    aug[np.arange(N), M + np.arange(N)] = miss
+    rows, cols = linear_sum_assignment(aug)
+    return [(int(i), int(j)) for i, j in zip(rows, cols) if j < M and allowed[i, j]]
+
+
+def assign_greedy(cost: np.ndarray, allowed: np.ndarray) -> list[tuple[int, int]]:
+    """Cheapest allowed pair first, then the next among the free rows and columns (reference code)."""
+    if cost.size == 0 or not allowed.any():
+        return []
+    ii, jj = np.nonzero(allowed)
+    order = np.argsort(cost[ii, jj], kind="stable")
+    used_i, used_j, out = set(), set(), []
+    for k in order:
+        i, j = int(ii[k]), int(jj[k])
+        if i not in used_i and j not in used_j:
+            used_i.add(i)
+            used_j.add(j)
+            out.append((i, j))
+    return out
+
+
+ASSIGNERS: dict[str, Callable] = {"gnn": assign_gnn, "greedy": assign_greedy}

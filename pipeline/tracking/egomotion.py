@@ -1,0 +1,145 @@
+"""The robot's yaw from the panorama itself, when there is no odometry.
+
+A turn of the camera about its vertical axis by dpsi is a circular shift of the equirectangular
+image by s = dpsi * W / 360 columns (a turn to the left, dpsi > 0, moves the content to the
+right). The shift between consecutive frames is the peak of the masked, normalised circular
+cross-correlation of a horizon band (walls: far away, so the robot's own translation barely
+moves them), downscaled to w columns, with the tracked people's columns masked out:
+
+    A = m1 (f1 - mean f1), B = m2 (f2 - mean f2)          (per row, f = horizontal gradient)
+    ncc(s) = sum_rows sum_u A(u) B(u + s) / sqrt(sum A(u)^2 m2(u + s) * sum m1(u) B(u + s)^2)
+
+computed with FFTs along u, refined to sub-column precision by a parabola through the peak, and
+accumulated from keyframe to keyframe: psi_k = psi_key + dpsi(key, k). Only the yaw is estimated (the position stays 0): ground
+tracks stop spinning with the robot, but a driving robot still sees them slide.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import cv2
+import numpy as np
+
+from ..config import EgomotionConfig
+from ..types import Box
+from .frames import Pose2D
+
+
+@dataclass
+class YawStep:
+    """One frame's estimate: shift (columns of the full frame), score (ncc peak), accepted."""
+
+    dyaw_rad: float
+    shift_px: float
+    score: float
+    accepted: bool
+
+
+def band_signal(image: np.ndarray, config: EgomotionConfig) -> np.ndarray:
+    """The downscaled horizon band as float32 (h, w): horizontal gradient of the grey levels."""
+    H = image.shape[0]
+    r0, r1 = int(config.band[0] * H), max(int(config.band[0] * H) + 1, int(config.band[1] * H))
+    band = image[r0:r1]
+    if band.ndim == 3:
+        band = cv2.cvtColor(band, cv2.COLOR_BGR2GRAY)
+    small = cv2.resize(band, (config.band_width_px, config.band_height_px), interpolation=cv2.INTER_AREA).astype(np.float32)
+    return np.roll(small, -1, axis=1) - np.roll(small, 1, axis=1)  # circular: column W is column 0
+
+
+def column_mask(boxes: list[Box], image_width: int, image_height: int, config: EgomotionConfig) -> np.ndarray:
+    """(w,) 1.0 where the band is background, 0.0 under a person's box (wrap-aware)."""
+    w = config.band_width_px
+    m = np.ones(w, dtype=np.float32)
+    r0, r1 = config.band[0] * image_height, config.band[1] * image_height
+    scale = w / float(image_width)
+    for u0, v0, u1, v1 in boxes:
+        if v1 < r0 or v0 > r1:
+            continue
+        a = int(np.floor(u0 * scale)) - 1
+        b = int(np.ceil(u1 * scale)) + 1
+        m[np.arange(a, b + 1) % w] = 0.0
+    return m
+
+
+def masked_circular_ncc(f1: np.ndarray, m1: np.ndarray, f2: np.ndarray, m2: np.ndarray) -> np.ndarray:
+    """ncc(s) for every circular shift s of f2 against f1 (see the module docstring); (w,)."""
+    m1 = np.broadcast_to(m1, f1.shape).astype(np.float64)
+    m2 = np.broadcast_to(m2, f2.shape).astype(np.float64)
+
+    def centred(f, m):
+        n = np.maximum(m.sum(axis=1, keepdims=True), 1.0)
+        return m * (f - (f * m).sum(axis=1, keepdims=True) / n)
+
+    A, B = centred(f1, m1), centred(f2, m2)
+    F = np.fft.rfft
+    w = f1.shape[1]
+
+    def corr(a, b):  # sum over rows of sum_u a(u) b(u + s)
+        return np.fft.irfft(np.conj(F(a, axis=1)) * F(b, axis=1), n=w, axis=1).sum(axis=0)
+
+    num = corr(A, B)
+    e1 = corr(A * A, m2)
+    e2 = corr(m1, B * B)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        ncc = num / np.sqrt(np.maximum(e1 * e2, 1e-12))
+    return np.nan_to_num(ncc, nan=0.0)
+
+
+def estimate_shift(f1, m1, f2, m2) -> tuple[float, float]:
+    """(shift in band columns in [-w/2, w/2), peak score): f2(u + shift) ~ f1(u)."""
+    ncc = masked_circular_ncc(f1, m1, f2, m2)
+    w = ncc.shape[0]
+    k = int(np.argmax(ncc))
+    a, b, c = ncc[(k - 1) % w], ncc[k], ncc[(k + 1) % w]
+    den = a - 2.0 * b + c
+    frac = 0.5 * (a - c) / den if den < 0 else 0.0
+    s = k + float(np.clip(frac, -0.5, 0.5))
+    if s >= w / 2.0:
+        s -= w
+    return s, float(b)
+
+
+class VisualYawEstimator:
+    """Yaw from band shifts against a keyframe. `update(image, boxes)` -> the robot pose.
+
+    Each frame is compared with the keyframe, not the previous frame, so sub-column errors do not
+    add up frame after frame; the keyframe is renewed once the turn since it exceeds
+    keyframe_deg or the match gets weak.
+    """
+
+    def __init__(self, config: EgomotionConfig = EgomotionConfig()):
+        self.config = config
+        self.yaw = 0.0
+        self.steps = 0
+        self.rejected = 0
+        self.keyframes = 0
+        self.last: YawStep | None = None
+        self._key: tuple[np.ndarray, np.ndarray, float] | None = None  # band, mask, yaw at the keyframe
+
+    def update(self, image: np.ndarray, boxes: list[Box] = ()) -> Pose2D:
+        cfg = self.config
+        H, W = image.shape[:2]
+        f = band_signal(image, cfg)
+        m = column_mask(list(boxes), W, H, cfg)
+        if self._key is None:
+            self._key = (f, m, self.yaw)
+            self.keyframes += 1
+            return Pose2D(0.0, 0.0, self.yaw)
+        kf, km, kyaw = self._key
+        s, score = estimate_shift(kf, km, f, m)
+        dyaw = float(np.radians(s * 360.0 / cfg.band_width_px))
+        ok = score >= cfg.min_score and abs(np.degrees(kyaw + dyaw - self.yaw)) <= cfg.max_step_deg
+        self.steps += 1
+        if ok:
+            self.yaw = kyaw + dyaw
+        else:
+            self.rejected += 1
+        self.last = YawStep(dyaw, s * W / cfg.band_width_px, score, bool(ok))
+        if not ok or abs(np.degrees(dyaw)) > cfg.keyframe_deg or score < cfg.keyframe_min_score:
+            self._key = (f, m, self.yaw)
+            self.keyframes += 1
+        return Pose2D(0.0, 0.0, self.yaw)
+
+    def stats(self) -> dict:
+        return {"yaw_rad": round(self.yaw, 5), "steps": self.steps, "rejected_steps": self.rejected,
+                "keyframes": self.keyframes}

@@ -1,0 +1,194 @@
+"""The target: which track is the person the robot guides, and how sure we are.
+
+Choice (TargetConfig.rule): "first" -- the first confirmed track (paper: the first person
+detected; among tracks born in the same frame, the one most nearly ahead); "closest_ahead" -- the closest confirmed track within ahead_max_range_m and
++-ahead_max_bearing_deg of forward (MonoPTrack).
+
+Re-identification: while the target track is matched, its body-crop features train an
+appearance model (reid.AppearanceModel; it learns only from crops that still look like it once
+trained). Every other track matched in the same frame is, by that fact, someone else: its
+features go to a per-track model of "other people", and it can never inherit the target. When the
+target is lost (its track deleted, or no detection for lost_after_misses frames), a track inherits
+the target only if, over its last few crops,
+
+    s_target >= reid_accept   and   s_target >= max_k s_other_k + reid_margin
+
+(a stranger who does not look like the target is refused; so is a look-alike who is closer to a
+known other person). Before the model is trained, a lost target is chosen again by the rule among
+tracks never seen together with it. Confidence: the appearance similarity of the latest crop (1.0
+while untrained), times 0.9^misses while the track coasts; 0 when lost.
+"""
+from __future__ import annotations
+
+import math
+from collections import deque
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from ..camera import EquirectCamera
+from ..config import TargetConfig
+from .frames import IDENTITY, Pose2D
+from .reid import AppearanceModel, appearance_features, body_crop
+from .tracker import TrackState
+
+EVIDENCE_FRAMES = 3  # crops a candidate needs before it may inherit the target
+COAST_DECAY = 0.9
+OTHERS_EVERY = 4  # other people's looks change slowly: learn them every 4th frame (crop features cost ~0.1 ms)
+
+
+@dataclass
+class TargetStatus:
+    target_id: int | None
+    confidence: float
+    state: str  # "none" (not chosen yet), "tracking", "coasting", "lost"
+    similarity: float | None = None
+    changes: int = 0  # times the target moved to a different track id
+    reacquired: bool = False  # this frame the target was given to another track by re-id
+
+    def to_json(self) -> dict:
+        return {
+            "target_id": self.target_id,
+            "target_confidence": round(float(self.confidence), 4),
+            "target_state": self.state,
+            "target_similarity": None if self.similarity is None else round(float(self.similarity), 4),
+        }
+
+
+@dataclass
+class _TrackLook:
+    model: AppearanceModel
+    recent: deque = field(default_factory=lambda: deque(maxlen=EVIDENCE_FRAMES))  # target similarity of recent crops
+
+
+class TargetManager:
+    def __init__(self, camera: EquirectCamera, config: TargetConfig = TargetConfig()):
+        if config.rule not in ("first", "closest_ahead"):
+            raise ValueError(f"target rule must be 'first' or 'closest_ahead', not {config.rule!r}")
+        self.camera = camera
+        self.config = config
+        self.target_id: int | None = None
+        self.model = AppearanceModel(config.reid_train_samples, config.reid_learning_rate)
+        self.others: dict[int, _TrackLook] = {}  # tracks seen in the same frame as the target
+        self.candidates: dict[int, _TrackLook] = {}  # tracks not (yet) known to be someone else
+        self.changes = 0
+        self.reid_checks = 0
+        self.reid_refusals = 0
+        self._ever = False
+        self._last_sim: float | None = None
+        self._frame = 0
+
+    # ------------------------------------------------------------------------------------------
+    def update(self, tracks: list[TrackState], image: np.ndarray | None, pose: Pose2D = IDENTITY) -> TargetStatus:
+        alive = {t.id: t for t in tracks}
+        self._frame += 1
+        target = alive.get(self.target_id) if self.target_id is not None else None
+        searching = self.target_id is not None and (target is None or target.misses >= self.config.lost_after_misses)
+        feats = self._features(tracks, image, every_frame=searching)
+        reacquired = False
+        if self.target_id is None and not self._ever:
+            choice = self._choose(tracks, pose, exclude=set())
+            if choice is not None:
+                self._set_target(choice.id)
+                target = choice
+        target_seen = target is not None and target.misses == 0
+        if target_seen:
+            # everyone matched together with the target is someone else
+            for tid in feats:
+                if tid != target.id:
+                    look = self.others.setdefault(tid, self.candidates.pop(tid, None) or self._new_look())
+                    look.model.update(feats[tid])
+            f = feats.get(target.id)
+            if f is not None:
+                self._last_sim = self.model.score(f) if self.model.trained else None
+                if not self.model.trained or self._last_sim >= self.config.reid_update_min:
+                    self.model.update(f)
+        lost = self.target_id is not None and (target is None or target.misses >= self.config.lost_after_misses)
+        if (lost or (self.target_id is None and self._ever)) and tracks:
+            new = self._reidentify(tracks, feats, pose)
+            if new is not None and new.id != self.target_id:
+                self._set_target(new.id)
+                target, lost, reacquired = new, False, True
+        # forget looks of tracks that are gone
+        for d in (self.others, self.candidates):
+            for tid in [k for k in d if k not in alive]:
+                del d[tid]
+        return self._status(target, lost, reacquired)
+
+    # ------------------------------------------------------------------------------------------
+    def _new_look(self) -> _TrackLook:
+        return _TrackLook(AppearanceModel(self.config.reid_train_samples, self.config.reid_learning_rate))
+
+    def _features(self, tracks: list[TrackState], image, every_frame: bool) -> dict[int, np.ndarray]:
+        """Crop features of the matched tracks: the target's every frame; the others' every
+        OTHERS_EVERY frames (in turn), except while searching for a lost target (every frame)."""
+        out = {}
+        if image is None:
+            return out
+        for t in tracks:
+            det = t.detection
+            if det is None or t.misses:
+                continue
+            if not every_frame and t.id != self.target_id and (self._frame + t.id) % OTHERS_EVERY:
+                continue
+            crop = body_crop(image, det.neck, det.ankle, self.config, self.camera.wraps)
+            if crop is not None and crop.size:
+                out[t.id] = appearance_features(crop)
+        return out
+
+    def _set_target(self, tid: int) -> None:
+        if self.target_id is not None and tid != self.target_id:
+            self.changes += 1
+        self.target_id = tid
+        self._ever = True
+        self.others.pop(tid, None)
+        self.candidates.pop(tid, None)
+
+    def _choose(self, tracks: list[TrackState], pose: Pose2D, exclude: set[int]) -> TrackState | None:
+        pool = [t for t in tracks if t.confirmed and t.id not in exclude]
+        if self.config.rule == "closest_ahead":
+            ahead = []
+            for t in pool:
+                x, y = t.robot_position(pose)
+                rng, bearing = math.hypot(x, y), math.degrees(math.atan2(y, x))
+                if rng <= self.config.ahead_max_range_m and abs(bearing) <= self.config.ahead_max_bearing_deg:
+                    ahead.append((rng, t.id, t))
+            return min(ahead)[2] if ahead else None
+        # several people seen from the same first frame: the one most nearly ahead
+        return min(pool, key=lambda t: (t.born_t, abs(math.atan2(*t.robot_position(pose)[::-1])), t.id)) if pool else None
+
+    def _reidentify(self, tracks: list[TrackState], feats: dict[int, np.ndarray], pose: Pose2D) -> TrackState | None:
+        if not self.model.trained:
+            return self._choose(tracks, pose, exclude=set(self.others) | {self.target_id})
+        best, best_s = None, -1.0
+        for t in tracks:
+            if t.id == self.target_id or t.id in self.others or t.id not in feats:
+                continue
+            look = self.candidates.setdefault(t.id, self._new_look())
+            f = feats[t.id]
+            look.model.update(f)
+            look.recent.append(self.model.score(f))
+            if len(look.recent) < EVIDENCE_FRAMES:
+                continue
+            self.reid_checks += 1
+            s_t = float(np.mean(look.recent))
+            s_o = max((o.model.score(look.model.mean) for o in self.others.values()), default=0.0)
+            if s_t >= self.config.reid_accept and s_t >= s_o + self.config.reid_margin:
+                if s_t > best_s:
+                    best, best_s = t, s_t
+            else:
+                self.reid_refusals += 1
+        if best is not None:
+            self._last_sim = best_s
+        return best
+
+    def _status(self, target: TrackState | None, lost: bool, reacquired: bool) -> TargetStatus:
+        if self.target_id is None:
+            return TargetStatus(None, 0.0, "none", changes=self.changes)
+        if lost or target is None:
+            return TargetStatus(self.target_id if target is not None else None, 0.0, "lost", changes=self.changes)
+        sim = self._last_sim if self.model.trained else None
+        base = 1.0 if sim is None else float(np.clip(sim, 0.0, 1.0))
+        conf = base * COAST_DECAY**target.misses
+        return TargetStatus(self.target_id, conf, "tracking" if target.misses == 0 else "coasting", sim,
+                            self.changes, reacquired)

@@ -1,0 +1,284 @@
+"""Multi-person tracker: one UKF per person in the ground frame + GNN association (paper 3.4).
+
+Per frame (`Tracker.step`):
+  1. detections -> observations [neck_u, neck_v, ankle_u, ankle_v]; NaN, out-of-image keypoints
+     and ankles at or above the horizon are dropped (counted);
+  2. predict every track by dt = t - t_prev (dt < 0: the frame is skipped; dt > max_gap_s: every
+     track is re-initialised; both counted);
+  3. predicted measurement and S per track, gated cost, assignment (GNN or greedy);
+  4. UKF correction of the matched tracks (the neck alone when the ankles are hidden);
+  5. birth from an unmatched observation with an ankle at least birth_min_px from every predicted
+     ankle; a track is confirmed after more than confirm_after corrections; deleted when
+     trace(P) >= delete_trace (or, still tentative, after tentative_max_misses misses in a row).
+IDs are integers from 1, never reused.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from ..camera import EquirectCamera
+from ..config import TrackerConfig
+from ..types import Detection
+from .association import ASSIGNERS, Observations, dims_of, gated_costs
+from .frames import IDENTITY, Pose2D, robot_to_world, rotate_to_robot, world_to_robot
+from .ukf import BatchUKF, FilterpyPersonUKF, MeasurementPrediction, observe_states, pixel_scale
+
+
+@dataclass
+class TrackState:
+    """One person's track. x = [x, y, vx, vy, h_N] in the ground frame, P its covariance."""
+
+    id: int
+    x: np.ndarray
+    P: np.ndarray
+    born_t: float
+    corrections: int = 0
+    misses: int = 0  # frames in a row without a matched detection
+    age: int = 0  # frames since birth
+    confirmed: bool = False
+    detection: Detection | None = None  # the detection matched in the latest frame
+    z_pred: np.ndarray | None = None  # predicted measurement before the latest correction
+    mahalanobis2: float | None = None  # d^2 of the latest correction
+    filter: FilterpyPersonUKF | None = field(default=None, repr=False)  # only with backend="filterpy"
+
+    def robot_position(self, pose: Pose2D) -> tuple[float, float]:
+        xr, yr = world_to_robot(pose, self.x[0], self.x[1])
+        return float(xr), float(yr)
+
+    def robot_velocity(self, pose: Pose2D) -> tuple[float, float]:
+        vx, vy = rotate_to_robot(pose, self.x[2], self.x[3])
+        return float(vx), float(vy)
+
+
+@dataclass
+class TrackerStats:
+    """Counters of everything the tracker skipped or repaired (the --json summary reports them)."""
+
+    frames: int = 0
+    skipped_frames_time_backwards: int = 0
+    time_jumps_reinit: int = 0
+    repeated_timestamps: int = 0
+    rejected_keypoints: int = 0
+    rejected_detections: int = 0
+    births: int = 0
+    deletions: int = 0
+
+    def to_json(self) -> dict:
+        return dict(self.__dict__)
+
+
+class Tracker:
+    """`step(detections, t, robot_pose)` -> the live tracks (tentative and confirmed)."""
+
+    def __init__(self, camera: EquirectCamera, config: TrackerConfig = TrackerConfig()):
+        if config.association not in ASSIGNERS:
+            raise ValueError(f"tracker association must be one of {sorted(ASSIGNERS)}, not {config.association!r}")
+        if config.birth_rule not in ("ref", "gated"):
+            raise ValueError(f"tracker birth_rule must be 'ref' or 'gated', not {config.birth_rule!r}")
+        if config.backend not in ("batched", "filterpy"):
+            raise ValueError(f"tracker backend must be 'batched' or 'filterpy', not {config.backend!r}")
+        self.camera = camera
+        self.config = config
+        self.ukf = BatchUKF(camera, config)
+        self.period = float(camera.width) if camera.wraps else None
+        self.px = pixel_scale(camera, config)
+        self.tracks: list[TrackState] = []
+        self.stats = TrackerStats()
+        self.last_t: float | None = None
+        self.last_pose: Pose2D = IDENTITY
+        self._next_id = 1
+        self._assign = ASSIGNERS[config.association]
+        self._d2 = np.zeros((0, 0))
+
+    # -- observations -------------------------------------------------------------------------
+    def observations(self, detections: list[Detection]) -> tuple[Observations, list[Detection]]:
+        """Valid observations and the detections they came from; the rest are counted and dropped."""
+        W, H = self.camera.width, self.camera.height
+        rows, kept = [], []
+        for det in detections:
+            neck = self._valid_pixel(det.neck, W, H)
+            ankle = self._valid_pixel(det.ankle, W, H)
+            if ankle is not None and ankle[1] <= H / 2.0:
+                # a foot at or above the horizon has no ground position: a bad keypoint
+                ankle = None
+                self.stats.rejected_keypoints += 1
+            if neck is None and ankle is None:
+                self.stats.rejected_detections += 1
+                continue
+            rows.append([*(neck or (np.nan, np.nan)), *(ankle or (np.nan, np.nan))])
+            kept.append(det)
+        z = np.array(rows, dtype=float).reshape(-1, 4)
+        return Observations(z), kept
+
+    def _valid_pixel(self, p, W: int, H: int):
+        if p is None:
+            return None
+        u, v = float(p[0]), float(p[1])
+        if not (np.isfinite(u) and np.isfinite(v)) or not (0.0 <= v <= H) or not (-1.0 <= u <= W + 1.0):
+            self.stats.rejected_keypoints += 1
+            return None
+        return (float(np.mod(u, W)) if self.camera.wraps else u, v)
+
+    # -- the step -------------------------------------------------------------------------------
+    def step(self, detections: list[Detection], t: float, robot_pose: Pose2D | None = None) -> list[TrackState]:
+        pose = IDENTITY if robot_pose is None else robot_pose
+        self.stats.frames += 1
+        if not np.isfinite(t):
+            self.stats.skipped_frames_time_backwards += 1
+            return self.tracks
+        if self.last_t is not None and t < self.last_t:
+            self.stats.skipped_frames_time_backwards += 1
+            return self.tracks
+        dt = 0.0 if self.last_t is None else t - self.last_t
+        if dt == 0.0 and self.last_t is not None:
+            self.stats.repeated_timestamps += 1
+        if dt > self.config.max_gap_s and self.tracks:
+            # nobody's position is known after a long gap: honest re-initialisation, not a guess
+            self.stats.time_jumps_reinit += 1
+            self.stats.deletions += len(self.tracks)
+            self.tracks = []
+        self.last_t = t
+        self.last_pose = pose
+
+        obs, dets = self.observations(detections)
+        for tr in self.tracks:
+            tr.detection = None
+            tr.age += 1
+        pred = self._predict(dt, pose)
+        matches = self._associate(pred, obs)
+        matched_tracks = set()
+        for i, j in matches:
+            self._correct(self.tracks[i], pred, i, obs.z[j], dets[j], pose)
+            matched_tracks.add(i)
+        for i, tr in enumerate(self.tracks):
+            if i not in matched_tracks:
+                tr.misses += 1
+                tr.z_pred = pred.z[i]
+        self._births(pred, obs, dets, {j for _, j in matches}, t, pose)
+        self._deletions()
+        return self.tracks
+
+    def _predict(self, dt: float, pose: Pose2D) -> MeasurementPrediction:
+        n = len(self.tracks)
+        if n == 0:
+            return MeasurementPrediction(np.zeros((0, 4)), np.zeros((0, 4, 4)), np.zeros((0, 5, 4)))
+        if self.config.backend == "filterpy":
+            zs, Ss = [], []
+            for tr in self.tracks:
+                if dt > 0:
+                    tr.filter.predict(dt)
+                tr.x, tr.P = tr.filter.x, tr.filter.P
+                z, S = tr.filter.predict_measurement(pose)
+                zs.append(z)
+                Ss.append(S)
+            # cross covariance is not needed: filterpy does its own correction
+            return MeasurementPrediction(np.array(zs), np.array(Ss), np.zeros((n, 5, 4)))
+        X = np.stack([tr.x for tr in self.tracks])
+        P = np.stack([tr.P for tr in self.tracks])
+        if dt > 0:
+            X, P = self.ukf.predict(X, P, dt)
+        for tr, x, p in zip(self.tracks, X, P):
+            tr.x, tr.P = x, p
+        return self.ukf.predict_measurement(X, P, pose)
+
+    def _associate(self, pred: MeasurementPrediction, obs: Observations) -> list[tuple[int, int]]:
+        self._d2 = np.full((len(self.tracks), len(obs)), np.inf)
+        if len(self.tracks) == 0 or len(obs) == 0:
+            return []
+        cost, allowed, self._d2 = gated_costs(
+            pred, obs, self.period, distance=self.config.distance,
+            gate_px=self.config.gate_px * self.px, gate_mahalanobis2=self.config.gate_mahalanobis2,
+        )
+        if self.config.association == "gnn":
+            return self._assign(cost, allowed, self._miss_cost(pred, cost, allowed))
+        return self._assign(cost, allowed)
+
+    def _miss_cost(self, pred: MeasurementPrediction, cost: np.ndarray, allowed: np.ndarray):
+        """Cost of leaving a track unmatched: the cost of a pair right on the gate."""
+        cfg = self.config
+        if cfg.distance == "mahalanobis":
+            return cfg.gate_mahalanobis2
+        if cfg.distance == "pixel":
+            return cfg.gate_px * self.px
+        if cfg.distance == "nll":
+            return cfg.gate_mahalanobis2 + np.linalg.slogdet(pred.S)[1]
+        return None
+
+    def _correct(self, tr: TrackState, pred: MeasurementPrediction, i: int, zrow: np.ndarray,
+                 det: Detection, pose: Pose2D) -> None:
+        dims = dims_of(np.isfinite(zrow[0]), np.isfinite(zrow[2]))
+        z = zrow[list(dims)]
+        if self.config.backend == "filterpy":
+            tr.filter.update(z, pose, dims)
+            tr.x, tr.P = tr.filter.x.copy(), tr.filter.P.copy()
+            tr.mahalanobis2 = None
+        else:
+            tr.x, tr.P, tr.mahalanobis2 = self.ukf.update(tr.x, tr.P, pred.z[i], pred.S[i], pred.Pxz[i], z, dims)
+        tr.z_pred = pred.z[i]
+        tr.detection = det
+        tr.corrections += 1
+        tr.misses = 0
+        if tr.corrections > self.config.confirm_after:
+            tr.confirmed = True
+
+    def _births(self, pred: MeasurementPrediction, obs: Observations, dets: list[Detection], used: set[int],
+                t: float, pose: Pose2D) -> None:
+        cfg = self.config
+        min_px = cfg.birth_min_px * self.px
+        n_pred = pred.z.shape[0]
+        ankles = [pred.z[i, 2:4] for i in range(n_pred)]
+        for j in range(len(obs)):
+            if j in used or not obs.has_ankle[j]:
+                continue
+            a = obs.z[j, 2:4]
+            near = [k for k, b in enumerate(ankles) if self._px_dist(a, b) < min_px]
+            if cfg.birth_rule == "gated":
+                # near in pixels is not enough: a detection outside a track's Mahalanobis gate is
+                # someone else (a person stepping out from behind another), not a duplicate
+                near = [k for k in near if k >= n_pred or self._d2[k, j] <= cfg.gate_mahalanobis2]
+            if near:
+                continue
+            x0 = self._initial_state(obs.z[j], pose)
+            if x0 is None:
+                continue
+            P0 = np.diag([cfg.init_pos_var, cfg.init_pos_var, cfg.init_vel_var, cfg.init_vel_var, cfg.init_neck_var])
+            tr = TrackState(self._next_id, x0, P0, born_t=t, detection=dets[j])
+            tr.z_pred = observe_states(self.camera, pose, x0[None])[0]
+            if cfg.backend == "filterpy":
+                tr.filter = FilterpyPersonUKF(self.camera, cfg, x0, P0)
+            self._next_id += 1
+            self.tracks.append(tr)
+            self.stats.births += 1
+            ankles.append(a)
+
+    def _initial_state(self, zrow: np.ndarray, pose: Pose2D) -> np.ndarray | None:
+        xr, yr = self.camera.ground_position(zrow[2], zrow[3])
+        if not (np.isfinite(xr) and np.isfinite(yr)):
+            return None
+        h = float(self.camera.neck_height(np.hypot(xr, yr), zrow[1])) if np.isfinite(zrow[0]) else np.nan
+        if not np.isfinite(h) or not (0.3 <= h <= 2.5):
+            h = self.config.default_person_height_m
+        wx, wy = robot_to_world(pose, xr, yr)
+        return np.array([float(wx), float(wy), 0.0, 0.0, h])
+
+    def _px_dist(self, a, b) -> float:
+        du = abs(float(a[0]) - float(b[0]))
+        if self.period is not None:
+            du = du % self.period
+            du = min(du, self.period - du)
+        return float(np.hypot(du, float(a[1]) - float(b[1])))
+
+    def _deletions(self) -> None:
+        cfg = self.config
+        keep = []
+        for tr in self.tracks:
+            dead = float(np.trace(tr.P)) >= cfg.delete_trace or not np.all(np.isfinite(tr.x))
+            if not tr.confirmed and tr.misses >= cfg.tentative_max_misses:
+                dead = True
+            if dead:
+                self.stats.deletions += 1
+            else:
+                keep.append(tr)
+        self.tracks = keep

@@ -1,0 +1,100 @@
+"""Helpers for the server tests: a synthetic video, a deterministic processor, thread checks."""
+from __future__ import annotations
+
+import threading
+import time
+from pathlib import Path
+
+import cv2
+import numpy as np
+
+from pipeline.camera import EquirectCamera
+from pipeline.types import FrameResult, TrackOutput
+
+
+def write_video(path: Path, n: int = 12, size=(256, 128), fps: float = 10.0) -> Path:
+    """A small equirectangular-shaped video whose frame i has a bright column at u = 10 i."""
+    w, h = size
+    vw = cv2.VideoWriter(str(path), cv2.VideoWriter_fourcc(*"MJPG"), fps, (w, h))
+    assert vw.isOpened()
+    for i in range(n):
+        img = np.full((h, w, 3), 40, np.uint8)
+        img[:, (10 * i) % w] = 255
+        vw.write(img)
+    vw.release()
+    return path
+
+
+def person_keypoints(cam: EquirectCamera, x: float, y: float, neck_h: float = 1.45) -> np.ndarray:
+    """COCO-17 keypoints of a stick person standing at (x, y), projected by the camera model."""
+    z = {0: neck_h + 0.15, 5: neck_h, 6: neck_h, 11: 0.9, 12: 0.9, 13: 0.5, 14: 0.5, 15: 0.1, 16: 0.1}
+    kp = np.zeros((17, 3))
+    for j, zz in z.items():
+        side = 0.15 if j in (5, 11, 13, 15) else (-0.15 if j in (6, 12, 14, 16) else 0.0)
+        u, v = cam.project(x, y + side, zz)
+        kp[j] = (u, v, 0.9)
+    return kp
+
+
+class FakeProcessor:
+    """Stands in for TrackingPipeline in API tests: one person walking, every call recorded."""
+
+    def __init__(self, strategy: str, params: dict, delay_s: float = 0.0):
+        self.strategy = strategy
+        self.params = dict(params)
+        self.calls: list[int] = []
+        self.delay_s = delay_s
+        self.configured: list[tuple] = []
+
+    def configure(self, strategy=None, **params):
+        self.configured.append((strategy, params))
+        if strategy:
+            self.strategy = strategy
+        self.params.update(params)
+
+    def process(self, frame: np.ndarray, index: int, t: float) -> FrameResult:
+        if self.delay_s:
+            time.sleep(self.delay_s)
+        self.calls.append(index)
+        h, w = frame.shape[:2]
+        cam = EquirectCamera(w, h)
+        x, y = 3.0 - 0.05 * index, 0.5
+        kp = person_keypoints(cam, x, y)
+        track = TrackOutput(id=1, confirmed=True, is_target=True, x=x, y=y, height=1.45, vx=-0.5, vy=0.0,
+                            neck=(float(kp[5, 0]), float(kp[5, 1])), ankle=(float(kp[15, 0]), float(kp[15, 1])),
+                            box=(float(kp[:, 0].min()) - 3, float(kp[0, 1]) - 5, float(kp[:, 0].max()) + 3, float(kp[15, 1]) + 2),
+                            keypoints=kp)
+        return FrameResult(frame=index, t=t, image_size=(w, h), strategy=self.strategy, target_id=1,
+                           tracks=[track], timing_ms={"detect": 1.0, "track": 0.1})
+
+
+class FakeFactory:
+    def __init__(self, delay_s: float = 0.0):
+        self.delay_s = delay_s
+        self.made: list[FakeProcessor] = []
+
+    def __call__(self, strategy, params):
+        p = FakeProcessor(strategy, params, self.delay_s)
+        self.made.append(p)
+        return p
+
+
+def wait_until(pred, timeout: float = 10.0, step: float = 0.02, what: str = "condition"):
+    end = time.monotonic() + timeout
+    while time.monotonic() < end:
+        v = pred()
+        if v:
+            return v
+        time.sleep(step)
+    raise AssertionError(f"timed out after {timeout} s waiting for {what}")
+
+
+def extra_threads(before: set) -> list[str]:
+    """Threads alive now that were not alive before (after a short grace period)."""
+    end = time.monotonic() + 5.0
+    while time.monotonic() < end:
+        left = [t for t in threading.enumerate() if t.ident not in before and t.is_alive()]
+        if not left:
+            return []
+        time.sleep(0.05)
+    return [t.name for t in left]

@@ -1,0 +1,74 @@
+"""Paper eq. 1: S = |B1 ∩ B2| / min(|B1|, |B2|) on the torso box, and duplicate removal, seam included."""
+from __future__ import annotations
+
+import pytest
+
+from pipeline.merge import merge_duplicates, merge_score, points_box, torso_box
+from skeletons import skeleton, torso
+
+W = 1000.0
+
+
+@pytest.mark.parametrize(
+    "b1, b2, expected",
+    [
+        ((0, 0, 100, 100), (0, 0, 100, 100), 1.0),  # identical
+        ((0, 0, 100, 100), (20, 20, 60, 60), 1.0),  # small box inside a big one: min() makes it 1
+        ((0, 0, 100, 100), (50, 0, 150, 100), 0.5),  # half overlap: 5000 / 10000
+        ((0, 0, 100, 100), (50, 50, 250, 250), 0.25),  # 50x50 / min(100x100, 200x200)
+        ((0, 0, 100, 100), (200, 0, 300, 100), 0.0),  # apart
+        ((980, 0, 1040, 100), (0, 0, 40, 100), 1.0),  # wrapping box holds one right of the seam
+        ((980, 0, 1040, 100), (10, 0, 50, 100), 0.75),  # cols 10..40 shared: 3000 / min(6000, 4000)
+        ((-20, 0, 40, 100), (10, 0, 50, 100), 0.75),  # the same box written with u0 < 0
+        ((900, 0, 950, 100), (0, 0, 50, 100), 0.0),  # either side of the seam but 50 px apart
+        ((0, 0, 0, 100), (0, 0, 100, 100), 0.0),  # empty box
+    ],
+)
+def test_merge_score_on_hand_made_boxes(b1, b2, expected):
+    assert merge_score(b1, b2, W) == pytest.approx(expected)
+    assert merge_score(b2, b1, W) == pytest.approx(expected)  # symmetric
+
+
+def test_points_box_across_the_seam_is_narrow():
+    box = points_box([990, 995, 5, 12], [10, 20, 30, 40], W)
+    assert box == pytest.approx((990, 10, 1012, 40))
+
+
+def test_torso_box_uses_shoulders_and_hips_only():
+    s = torso(500, 400, half_w=20, width=W)
+    assert torso_box(s, W) == pytest.approx((480, 400, 520, 460))
+
+
+def test_torso_box_falls_back_to_the_person_box():
+    s = skeleton({"nose": (500, 300)}, box=(480, 290, 530, 480), width=W)
+    assert torso_box(s, W) == pytest.approx((480, 290, 530, 480))
+
+
+def test_the_same_person_in_two_tiles_is_kept_once_with_the_fuller_skeleton():
+    whole = torso(700, width=W, source="tile1")
+    # tile0 ends at the person's middle: its copy sees only the left shoulder and hip
+    half = skeleton({"left_shoulder": (685, 450), "left_hip": (688, 510)}, source="tile0", score=0.95, width=W)
+    kept = merge_duplicates([half, whole], W, threshold=0.9)
+    assert kept == [whole]
+
+
+def test_two_people_side_by_side_are_both_kept():
+    a, b = torso(300, width=W, source="tile0"), torso(340, width=W, source="tile1")
+    assert merge_score(torso_box(a, W), torso_box(b, W), W) < 0.9
+    assert len(merge_duplicates([a, b], W)) == 2
+
+
+def test_overlapping_people_in_one_crop_are_left_to_nms():
+    a, b = torso(300, width=W, source="full"), torso(302, width=W, source="full")
+    assert len(merge_duplicates([a, b], W)) == 2
+    assert len(merge_duplicates([a, b], W, across_sources_only=False)) == 1
+
+
+def test_a_person_on_the_seam_seen_by_two_crops_is_one_person():
+    # One copy from the tile that crosses the seam (shoulders at 985 and 15, mapped mod W),
+    # the other from the neighbouring tile, which only holds the part right of the seam.
+    whole = torso(0.0, width=W, source="tile0")
+    right_part = skeleton({"right_shoulder": (15, 450), "right_hip": (12, 510)}, source="tile2", width=W)
+    assert torso_box(whole, W)[0] == pytest.approx(985)
+    kept = merge_duplicates([right_part, whole], W)
+    assert kept == [whole]

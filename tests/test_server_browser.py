@@ -1,0 +1,139 @@
+"""`panotrack serve` end to end: the real command, the real pose model, a real headless Chromium.
+
+The source is a short equirectangular video with real person pixels (the detection engineer's
+panorama sample, turned a few pixels per frame so the people move). The page must load, the
+3D scene (read from viser's own scene tree in the iframe) must hold the robot, the tracks and
+their skeletons, and frames must advance; SIGINT must stop the server cleanly.
+"""
+from __future__ import annotations
+
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import cv2
+import numpy as np
+import pytest
+
+from app.cli import main as cli_main
+
+ROOT = Path(__file__).resolve().parents[1]
+CHROMIUM = "/usr/bin/chromium"
+CHROMIUM_ARGS = ["--no-sandbox", "--use-gl=swiftshader", "--enable-unsafe-swiftshader", "--disable-background-networking",
+                 "--disable-component-update", "--disable-sync", "--no-first-run"]
+
+
+def sample_video(path: Path, n: int = 16, size=(1280, 640), step_px: int = 6) -> Path:
+    from pipeline.panorama_sample import default_sample
+
+    pano = default_sample(*size).image
+    vw = cv2.VideoWriter(str(path), cv2.VideoWriter_fourcc(*"MJPG"), 10.0, size)
+    for i in range(n):
+        vw.write(np.roll(pano, i * step_px, axis=1))
+    vw.release()
+    return path
+
+
+def start_serve(args: list[str], cwd: Path) -> tuple[subprocess.Popen, dict]:
+    cmd = [sys.executable, "-m", "app.cli", "serve", *args, "--port", "0", "--json"]
+    env = dict(os.environ, PYTHONUNBUFFERED="1")
+    proc = subprocess.Popen(cmd, cwd=cwd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=env)
+    buf = ""
+    deadline = time.monotonic() + 60
+    while time.monotonic() < deadline:
+        line = proc.stdout.readline()
+        if not line:
+            break
+        buf += line
+        try:
+            return proc, json.loads(buf)
+        except json.JSONDecodeError:
+            continue
+    proc.kill()
+    raise AssertionError(f"serve printed no URL: {buf!r} {proc.stderr.read()!r}")
+
+
+def stop_serve(proc: subprocess.Popen) -> tuple[int, str]:
+    proc.send_signal(signal.SIGINT)
+    try:
+        _, err = proc.communicate(timeout=20)
+    except subprocess.TimeoutExpired:
+        proc.kill()
+        raise AssertionError("serve did not stop within 20 s of SIGINT")
+    return proc.returncode, err
+
+
+def scene_nodes(page) -> list[str]:
+    frame = next(f for f in page.frames if "/viser/" in f.url)
+    return frame.evaluate("() => window.__viserSceneTree ? Object.keys(window.__viserSceneTree.getState()) : []")
+
+
+@pytest.mark.model
+@pytest.mark.browser
+def test_serve_shows_robot_tracks_skeletons_and_advancing_frames(tmp_path):
+    from playwright.sync_api import sync_playwright
+
+    assert Path(CHROMIUM).exists(), "Debian chromium is missing: run scripts/setup.sh (apt-get install chromium)"
+    video = sample_video(tmp_path / "people.avi")
+    proc, started = start_serve([str(video), "--data-dir", str(tmp_path), "--strategy", "tiles"], cwd=tmp_path)
+    try:
+        url = started["url"]
+        assert url.startswith("http://127.0.0.1:") and started["source"] == "people.avi"
+        with sync_playwright() as pw:
+            browser = pw.chromium.launch(executable_path=CHROMIUM, args=CHROMIUM_ARGS)
+            try:
+                page = browser.new_page(viewport={"width": 1400, "height": 800})
+                errors = []
+                page.on("pageerror", lambda e: errors.append(str(e)))
+                page.goto(url)
+                page.wait_for_function("window.__panotrack && window.__panotrack.framesSeen >= 2", timeout=60_000)
+                f1 = page.evaluate("window.__panotrack.lastFrame.frame")
+                page.wait_for_function(f"window.__panotrack.lastFrame.frame > {f1}", timeout=30_000)
+                page.wait_for_function("window.__panotrack.imagesShown >= 1", timeout=30_000)
+                deadline = time.monotonic() + 30
+                nodes: list[str] = []
+                while time.monotonic() < deadline:
+                    nodes = scene_nodes(page)
+                    if any(n.endswith("/skeleton") for n in nodes):
+                        break
+                    time.sleep(0.3)
+                assert "/robot/camera" in nodes and "/ground/rings" in nodes
+                assert any(n.startswith("/tracks/") and n.endswith("/body") for n in nodes), nodes
+                assert any(n.startswith("/tracks/") and n.endswith("/skeleton") for n in nodes), nodes
+                last = page.evaluate("window.__panotrack.lastFrame")
+                assert last["tracks"] and any(t["keypoints"] for t in last["tracks"])
+                assert page.locator("#state").inner_text() in ("playing", "ended")
+                assert errors == []
+                page.close()  # the browser disconnects mid-stream: the server carries on
+            finally:
+                browser.close()
+        time.sleep(0.5)
+    finally:
+        code, err = stop_serve(proc)
+    assert code == 0, err
+    assert "Traceback" not in err and "threads still running" not in err, err
+
+
+def test_serve_reports_user_mistakes_in_one_line(tmp_path, capsys):
+    assert cli_main(["serve", str(tmp_path / "missing.mp4")]) == 2
+    assert "missing.mp4" in capsys.readouterr().err
+    assert cli_main(["serve", str(tmp_path), "--host", "0.0.0.0"]) == 2
+    assert "--token is required" in capsys.readouterr().err
+    (tmp_path / "junk.mp4").write_bytes(b"not a video")
+    assert cli_main(["serve", str(tmp_path / "junk.mp4")]) == 2
+    assert "junk.mp4" in capsys.readouterr().err
+    import socket
+
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        s.listen()
+        port = s.getsockname()[1]
+        sample = tmp_path / "frames"
+        sample.mkdir()
+        cv2.imwrite(str(sample / "0000.jpg"), np.zeros((64, 128, 3), np.uint8))
+        assert cli_main(["serve", str(sample), "--port", str(port)]) == 2
+        assert "already in use" in capsys.readouterr().err
