@@ -57,19 +57,21 @@ class RunResult:
         return d
 
 
-def read_video(path: Path, max_frames: int | None = None) -> Iterator[tuple[int, float, np.ndarray]]:
-    """(index, t seconds, BGR frame) for the first max_frames frames (video, folder or image)."""
+def read_video(path: Path, max_frames: int | None = None, stride: int = 1) -> Iterator[tuple[int, float, np.ndarray]]:
+    """(index, t seconds, BGR frame) of every stride-th of the first max_frames frames."""
     with open_source(path) as source:
         for fr in source:
             if max_frames is not None and fr.index >= max_frames:
                 break
-            yield fr.index, fr.t, fr.image
+            if fr.index % stride == 0:
+                yield fr.index, fr.t, fr.image
 
 
 def run_one(processor: Processor, video: BenchVideo, strategy: str, out_dir: Path, max_frames: int | None,
-            gt_source: str, config: ScorerConfig) -> RunResult:
-    lines, times = [], []
-    for index, t, frame in read_video(video.video, max_frames):
+            gt_source: str, config: ScorerConfig, stride: int = 1) -> RunResult:
+    lines, times, done = [], [], []
+    for index, t, frame in read_video(video.video, max_frames, stride):
+        done.append(index)
         t0 = time.perf_counter()
         result = processor(frame, index, t)
         times.append((time.perf_counter() - t0) * 1000.0)
@@ -78,18 +80,19 @@ def run_one(processor: Processor, video: BenchVideo, strategy: str, out_dir: Pat
         raise InputError(f"{video.video}: no frames could be read")
     tracks_path = out_dir / "tracks" / f"{video.name}.{strategy}.jsonl"
     atomic_write_text(tracks_path, "\n".join(lines) + "\n")
-    ev = evaluate_files(tracks_path, video.annotations, gt_source, config, name=video.name, frame_limit=len(lines))
+    ev = evaluate_files(tracks_path, video.annotations, gt_source, config, name=video.name, only_frames=done)
     return RunResult(video.name, strategy, tracks_path, len(lines), sum(times) / 1000.0, ev, times)
 
 
 def run_bench(videos: list[BenchVideo], strategies: list[str], make_processor: Callable[[str, BenchVideo], Processor],
               out_dir: Path, max_frames: int | None = None, gt_source: str = "keypoints",
-              config: ScorerConfig = ScorerConfig(), log: Callable[[str], None] = lambda s: None) -> list[RunResult]:
+              config: ScorerConfig = ScorerConfig(), log: Callable[[str], None] = lambda s: None,
+              stride: int = 1) -> list[RunResult]:
     runs = []
     for v in videos:
         for s in strategies:
             log(f"{v.name}: {s} ...")
-            r = run_one(make_processor(s, v), v, s, out_dir, max_frames, gt_source, config)
+            r = run_one(make_processor(s, v), v, s, out_dir, max_frames, gt_source, config, stride)
             sc = r.evaluation.score
             log(f"{v.name}: {s}: M1 {sc.m1:.3f}  M2 {sc.m2:.3f}  M3 {'-' if sc.m3 is None else f'{sc.m3:.3f}'}  {r.fps:.2f} fps")
             runs.append(r)

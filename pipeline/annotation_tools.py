@@ -13,7 +13,6 @@ are marked keyframe=False; editing one in the panel makes it a keyframe.
 """
 from __future__ import annotations
 
-import copy
 import csv
 import io
 import math
@@ -66,7 +65,8 @@ def interpolate_annotations(aset: AnnotationSet, track_ids: list[int] | None = N
     Gaps longer than `max_gap` frames (if given) and gaps next to an out-of-view keyframe stay
     empty. Image entries for new frames copy the size of the keyframe before them.
     """
-    out = copy.deepcopy(aset)
+    # new containers, shared entries: existing annotations are filtered or kept, never mutated
+    out = replace(aset, images=dict(aset.images), annotations=list(aset.annotations), extra=dict(aset.extra))
     tracks = sorted({a.track_id for a in out.annotations}) if track_ids is None else list(track_ids)
     cam = out.camera
     wraps = cam.fov_h_deg >= 360.0
@@ -224,8 +224,3 @@ def to_csv(aset: AnnotationSet, target_only: bool = False) -> str:
         w.writerow(row)
     return buf.getvalue()
 
-
-def with_keyframe(ann: PersonAnnotation) -> PersonAnnotation:
-    """The same annotation promoted to a keyframe (an accepted prefill or an edited interpolation)."""
-    extra = {k: v for k, v in ann.extra.items() if k not in ("source", "confirmed")}
-    return replace(ann, keyframe=True, keypoints=ann.keypoints.copy(), extra=extra)

@@ -97,6 +97,7 @@ class EquirectCamera:
         u = (self.fov_h_deg / 2.0 - theta) / self.deg_per_px_u
         if self.wraps:
             u = np.mod(u, self.width)
+            u = u - self.width * (u >= self.width)  # np.mod(-1e-14, W) rounds up to exactly W
         v = (self.fov_v_deg / 2.0 - phi) / self.deg_per_px_v
         return u, v
 

@@ -32,6 +32,9 @@ class DetectorConfig:
     roi_size: tuple[int, int] = (576, 192)  # paper: ROI 576x192 at full resolution
     roi_follow_gate_px: float = 288.0  # ROI follows its own target only this far (half the crop)
     merge_threshold: float = 0.9  # paper: theta_1 for eq. 1
+    # A crop's copy of a person whose torso centre is this close to the crop's left/right border
+    # yields to another crop's copy of them (half the TILES overlap minus 16 px; 0 = paper only).
+    cut_copy_strip_px: float = 59.0
     score_threshold: float = 0.25  # person box confidence
     nms_iou: float = 0.45
     keypoint_threshold: float = 0.3  # a joint counts as seen above this score

@@ -14,26 +14,10 @@ import math
 import numpy as np
 
 from .camera import EquirectCamera
-from .types import KP, Detection, Pixel, Skeleton
-from .wrap import circular_mean_u
+from .types import KP, Detection, Skeleton
 
 _SHOULDERS = (KP["left_shoulder"], KP["right_shoulder"])
 _ANKLES = (KP["left_ankle"], KP["right_ankle"])
-
-
-def joint_midpoint(keypoints: np.ndarray, joints: tuple[int, int], width: float, wraps: bool, kp_threshold: float, need_both: bool) -> Pixel | None:
-    """Midpoint of two joints (circular in u on a wrapping panorama); one joint alone if allowed."""
-    seen = [j for j in joints if keypoints[j, 2] > kp_threshold]
-    if not seen or (need_both and len(seen) < 2):
-        return None
-    us = keypoints[seen, 0]
-    u = circular_mean_u(us, width) if wraps and len(seen) > 1 else float(np.mean(us))
-    return (float(u), float(np.mean(keypoints[seen, 1])))
-
-
-def box_centre_u(box, width: float) -> float:
-    """Centre column of a box whose right edge may run past W."""
-    return float(np.mod((box[0] + box[2]) / 2.0, width))
 
 
 def _finite(x) -> float | None:
@@ -41,17 +25,55 @@ def _finite(x) -> float | None:
     return x if math.isfinite(x) else None
 
 
+def _pair_midpoint(kp: np.ndarray, a: int, b: int, width: float, wraps: bool, thr: float, need_both: bool):
+    """Midpoint of joints a and b over [n, 17, 3] keypoints -> (u, v, defined) arrays; with
+    need_both=False one seen joint alone is the point."""
+    sa, sb = kp[:, a, 2] > thr, kp[:, b, 2] > thr
+    ua, ub = kp[:, a, 0], kp[:, b, 0]
+    # two points: the circular mean is the midpoint along the shorter arc
+    du = (np.mod(ub - ua + width / 2.0, width) - width / 2.0) if wraps else (ub - ua)
+    both_u = ua + du / 2.0
+    if wraps:
+        both_u = np.mod(both_u, width)
+    both_v = (kp[:, a, 1] + kp[:, b, 1]) / 2.0
+    both = sa & sb
+    if need_both:
+        return both_u, both_v, both
+    u = np.where(both, both_u, np.where(sa, ua, ub))
+    v = np.where(both, both_v, np.where(sa, kp[:, a, 1], kp[:, b, 1]))
+    return u, v, sa | sb
+
+
+def describe_all(skeletons: list[Skeleton], camera: EquirectCamera, kp_threshold: float = 0.3) -> list[Detection]:
+    """`describe` for a whole frame's skeletons at once (one camera-model call per quantity)."""
+    if not skeletons:
+        return []
+    W, wraps = camera.width, camera.wraps
+    kp = np.stack([s.keypoints for s in skeletons]).astype(float)
+    nu, nv, has_neck = _pair_midpoint(kp, *_SHOULDERS, W, wraps, kp_threshold, need_both=True)
+    au, av, has_ankle = _pair_midpoint(kp, *_ANKLES, W, wraps, kp_threshold, need_both=False)
+    boxes = np.array([s.box for s in skeletons], dtype=float)
+    box_u = np.mod((boxes[:, 0] + boxes[:, 2]) / 2.0, W)
+    theta, _ = camera.pixel_to_bearing(np.where(has_neck, nu, box_u), 0.0)
+    gx, gy = camera.ground_position(au, av)
+    gx, gy = np.where(has_ankle, gx, np.nan), np.where(has_ankle, gy, np.nan)
+    h = np.where(has_neck, camera.neck_height(np.hypot(gx, gy), nv), np.nan)
+    out = []
+    for i, s in enumerate(skeletons):
+        x, y = _finite(gx[i]), _finite(gy[i])
+        ok = x is not None and y is not None
+        out.append(Detection(
+            skeleton=s,
+            neck=(float(nu[i]), float(nv[i])) if has_neck[i] else None,
+            ankle=(float(au[i]), float(av[i])) if has_ankle[i] else None,
+            bearing_deg=float(np.atleast_1d(theta)[i]),
+            x=x if ok else None,
+            y=y if ok else None,
+            height=_finite(h[i]) if ok else None,
+        ))
+    return out
+
+
 def describe(skeleton: Skeleton, camera: EquirectCamera, kp_threshold: float = 0.3) -> Detection:
     """The detection of one skeleton in a frame seen by `camera`."""
-    kp = skeleton.keypoints
-    neck = joint_midpoint(kp, _SHOULDERS, camera.width, camera.wraps, kp_threshold, need_both=True)
-    ankle = joint_midpoint(kp, _ANKLES, camera.width, camera.wraps, kp_threshold, need_both=False)
-    ref_u = neck[0] if neck is not None else box_centre_u(skeleton.box, camera.width)
-    theta, _ = camera.pixel_to_bearing(ref_u, 0.0)
-    x = y = height = None
-    if ankle is not None:
-        gx, gy = camera.ground_position(ankle[0], ankle[1])
-        x, y = _finite(gx), _finite(gy)
-        if x is not None and y is not None and neck is not None:
-            height = _finite(camera.neck_height(math.hypot(x, y), neck[1]))
-    return Detection(skeleton=skeleton, neck=neck, ankle=ankle, bearing_deg=float(theta), x=x, y=y, height=height)
+    return describe_all([skeleton], camera, kp_threshold)[0]

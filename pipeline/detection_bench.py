@@ -3,6 +3,7 @@
 Per strategy, over the same frames after `warmup` untimed ones:
     stage ms     = mean over frames of DetectionResult.timing_ms[stage]
     fps          = 1000 / mean(total ms)          (the detection stage end to end, decode excluded)
+    best frame   = the fastest timed frame (on a shared machine, the nearest to an unloaded run)
     model share  = mean(inference) / mean(total); everything else is pre/post-processing + merge
 """
 from __future__ import annotations
@@ -43,6 +44,7 @@ class StrategyTiming:
             "frames": self.frames,
             "ms": {k: round(v, 3) for k, v in self.ms.items()},
             "fps": round(self.fps, 2),
+            "fps_best_frame": round(1000.0 / self.ms["total_best"], 2) if self.ms.get("total_best") else None,
             "model_share": round(self.model_share, 4),
             "non_model_share": round(1.0 - self.model_share, 4),
             "detections_per_frame": round(self.detections_per_frame, 2),
@@ -71,6 +73,10 @@ def time_strategy(
             count += len(r.detections)
     ms = {s: float(np.mean([row.get(s, 0.0) for row in rows])) for s in STAGES}
     ms["total_median"] = float(np.median([row["total"] for row in rows]))
+    # The fastest frame: on a machine shared with other jobs, the closest to an unloaded run.
+    best = min(rows, key=lambda row: row["total"])
+    ms["total_best"] = float(best["total"])
+    ms["inference_best"] = float(best.get("inference", 0.0))
     return StrategyTiming(name, n_frames, ms, count / max(1, n_frames))
 
 
@@ -107,20 +113,6 @@ def recall_study(
     refs = [reference_people(estimator, p) for p in panos]
     n_refs = sum(len(r) for r in refs)
 
-    def run(strategy_name: str, cfg: DetectorConfig) -> tuple[list[bool], list[float], float]:
-        strategy = make_strategy(strategy_name, estimator, cfg)
-        hits: list[bool] = []
-        hfovs: list[float] = []
-        times: list[float] = []
-        for rep in range(repeats):
-            for pano, rr in zip(panos, refs):
-                res = strategy.detect(pano.image, pano.camera)
-                times.append(res.timing_ms["total"])
-                if rep == 0:
-                    hits += recalled(res, rr)
-                    hfovs += [r.hfov_deg for r in rr]
-        return hits, hfovs, float(np.mean(times[len(panos):] if repeats > 1 else times))
-
     def by_hfov(hits, hfovs):
         out = {}
         for h in sorted(set(hfovs)):
@@ -128,14 +120,28 @@ def recall_study(
             out[h] = float(np.mean(sel)) if sel else 0.0
         return out
 
-    results = []
-    for size in tile_sizes:
-        log(f"TILES at {size[0]}x{size[1]}")
-        hits, hfovs, ms = run("tiles", replace(config, tile_input_size=size))
-        results.append(TileSizeResult(size, float(np.mean(hits)), by_hfov(hits, hfovs), n_refs, ms))
-    log("FULL")
-    hits, hfovs, ms = run("full", config)
-    full = {"recall": round(float(np.mean(hits)), 4), "recall_by_hfov_deg": {f"{k:g}": round(v, 4) for k, v in by_hfov(hits, hfovs).items()}, "ms": round(ms, 2)}
+    # Every candidate runs on each panorama in turn (interleaved), so a load change on a shared
+    # machine hits all sizes alike; the first pass is also the warm-up and is not timed.
+    candidates = [("tiles", replace(config, tile_input_size=size)) for size in tile_sizes] + [("full", config)]
+    strategies = [make_strategy(name, estimator, cfg) for name, cfg in candidates]
+    hits: list[list[bool]] = [[] for _ in candidates]
+    times: list[list[float]] = [[] for _ in candidates]
+    hfovs = [r.hfov_deg for rr in refs for r in rr]
+    for rep in range(max(2, repeats)):
+        log(f"pass {rep + 1} over {len(panos)} panoramas x {len(candidates)} detectors")
+        for pano, rr in zip(panos, refs):
+            for k, strategy in enumerate(strategies):
+                res = strategy.detect(pano.image, pano.camera)
+                if rep == 0:
+                    hits[k] += recalled(res, rr)
+                else:
+                    times[k].append(res.timing_ms["total"])
+    results = [
+        TileSizeResult(size, float(np.mean(hits[k])), by_hfov(hits[k], hfovs), n_refs, float(np.mean(times[k])))
+        for k, size in enumerate(tile_sizes)
+    ]
+    f_hits, f_ms = hits[-1], float(np.mean(times[-1]))
+    full = {"recall": round(float(np.mean(f_hits)), 4), "recall_by_hfov_deg": {f"{k:g}": round(v, 4) for k, v in by_hfov(f_hits, hfovs).items()}, "ms": round(f_ms, 2)}
 
     log("ROI (crop steered onto each reference person)")
     roi_hits, roi_hfovs = [], []

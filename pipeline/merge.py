@@ -76,3 +76,51 @@ def merge_duplicates(
         if not duplicate:
             kept.append(s)
     return kept
+
+
+def drop_cut_copies(
+    skeletons: list[Skeleton],
+    regions: dict[str, Box],
+    width: float,
+    strip_px: float,
+    kp_threshold: float = 0.3,
+) -> list[Skeleton]:
+    """Remove the copy of a person that a crop's left or right border cuts, when another crop
+    sees that person too.
+
+    Why: a person in a TILES overlap sits whole in one tile and at the border of the other; the
+    model still reports all torso joints of the cut copy, a few pixels off, so on a torso ~15 px
+    wide S (eq. 1) drops to ~0.7 and both copies would survive. A skeleton from crop c whose torso
+    centre lies within strip_px of c's left or right edge is dropped when a skeleton from another
+    source, not itself in such a strip, has its torso centre within max(8 px, 0.6 * the wider torso)
+    horizontally and overlaps it by half the shorter torso vertically. Alone, it is kept.
+    `regions` maps a crop's source name to its box in frame pixels; sources without a region
+    (the whole frame) have no border.
+    """
+    boxes = [torso_box(s, width, kp_threshold) for s in skeletons]
+    centres = [((b[0] + b[2]) / 2.0) % width for b in boxes]
+
+    def near_edge(i: int) -> bool:
+        r = regions.get(skeletons[i].source)
+        if r is None:
+            return False
+        left = float(du_wrap(centres[i], r[0], width))
+        right = float(du_wrap(r[2], centres[i], width))
+        return 0.0 <= left < strip_px or 0.0 <= right < strip_px
+
+    edge = [near_edge(i) for i in range(len(skeletons))]
+    keep = []
+    for i, s in enumerate(skeletons):
+        if edge[i] and any(_same_person(boxes[i], centres[i], boxes[j], centres[j], width)
+                           for j in range(len(skeletons)) if not edge[j] and skeletons[j].source != s.source):
+            continue
+        keep.append(s)
+    return keep
+
+
+def _same_person(b1: Box, c1: float, b2: Box, c2: float, width: float) -> bool:
+    du = abs(float(du_wrap(c1, c2, width)))
+    if du > max(8.0, 0.6 * max(b1[2] - b1[0], b2[2] - b2[0])):
+        return False
+    overlap = min(b1[3], b2[3]) - max(b1[1], b2[1])
+    return overlap >= 0.5 * min(b1[3] - b1[1], b2[3] - b2[1])

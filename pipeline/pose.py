@@ -101,29 +101,38 @@ class PoseEstimator:
         except Exception as exc:
             raise ModelError(f"pose model {info.path} cannot be loaded ({str(exc).splitlines()[0][:160]})") from None
         self.input_name = info.input_name
-        self._canvas: np.ndarray | None = None  # [N, h, w, 3] uint8 letterbox canvases
-        self._blob: np.ndarray | None = None  # [N, 3, h, w] float32 model input
-        self._pads: list[tuple[int, int, int, int] | None] = []  # last (x, y, nw, nh) per canvas slot
+        # Per batch shape (N, w, h): uint8 letterbox canvases [N, h, w, 3], the float32 model input
+        # [N, 3, h, w], and where each slot's image last sat. ROI alternates two shapes per frame.
+        self._buffers_by_shape: dict[tuple[int, int, int], tuple[np.ndarray, np.ndarray, list]] = {}
 
     # -- pre-processing ------------------------------------------------------------------------
-    def _buffers(self, n: int, in_w: int, in_h: int) -> tuple[np.ndarray, np.ndarray]:
-        if self._canvas is None or self._canvas.shape != (n, in_h, in_w, 3):
-            self._canvas = np.full((n, in_h, in_w, 3), LETTERBOX_FILL, dtype=np.uint8)
-            self._blob = np.empty((n, 3, in_h, in_w), dtype=np.float32)
-            self._pads = [None] * n
-        return self._canvas, self._blob
+    MAX_BUFFER_SHAPES = 8
+
+    def _buffers(self, n: int, in_w: int, in_h: int) -> tuple[np.ndarray, np.ndarray, list]:
+        key = (n, in_w, in_h)
+        bufs = self._buffers_by_shape.get(key)
+        if bufs is None:
+            if len(self._buffers_by_shape) >= self.MAX_BUFFER_SHAPES:
+                self._buffers_by_shape.pop(next(iter(self._buffers_by_shape)))
+            bufs = (
+                np.full((n, in_h, in_w, 3), LETTERBOX_FILL, dtype=np.uint8),
+                np.empty((n, 3, in_h, in_w), dtype=np.float32),
+                [None] * n,
+            )
+            self._buffers_by_shape[key] = bufs
+        return bufs
 
     def preprocess(self, images: list[np.ndarray], input_size: tuple[int, int]) -> tuple[np.ndarray, list[Letterbox]]:
         """Letterbox every image into one [N, 3, h, w] float32 RGB batch (a reused buffer)."""
         in_w, in_h = input_size
-        canvas, blob = self._buffers(len(images), in_w, in_h)
+        canvas, blob, pads = self._buffers(len(images), in_w, in_h)
         boxes: list[Letterbox] = []
         for i, img in enumerate(images):
             lb, nw, nh = letterbox_geometry(img.shape[1], img.shape[0], input_size)
             placement = (lb.pad_x, lb.pad_y, nw, nh)
-            if self._pads[i] != placement:
+            if pads[i] != placement:
                 canvas[i].fill(LETTERBOX_FILL)  # repaint the border only when the placement moves
-                self._pads[i] = placement
+                pads[i] = placement
             dst = canvas[i, lb.pad_y : lb.pad_y + nh, lb.pad_x : lb.pad_x + nw]
             if (nw, nh) == (img.shape[1], img.shape[0]):
                 dst[...] = img

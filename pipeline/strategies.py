@@ -13,8 +13,10 @@ the first frame and two afterwards (640x320 and 576x192 cannot share a batch).
 - ROI:   FULL plus a roi_size crop at full resolution centred on the target (wrapping across the
   seam). First frame: FULL only, and the first (best) person becomes the target.
 
-Skeletons from tiles and crops are shifted back into the frame and taken modulo W, then
-duplicates are merged (merge.py). Boxes keep u0 in [0, W) and may end past W.
+Skeletons from tiles and crops are shifted back into the frame and taken modulo W; a copy cut
+by a crop's border that another crop sees whole is dropped (merge.drop_cut_copies; set
+config.cut_copy_strip_px = 0 for the paper's behaviour), then duplicates are merged with the
+paper's score (merge.merge_duplicates). Boxes keep u0 in [0, W) and may end past W.
 """
 from __future__ import annotations
 
@@ -24,9 +26,9 @@ import numpy as np
 
 from .camera import EquirectCamera
 from .config import DetectorConfig
-from .detection import describe
+from .detection import describe_all
 from .errors import InputError
-from .merge import merge_duplicates
+from .merge import drop_cut_copies, merge_duplicates
 from .pose import PoseEstimator, check_image
 from .types import Box, Detection, DetectionResult, Pixel, Skeleton
 from .wrap import crop_wrap, normalize_box, pixel_distance
@@ -109,6 +111,15 @@ class Strategy:
         timing["postprocess"] = timing.get("postprocess", 0.0) + (time.perf_counter() - t1) * 1000.0
         return out
 
+    def _drop_cut_copies(self, skeletons: list[Skeleton], regions: dict[str, Box], width: int, timing: dict) -> list[Skeleton]:
+        """Before the paper's merge: drop copies cut by a crop border that another crop sees whole."""
+        if self.config.cut_copy_strip_px <= 0:
+            return skeletons
+        t0 = time.perf_counter()
+        out = drop_cut_copies(skeletons, regions, width, self.config.cut_copy_strip_px, self.config.keypoint_threshold)
+        timing["merge_cut"] = timing.get("merge_cut", 0.0) + (time.perf_counter() - t0) * 1000.0
+        return out
+
     def _run_full(self, frame: np.ndarray, timing: dict) -> list[Skeleton]:
         """The whole frame, downscaled to config.full_size."""
         found = self.estimator.infer([frame], self.config.full_size, timing=timing, source="full")[0]
@@ -120,9 +131,9 @@ class Strategy:
     ) -> DetectionResult:
         t0 = time.perf_counter()
         merged = merge_duplicates(skeletons, camera.width, self.config.merge_threshold, self.config.keypoint_threshold)
-        detections = [describe(s, camera, self.config.keypoint_threshold) for s in merged]
+        detections = describe_all(merged, camera, self.config.keypoint_threshold)
         t1 = time.perf_counter()
-        timing["merge"] = (t1 - t0) * 1000.0
+        timing["merge"] = (t1 - t0) * 1000.0 + timing.pop("merge_cut", 0.0)
         timing["total"] = (t1 - t_start) * 1000.0
         W = camera.width
         return DetectionResult(
@@ -159,6 +170,7 @@ class TilesStrategy(Strategy):
         regions = tile_regions(camera.width, camera.height, self.config)
         sources = [f"tile{i}" for i in range(len(regions))]
         skeletons = self._run_crops(frame, regions, self.input_size, sources, timing)
+        skeletons = self._drop_cut_copies(skeletons, dict(zip(sources, regions)), camera.width, timing)
         return self._finish(skeletons, camera, timing, regions, t_start)
 
 
@@ -191,6 +203,7 @@ class RoiStrategy(Strategy):
         if self.target is not None:
             regions = [roi_region(self.target, camera.width, camera.height, self.config.roi_size)]
             skeletons = skeletons + self._run_crops(frame, regions, tuple(self.config.roi_size), ["roi"], timing)
+            skeletons = self._drop_cut_copies(skeletons, {"roi": regions[0]}, camera.width, timing)
         result = self._finish(skeletons, camera, timing, regions, t_start)
         self._follow(result.detections, camera.width)
         return result

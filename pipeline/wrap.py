@@ -80,4 +80,5 @@ def circular_mean_u(us, width: float, weights=None) -> float:
     w = np.ones_like(ang) if weights is None else np.asarray(weights, dtype=float)
     s = np.sum(w * np.sin(ang))
     c = np.sum(w * np.cos(ang))
-    return float(np.mod(np.arctan2(s, c) / (2.0 * np.pi) * width, width))
+    u = float(np.mod(np.arctan2(s, c) / (2.0 * np.pi) * width, width))
+    return 0.0 if u >= width else u  # np.mod of a tiny negative number rounds up to exactly W

@@ -300,22 +300,25 @@ from pathlib import Path
 from app.server.annotation_store import AnnotationStore
 from pipeline.annotations import parse_annotations
 real_fsync = os.fsync
-def slow_fsync(fd):  # a slow disk: widens the window in which the temp file is half there
-    real_fsync(fd); time.sleep(0.15)
+def slow_fsync(fd):  # a slow disk: the temp file is written but not yet renamed for 0.3 s
+    print("in fsync", flush=True)
+    real_fsync(fd); time.sleep(0.3)
 os.fsync = slow_fsync
 store = AnnotationStore(Path(sys.argv[1]))
 version = store.load("clip", "clip.mp4").version
-anns = [{"image_id": f % 30, "track_id": f, "keypoints": [10, 10, 2, 20, 200, 2, 30, 200, 1]} for f in range(6000)]
+anns = [{"image_id": f % 30, "track_id": f, "keypoints": [10, 10, 2, 20, 200, 2, 30, 200, 1]} for f in range(3000)]
 doc = {"video": "clip.mp4", "images": [{"id": i, "width": 640, "height": 320} for i in range(30)], "annotations": anns}
 while True:
     print("saving", version, flush=True)
+    anns[0]["keypoints"][0] = version % 600  # a real change: an unchanged document is not rewritten
     store.save("clip", parse_annotations(dict(doc, version=version)), version)
     version += 1
 """
 
 
 def test_a_writer_killed_mid_save_leaves_the_old_file_valid(tmp_path):
-    """SIGKILL a process that keeps saving a big document, at random moments, ten times."""
+    """SIGKILL a process that keeps saving a big document, ten times: half of them while it is
+    inside a write (its temp file written, not yet renamed), half at random moments."""
     from app.server.annotation_store import AnnotationStore
     from pipeline.annotations import parse_annotations
 
@@ -323,22 +326,26 @@ def test_a_writer_killed_mid_save_leaves_the_old_file_valid(tmp_path):
     store.save("clip", parse_annotations({"video": "clip.mp4", "version": 0, "images": [], "annotations": []}), 0)
     rng = random.Random(7)
     env = {**os.environ, "PYTHONPATH": str(Path(__file__).resolve().parents[1])}
-    last_version, leftovers = 1, 0
-    for _ in range(10):
+    last_version, leftovers = 1, set()
+    for i in range(10):
         p = subprocess.Popen([sys.executable, "-c", WRITER, str(tmp_path)], stdout=subprocess.PIPE, env=env, text=True)
         try:
             assert p.stdout.readline().startswith("saving")
-            time.sleep(rng.uniform(0.0, 0.6))
+            if i % 2 == 0:
+                while not p.stdout.readline().startswith("in fsync"):
+                    pass
+            else:
+                time.sleep(rng.uniform(0.0, 1.0))
         finally:
             p.send_signal(signal.SIGKILL)
             p.wait(10)
             p.stdout.close()
         doc = load_annotations(tmp_path / "clip.json")  # raises if the file were half-written
         assert doc.version >= last_version
-        assert len(doc.annotations) in (0, 6000)
+        assert len(doc.annotations) in (0, 3000)
         last_version = doc.version
-        leftovers += len(list(tmp_path.glob(".clip.json.*.tmp")))
-    assert leftovers > 0, "no kill landed inside a write: the test did not test anything"
+        leftovers |= {p.name for p in tmp_path.glob(".clip.json.*.tmp")}
+    assert len(leftovers) >= 5, "the kills inside a write left no temp file: the test did not test anything"
     # the store carries on after the crashes
     cur = store.load("clip", "clip.mp4")
     base = cur.version
@@ -542,3 +549,14 @@ def test_prefill_from_a_server_session_playing_the_video(tmp_path, video_bytes):
         # so both ankles sit on the ankle midpoint
         assert person_["keypoints"][3:5] == pytest.approx([au, av], abs=0.01)
         client.delete(f"/api/sessions/{sid}")
+
+
+def test_the_file_is_the_document_one_entry_per_line(env):
+    client, settings = env
+    saved_doc = put(client, doc_with([person(0), person(0, track=2), person(3)])).json()
+    text = ann_file(settings).read_text()
+    on_disk = json.loads(text)
+    assert on_disk == {k: v for k, v in saved_doc.items() if k != "changed"}
+    assert on_disk["format"] == "panotrack-annotations" and list(on_disk)[:2] == ["format", "version"]
+    lines = text.splitlines()
+    assert sum(1 for line in lines if '"image_id"' in line) == 3  # each annotation on its own line

@@ -81,3 +81,23 @@ def test_bench_bad_arguments(tmp_path, capsys):
     assert "--strategies: fast" in capsys.readouterr().err
     assert main(["bench", "--video", str(tmp_path / "none.mp4"), str(tmp_path / "a.json")]) == 2
     assert "video" in capsys.readouterr().err
+
+
+def test_stride_scores_only_the_frames_processed(tmp_path, video):
+    seen = []
+
+    def proc(frame, index, t):
+        seen.append(index)
+        return oracle(0.0)(frame, index, t)
+
+    (r,) = run_bench([video], ["roi"], lambda s, v: proc, tmp_path / "o", stride=3, gt_source="exact")
+    assert seen == [0, 3, 6] and r.evaluation.score.annotated_frames == 3 and r.evaluation.score.m1 == 1.0
+
+
+def test_paper_ordering_on_the_papers_own_table_1():
+    paper = {"roi": {"average": {"M1": 0.97, "M3": 0.256, "fps": 18.7}},
+             "tiles": {"average": {"M1": 0.96, "M3": 0.277, "fps": 13.7}},
+             "mplt": {"average": {"M1": 0.81, "M3": 0.392, "fps": 1.12}}}
+    assert [c["holds"] for c in paper_ordering(paper)] == [True, True, True]
+    paper["tiles"]["average"].update(M1=0.80, M3=0.5, fps=20.0)  # TILES now worse than MPLT and fastest
+    assert [c["holds"] for c in paper_ordering(paper)] == [False, False, False]

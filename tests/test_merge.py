@@ -3,7 +3,7 @@ from __future__ import annotations
 
 import pytest
 
-from pipeline.merge import merge_duplicates, merge_score, points_box, torso_box
+from pipeline.merge import drop_cut_copies, merge_duplicates, merge_score, points_box, torso_box
 from skeletons import skeleton, torso
 
 W = 1000.0
@@ -72,3 +72,38 @@ def test_a_person_on_the_seam_seen_by_two_crops_is_one_person():
     assert torso_box(whole, W)[0] == pytest.approx(985)
     kept = merge_duplicates([right_part, whole], W)
     assert kept == [whole]
+
+
+# -- copies cut by a crop border (measured case: a person at the left edge of TILES tile 1) ------
+TILE_REGIONS = {"tile0": (-75, 240, 715, 720), "tile1": (565, 240, 1355, 720), "tile2": (1205, 240, 1995, 720)}
+
+
+def _torso_between(u0, u1, v0, v1, source):
+    return skeleton({"left_shoulder": (u0, v0), "right_shoulder": (u1, v0), "left_hip": (u0, v1), "right_hip": (u1, v1)}, source=source)
+
+
+def test_the_cut_copy_at_a_tile_border_yields_to_the_whole_one():
+    whole = _torso_between(556, 572, 467, 507, "tile0")  # 150 px inside tile 0
+    cut = _torso_between(564, 575, 468, 504, "tile1")  # 4.5 px from tile 1's left edge
+    assert merge_score(torso_box(whole, 1920), torso_box(cut, 1920), 1920) < 0.9  # eq. 1 alone keeps both
+    assert drop_cut_copies([whole, cut], TILE_REGIONS, 1920, strip_px=59) == [whole]
+    assert len(merge_duplicates(drop_cut_copies([whole, cut], TILE_REGIONS, 1920, 59), 1920)) == 1
+
+
+def test_a_copy_at_a_border_that_nobody_else_sees_is_kept():
+    cut = _torso_between(564, 575, 468, 504, "tile1")
+    other = _torso_between(300, 316, 467, 507, "tile0")
+    assert drop_cut_copies([cut, other], TILE_REGIONS, 1920, 59) == [cut, other]
+
+
+def test_cut_copies_across_the_seam():
+    # tile 0 starts at -75 (= 1845): a person at u = 1850 is whole in tile 2 and cut in tile 0
+    whole = _torso_between(1842, 1858, 467, 507, "tile2")
+    cut = _torso_between(1849, 1861, 468, 504, "tile0")
+    assert drop_cut_copies([cut, whole], TILE_REGIONS, 1920, 59) == [whole]
+
+
+def test_people_one_above_the_other_are_not_the_same_person():
+    cut = _torso_between(564, 575, 400, 440, "tile1")
+    whole = _torso_between(556, 572, 467, 507, "tile0")
+    assert len(drop_cut_copies([whole, cut], TILE_REGIONS, 1920, 59)) == 2

@@ -245,9 +245,9 @@ def test_app_with_viser_serves_client_and_proxies_its_websocket(data):
             msg = ws.receive_bytes()  # viser's first message (msgpack) came through the proxy
             assert len(msg) > 0
         scene = c.app.state.scene
-        assert scene.frames_drawn == 12
-        names = set(scene.scene._tracks)
-        assert names == {1}
+        info = wait_state(c, sid, lambda j: j["scene_updates"] + j["scene_skipped"] == 12, "3D view caught up")
+        assert scene.scene.last_frame == 11 and scene.frames_drawn == info["scene_updates"] >= 1
+        assert set(scene.scene._tracks) == {1}
     assert extra_threads(before) == []
 
 

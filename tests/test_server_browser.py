@@ -108,7 +108,17 @@ def test_serve_shows_robot_tracks_skeletons_and_advancing_frames(tmp_path):
                 assert last["tracks"] and any(t["keypoints"] for t in last["tracks"])
                 assert page.locator("#state").inner_text() in ("playing", "ended")
                 assert errors == []
+                sid = page.evaluate("window.__panotrack.session")
                 page.close()  # the browser disconnects mid-stream: the server carries on
+                # the demo export: a standalone HTML file that plays the 3D view from disk
+                html = browser.new_context().request.get(url.rstrip("/") + f"/api/sessions/{sid}/recording.html")
+                assert html.ok
+                (tmp_path / "demo.html").write_bytes(html.body())
+                player = browser.new_page()
+                player.goto((tmp_path / "demo.html").as_uri())
+                player.wait_for_function("() => window.__viserSceneTree && Object.keys(window.__viserSceneTree.getState())"
+                                         ".some(n => n.startsWith('/tracks/') && n.endsWith('/skeleton'))", timeout=30_000)
+                assert "/robot/camera" in player.evaluate("() => Object.keys(window.__viserSceneTree.getState())")
             finally:
                 browser.close()
         time.sleep(0.5)

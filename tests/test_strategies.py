@@ -5,6 +5,7 @@ import numpy as np
 import pytest
 
 from pipeline.config import DetectorConfig
+from pipeline.detection_recall import recall_panoramas, recalled, reference_people
 from pipeline.errors import InputError
 from pipeline.panorama_sample import BUS_SEAM_PERSON_X, PhotoPlacement, default_sample, load_asset, place_photos
 from pipeline.pose import PoseEstimator
@@ -70,22 +71,6 @@ def sample():
     return default_sample(W, H)
 
 
-def reference_necks(estimator, sample, min_score=0.8):
-    """Necks of the people the model sees in each source photo at full size, carried into the panorama."""
-    photos = {}
-    out = []
-    for placed in sample.photos:
-        if placed.name not in photos:
-            img = load_asset(placed.name)
-            photos[placed.name] = estimator.infer([img], (640, 640))[0]
-        for s in photos[placed.name]:
-            if s.score >= min_score and np.all(s.keypoints[5:7, 2] > 0.5):
-                nx, ny = s.keypoints[5:7, :2].mean(axis=0)
-                u, v = placed.to_panorama(nx, ny)
-                out.append((float(u), float(v), placed))
-    return out
-
-
 def found(result, u, v, tol=40.0):
     return [d for d in result.detections if d.neck is not None and pixel_distance(d.neck, (u, v), W) < tol]
 
@@ -114,9 +99,9 @@ def test_tiles_find_more_people_and_the_person_on_the_seam_once(estimator, sampl
     assert len(on_seam) == 1, [d.neck for d in tiles.detections]
     box = on_seam[0].box
     assert box[0] < W <= box[2]  # one box that runs past W, not two halves
-    refs = reference_necks(estimator, sample)
-    recall = np.mean([bool(found(tiles, u, v)) for u, v, _ in refs])
-    assert recall >= 0.6, recall
+    refs = reference_people(estimator, sample)
+    assert len(refs) == 6  # two per bus.jpg copy (the others lack a confident ankle or shoulder)
+    assert np.mean(recalled(tiles, refs)) >= 0.6
 
 
 @pytest.mark.model
@@ -169,3 +154,15 @@ def test_frame_and_camera_must_agree(estimator, sample):
 
     with pytest.raises(InputError, match="camera model is for"):
         FullStrategy(estimator).detect(sample.image, EquirectCamera(1280, 640))
+
+
+@pytest.mark.model
+def test_people_in_the_tile_overlaps_are_one_detection_each(estimator):
+    # bus.jpg six times, 60 deg apart: three copies centred on the tile overlaps, one on the seam
+    (pano,) = recall_panoramas(W, H, hfovs=(40.0,), offsets=(0.0,), copies=6)
+    refs = reference_people(estimator, pano)
+    r = TilesStrategy(estimator).detect(pano.image, pano.camera)
+    assert all(recalled(r, refs))
+    for ref in refs:
+        near = [d for d in r.detections if d.neck is not None and pixel_distance(d.neck, ref.neck, W) < ref.tolerance_px]
+        assert len(near) == 1, (ref.neck, [d.skeleton.source for d in near])

@@ -880,7 +880,9 @@ window.addEventListener("resize", () => render());
 // -- keyboard (CVAT-like) --------------------------------------------------------------------
 
 document.addEventListener("keydown", (e) => {
-  if (e.target.tagName === "INPUT" || e.target.tagName === "SELECT") {
+  const typing = (e.target.tagName === "INPUT" && !["checkbox", "range", "button"].includes(e.target.type)) || e.target.tagName === "SELECT";
+  if (e.target.type === "range" && e.key.startsWith("Arrow")) return; // the slider steps frames itself
+  if (typing) {
     if (e.key === "Escape") e.target.blur();
     return;
   }

@@ -110,7 +110,7 @@
     $("process-ms").textContent = `${info.process_ms.toFixed(1)} ms`;
     $("server-ms").textContent = `${info.server_ms.toFixed(2)} ms`;
     $("dropped").textContent = info.kind === "live" ? `${info.dropped} (reconnects ${info.reconnects})` : "–";
-    $("btn-play").textContent = info.playing ? "⏸" : "▶";
+    $("btn-play").textContent = info.playing ? "❚❚" : "▶";
     const recorded = info.kind === "recorded";
     for (const id of ["btn-back", "btn-step", "seek", "speed"]) $(id).disabled = !recorded;
     if (recorded) {

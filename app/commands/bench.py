@@ -24,10 +24,13 @@ def register(sub) -> None:
     p.add_argument("--scenes", default=None, metavar="A,B,...",
                    help="rendered scenes of the suite to run (default: the whole suite, unless --video is given)")
     p.add_argument("--video", nargs=2, action="append", default=[], metavar=("VIDEO", "ANNOTATIONS"),
-                   help="a recorded video and its annotation file (repeatable)")
+                   help="a recorded video and its annotation file (repeatable); a VIDEO_STEM.odometry.csv beside "
+                        "the video is given to the main pipeline (the MPLT baseline has no odometry)")
     p.add_argument("--strategies", default=DEFAULT_STRATEGIES, metavar="S,...", help=f"subset of {','.join(STRATEGIES)}")
     p.add_argument("--out", default="bench_out", metavar="DIR", help="where bench.md, bench.json, plots and tracks go")
     p.add_argument("--max-frames", type=int, default=None, metavar="N", help="process only the first N frames of each video")
+    p.add_argument("--stride", type=int, default=1, metavar="K",
+                   help="process every K-th frame only (a slower-than-real-time system dropping frames); default 1")
     p.add_argument("--gt-source", choices=GT_SOURCES, default="keypoints", help="ground truth: annotated keypoints (paper) or exact positions")
     add_model_flag(p)
     add_json_flag(p)
@@ -78,8 +81,12 @@ def _processor_factory(model):
         if strategy == "mplt":
             return MPLTBaseline(estimator=estimator).process
         from pipeline.runner import TrackingPipeline
+        from pipeline.tracking.odometry import CsvOdometry
 
-        return TrackingPipeline(estimator=estimator, strategy_name=strategy).process
+        # a moving robot's odometry sits beside the video (the scene renderer writes it there)
+        odo = video.video.with_name(video.video.stem + ".odometry.csv")
+        odometry = CsvOdometry(odo) if odo.is_file() else None
+        return TrackingPipeline(estimator=estimator, strategy_name=strategy, odometry=odometry).process
 
     return make
 
@@ -88,18 +95,21 @@ def _run(args) -> int:
     log = (lambda s: None) if args.json else (lambda s: print(s, flush=True))
     if args.max_frames is not None and args.max_frames < 1:
         raise InputError("--max-frames must be >= 1")
+    if args.stride < 1:
+        raise InputError("--stride must be >= 1")
     strategies = _strategies(args.strategies)
     out = Path(args.out)
     videos = _videos(args, log)
     config = ScorerConfig()
     t0 = time.time()
-    runs = run_bench(videos, strategies, _processor_factory(args.model), out, args.max_frames, args.gt_source, config, log)
+    runs = run_bench(videos, strategies, _processor_factory(args.model), out, args.max_frames, args.gt_source, config, log, args.stride)
     results = summarise(runs, strategies)
     claims = paper_ordering(results)
     doc = {
         "strategies": strategies,
         "videos": [{"name": v.name, "video": str(v.video), "annotations": str(v.annotations)} for v in videos],
         "max_frames": args.max_frames,
+        "stride": args.stride,
         "gt_source": args.gt_source,
         "machine": machine(),
         "wall_s": round(time.time() - t0, 1),
@@ -115,7 +125,8 @@ def _run(args) -> int:
     md = [
         "# panotrack bench\n",
         f"{len(videos)} videos × {len(strategies)} systems, "
-        f"{'all frames' if args.max_frames is None else f'first {args.max_frames} frames of each'}, "
+        f"{'all frames' if args.max_frames is None else f'first {args.max_frames} frames of each'}"
+        f"{'' if args.stride == 1 else f', every {args.stride}th frame'}, "
         f"ground truth from {args.gt_source}. Machine: {m['cores']} cores ({m['cpu']}), load {m['load_1min']}; "
         "FPS is per-frame processing time on this CPU (no GPU), video decoding excluded.\n",
         table1_markdown(results, strategies),
@@ -129,7 +140,7 @@ def _run(args) -> int:
     atomic_write_text(out / "bench.md", "\n".join(md))
     atomic_write_json(out / "bench.json", doc)
     if args.json:
-        print_json({k: doc[k] for k in ("strategies", "videos", "max_frames", "machine", "wall_s", "results", "paper_ordering")}
+        print_json({k: doc[k] for k in ("strategies", "videos", "max_frames", "stride", "machine", "wall_s", "results", "paper_ordering")}
                    | {"out": str(out)})
     else:
         print()

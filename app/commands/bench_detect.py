@@ -43,7 +43,7 @@ def bench_frames(path: str | None, limit: int) -> tuple[list[np.ndarray], str]:
         from pipeline.detection_recall import recall_panoramas
         from pipeline.panorama_sample import default_sample
 
-        frames = [default_sample(*BENCH_SIZE).image] + [p.image for p in recall_panoramas(*BENCH_SIZE, hfovs=(20.0, 40.0), offsets=(60.0,))]
+        frames = [default_sample(*BENCH_SIZE).image] + [p.image for p in recall_panoramas(*BENCH_SIZE, hfovs=(20.0, 40.0), offsets=(0.0,), copies=3)]
         return frames, "sample panoramas (bus.jpg / zidane.jpg reprojected)"
     frames = []
     with open_source(path) as src:
@@ -110,13 +110,14 @@ def markdown(doc: dict) -> str:
         f"TILES input {doc['tile_input']} per tile; {m0['cores']} cores, load average (1/5/15 min) "
         f"{m0['load_avg_1_5_15']} before, {m1['load_avg_1_5_15']} after.",
         "",
-        "| strategy | " + " | ".join(f"{s} ms" for s in STAGES) + " | frames/s | model share | non-model share | people/frame |",
-        "|---|" + "---:|" * (len(STAGES) + 4),
+        "| strategy | " + " | ".join(f"{s} ms" for s in STAGES) + " | frames/s | model share | non-model share | best frame ms (model ms) | frames/s at best | people/frame |",
+        "|---|" + "---:|" * (len(STAGES) + 6),
     ]
     for t in doc["strategies"]:
         lines.append(
             f"| {t['strategy'].upper()} | " + " | ".join(f"{t['ms'][s]:.1f}" for s in STAGES)
-            + f" | {t['fps']:.1f} | {100 * t['model_share']:.1f} % | {100 * t['non_model_share']:.1f} % | {t['detections_per_frame']:.1f} |"
+            + f" | {t['fps']:.1f} | {100 * t['model_share']:.1f} % | {100 * t['non_model_share']:.1f} % "
+            + f"| {t['ms']['total_best']:.1f} ({t['ms']['inference_best']:.1f}) | {t['fps_best_frame']:.1f} | {t['detections_per_frame']:.1f} |"
         )
     if "tile_sizes" in doc:
         ctx = doc["recall_context"]

@@ -91,8 +91,11 @@ def _serve(args) -> int:
         say(f"panotrack: open {url}{where}")
     try:
         server.run(sockets=[sock])
+    except KeyboardInterrupt:
+        pass  # uvicorn re-raises Ctrl+C after its graceful shutdown: for `serve` that is the normal stop
     finally:
         sock.close()
+    say("panotrack: server stopped")
     left = [t.name for t in threading.enumerate() if t is not threading.main_thread() and not t.daemon]
     if left:
         print(f"panotrack: warning: threads still running at exit: {', '.join(left)}", file=sys.stderr)

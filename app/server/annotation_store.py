@@ -15,7 +15,8 @@ from contextlib import contextmanager
 from dataclasses import dataclass
 from pathlib import Path
 
-from pipeline.annotations import AnnotationSet, load_annotations, save_annotations
+from pipeline.annotations import AnnotationSet, load_annotations
+from pipeline.atomic import atomic_write_text
 from pipeline.config import CameraConfig
 
 
@@ -30,8 +31,17 @@ class VersionConflict(Exception):
 
 @dataclass(frozen=True)
 class SaveResult:
-    document: AnnotationSet
+    document: dict  # the saved document as JSON (version included)
     changed: bool
+
+
+@dataclass(frozen=True)
+class _Known:
+    """What a save needs to know of the file on disk, valid while its stat signature holds."""
+
+    signature: tuple
+    version: int
+    content: str  # canonical JSON of the document without its version
 
 
 class AnnotationStore:
@@ -39,6 +49,7 @@ class AnnotationStore:
         self.directory = Path(directory)
         self._guard = threading.Lock()
         self._locks: dict[str, threading.Lock] = {}
+        self._known: dict[str, _Known] = {}
 
     def path_for(self, stem: str) -> Path:
         return self.directory / f"{stem}.json"
@@ -57,14 +68,35 @@ class AnnotationStore:
         """Write `doc` as version base_version + 1, or raise VersionConflict."""
         path = self.path_for(stem)
         with self._locked(stem):
-            current = load_annotations(path) if path.is_file() else AnnotationSet(video=doc.video, version=0)
-            if current.version != base_version:
-                raise VersionConflict(current, base_version)
-            if path.is_file() and _same_content(current, doc):
-                return SaveResult(current, False)
+            known = self._current(stem, path)
+            current_version = 0 if known is None else known.version
+            if current_version != base_version:
+                raise VersionConflict(load_annotations(path), base_version)
+            body = doc.to_json()
+            body.pop("version", None)
+            content = _canonical(body)
+            if known is not None and content == known.content:
+                return SaveResult({"format": body.get("format"), "version": base_version, **body}, False)
+            out = {"format": body.pop("format", None), "version": base_version + 1, **body}
+            atomic_write_text(path, format_document(out))
             doc.version = base_version + 1
-            save_annotations(path, doc)
-            return SaveResult(doc, True)
+            self._known[stem] = _Known(_signature(path), base_version + 1, content)
+            return SaveResult(out, True)
+
+    def _current(self, stem: str, path: Path) -> _Known | None:
+        """Version and content of the file on disk; parsed again only when the file changed."""
+        if not path.is_file():
+            return None
+        sig = _signature(path)
+        known = self._known.get(stem)
+        if known is not None and known.signature == sig:
+            return known
+        cur = load_annotations(path)
+        body = cur.to_json()
+        body.pop("version", None)
+        known = _Known(sig, cur.version, _canonical(body))
+        self._known[stem] = known
+        return known
 
     @contextmanager
     def _locked(self, stem: str):
@@ -81,9 +113,25 @@ class AnnotationStore:
                     fcntl.flock(fh.fileno(), fcntl.LOCK_UN)
 
 
-def _same_content(a: AnnotationSet, b: AnnotationSet) -> bool:
-    da, db = a.to_json(), b.to_json()
-    da.pop("version", None)
-    db.pop("version", None)
-    return json.dumps(da, sort_keys=True) == json.dumps(db, sort_keys=True)
+def format_document(doc: dict) -> str:
+    """JSON with one image / annotation per line: diff-friendly, and written by the C encoder
+    (json's indent= falls back to the pure-Python one, ten times slower on a long video)."""
+    lines = []
+    items = list(doc.items())
+    for i, (key, value) in enumerate(items):
+        end = "," if i < len(items) - 1 else ""
+        if isinstance(value, list) and value and all(isinstance(x, dict) for x in value):
+            inner = ",\n".join("  " + json.dumps(x) for x in value)
+            lines.append(f" {json.dumps(key)}: [\n{inner}\n ]{end}")
+        else:
+            lines.append(f" {json.dumps(key)}: {json.dumps(value)}{end}")
+    return "{\n" + "\n".join(lines) + "\n}\n"
 
+
+def _canonical(body: dict) -> str:
+    return json.dumps(body, sort_keys=True, separators=(",", ":"))
+
+
+def _signature(path: Path) -> tuple:
+    st = path.stat()
+    return (st.st_ino, st.st_size, st.st_mtime_ns)

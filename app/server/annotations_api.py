@@ -213,7 +213,7 @@ def video_frame(name: str, index: int, settings: Settings = Depends(get_settings
 @router.get("/annotations/{name}")
 def get_annotations(name: str, settings: Settings = Depends(get_settings), panel: PanelState = Depends(get_panel)):
     v = _video(name, settings)
-    return _load(panel, v).to_json()
+    return _json(_load(panel, v).to_json())
 
 
 @router.put("/annotations/{name}")
@@ -233,7 +233,7 @@ async def put_annotations(
         return JSONResponse(status_code=409, content={"detail": str(exc), "document": exc.current.to_json()})
     except InputError as exc:  # the file on disk is unreadable: say so, never overwrite it
         raise HTTPException(500, f"annotation file: {exc}") from None
-    return {**result.document.to_json(), "changed": result.changed}
+    return _json({**result.document, "changed": result.changed})
 
 
 @router.post("/annotations/{name}/interpolate")
@@ -250,7 +250,7 @@ async def interpolate(
     info = await run_in_threadpool(_info, panel, v)
     doc = _validate(raw, v, info)
     out = interpolate_annotations(doc, None if track_id is None else [track_id], max_gap)
-    return out.to_json()
+    return _json(out.to_json())
 
 
 @router.get("/annotations/{name}/prefill/{index}")
@@ -418,6 +418,11 @@ def _validate(raw, v: Video, info: VideoInfo) -> AnnotationSet:
             raise HTTPException(422, f"body: annotations[{i}]: track {a.track_id} is annotated twice in frame {a.image_id}")
         seen.add(key)
     return doc
+
+
+def _json(doc: dict) -> JSONResponse:
+    # a document can hold thousands of entries: skip FastAPI's recursive jsonable_encoder
+    return JSONResponse(doc)
 
 
 def _attachment(filename: str) -> dict:

@@ -34,7 +34,15 @@ def lift_keypoints(keypoints: np.ndarray, camera: EquirectCamera, x: float, y: f
     return out
 
 
-def skeleton_segments(points3d: np.ndarray, limbs) -> np.ndarray:
-    """(17, 3) points -> (N, 2, 3) limb segments whose two ends are both known."""
-    segs = [(points3d[a], points3d[b]) for a, b in limbs if np.isfinite(points3d[a]).all() and np.isfinite(points3d[b]).all()]
-    return np.asarray(segs, dtype=np.float32).reshape(-1, 2, 3)
+def limb_segments(points3d: np.ndarray, limbs) -> np.ndarray:
+    """(17, 3) points -> (len(limbs), 2, 3) segments; a limb with an unknown end is zero-length
+    at a known joint (fixed length, so a drawing's colours never need resending)."""
+    pts = np.asarray(points3d, dtype=np.float32)
+    a = np.array([l[0] for l in limbs])
+    b = np.array([l[1] for l in limbs])
+    seg = np.stack([pts[a], pts[b]], axis=1)
+    ok = np.isfinite(seg).all(axis=(1, 2))
+    known = pts[np.isfinite(pts).all(axis=1)]
+    anchor = known[0] if len(known) else np.zeros(3, np.float32)
+    seg[~ok] = anchor
+    return seg

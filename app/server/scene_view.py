@@ -8,7 +8,7 @@ reaches it only through the FastAPI proxy at /viser/ (same origin, the share tun
 returns a `.viser` recording.
 
 Scene tree names (tests look for these): /robot, /ground/grid, /ground/rings,
-/tracks/<id>/body|label|trail|velocity|skeleton, /detections, /ground_truth/<id>/marker|error.
+/tracks/<id>/body|label|trail|velocity|skeleton, /detections, /ground_truth/<id>/marker|error, /status/frame (text "frame <n> · <strategy>").
 """
 from __future__ import annotations
 
@@ -26,7 +26,7 @@ from pipeline.camera import EquirectCamera
 from pipeline.config import CameraConfig
 from pipeline.types import COCO_SKELETON, FrameResult
 
-from .lift import lift_keypoints, skeleton_segments
+from .lift import lift_keypoints, limb_segments
 
 log = logging.getLogger("panotrack.server")
 
@@ -47,25 +47,32 @@ COLORS = {
 
 @dataclass
 class _TrackNodes:
+    """One track's handles. The children hang under the /tracks/<id> frame, so moving the person
+    is one position update; everything else is sent only when it changes (kind, text, height),
+    and the segment arrays keep a fixed length (unused limbs / trail steps are zero-length), so
+    their colours are sent once."""
+
+    root: object
     body: object
     label: object
     trail: object
     velocity: object
     skeleton: object
     positions: deque
+    kind: str = ""
+    top: float = 0.0
+    text: str = ""
+    vel_visible: bool = True
+    skel_visible: bool = True
+
+    def handles(self) -> tuple:
+        return (self.body, self.label, self.trail, self.velocity, self.skeleton, self.root)
 
 
 def _circle(r: float, n: int = 72) -> np.ndarray:
     a = np.linspace(0, 2 * np.pi, n + 1)
     p = np.stack([r * np.cos(a), r * np.sin(a), np.full_like(a, 0.005)], axis=1)
     return np.stack([p[:-1], p[1:]], axis=1)
-
-
-def _segments_or_dummy(segs: np.ndarray) -> tuple[np.ndarray, bool]:
-    """viser needs at least one segment; an empty set is a hidden zero-length one."""
-    if len(segs):
-        return segs.astype(np.float32), True
-    return np.zeros((1, 2, 3), np.float32), False
 
 
 class TrackScene:
@@ -78,6 +85,7 @@ class TrackScene:
         self._detections = None
         self._camera: EquirectCamera | None = None
         self.frames_drawn = 0
+        self.last_frame: int | None = None
         self._draw_static()
 
     def _draw_static(self) -> None:
@@ -93,6 +101,7 @@ class TrackScene:
         sc.add_line_segments("/ground/rings", points=rings.astype(np.float32), colors=(160, 160, 200), thickness=0.01)
         for r in (1, 2, 3, 5, RING_MAX_M):
             sc.add_label(f"/ground/ring_labels/{r}m", f"{r} m", position=(r, 0.05, 0.01), font_screen_scale=0.7)
+        self._frame_label = sc.add_label("/status/frame", "no frame yet", position=(0, 0, h + 0.45), anchor="bottom-center")
         self._detections = sc.add_point_cloud("/detections", points=np.zeros((1, 3), np.float32),
                                               colors=COLORS["detection"], point_size=0.12, point_shape="circle", visible=False)
 
@@ -100,7 +109,7 @@ class TrackScene:
         """Forget all tracks and ground truth (a new session is shown)."""
         with self.server.atomic():
             for nodes in self._tracks.values():
-                for h in (nodes.body, nodes.label, nodes.trail, nodes.velocity, nodes.skeleton):
+                for h in nodes.handles():
                     h.remove()
             for marker, err in self._gt.values():
                 marker.remove()
@@ -117,52 +126,77 @@ class TrackScene:
             cam = self._camera = EquirectCamera(int(w), int(h), c.fov_h_deg, c.fov_v_deg, c.height_m, c.ankle_height_m)
         return cam
 
+    def _new_track(self, tid: int, color, top: float) -> _TrackNodes:
+        sc = self.server.scene
+        base = f"/tracks/{tid}"
+        n_trail = max(self.trail_length - 1, 1)
+        return _TrackNodes(
+            root=sc.add_frame(base, show_axes=False),
+            body=sc.add_box(f"{base}/body", dimensions=(BODY_W, BODY_W, top), color=color, opacity=0.55, position=(0, 0, top / 2)),
+            label=sc.add_label(f"{base}/label", f"#{tid}", anchor="bottom-center", position=(0, 0, top + 0.05)),
+            trail=sc.add_line_segments(f"{base}/trail", points=np.zeros((n_trail, 2, 3), np.float32), colors=color, thickness=0.03),
+            velocity=sc.add_arrows(f"{base}/velocity", points=np.zeros((1, 2, 3), np.float32), colors=color,
+                                   shaft_radius=0.025, head_radius=0.06, head_length=0.12),
+            skeleton=sc.add_line_segments(f"{base}/skeleton", points=np.zeros((len(COCO_SKELETON), 2, 3), np.float32),
+                                          colors=color, thickness=0.03),
+            positions=deque(maxlen=self.trail_length), top=top,
+        )
+
+    def _update_track(self, nodes: _TrackNodes, t, cam: EquirectCamera) -> None:
+        kind = "target" if t.is_target else ("track" if t.confirmed else "tentative")
+        color = COLORS[kind]
+        x, y = float(t.x), float(t.y)
+        nodes.root.position = (x, y, 0.0)
+        top = max(float(t.height), 0.3) + HEAD_M
+        if abs(top - nodes.top) > 0.05:
+            nodes.top = top
+            nodes.body.dimensions = (BODY_W, BODY_W, top)
+            nodes.body.position = (0.0, 0.0, top / 2)
+            nodes.label.position = (0.0, 0.0, top + 0.05)
+        if kind != nodes.kind:
+            nodes.kind = kind
+            c = np.array(color, np.uint8)
+            nodes.body.color = color
+            nodes.trail.colors = np.broadcast_to(c, nodes.trail.points.shape).copy()
+            nodes.skeleton.colors = np.broadcast_to(c, nodes.skeleton.points.shape).copy()
+            nodes.velocity.colors = c[None].copy()
+        text = f"#{t.id} target" if t.is_target else f"#{t.id}"
+        if text != nodes.text:
+            nodes.text = nodes.label.text = text
+        # trail: world positions -> this track's local frame, padded at the oldest point
+        nodes.positions.append((x, y))
+        p = np.array(nodes.positions, np.float32) - np.array([x, y], np.float32)
+        p = np.concatenate([p, np.full((len(p), 1), 0.02, np.float32)], axis=1)
+        n_trail = nodes.trail.points.shape[0]
+        seg = np.repeat(p[:1][None], n_trail, axis=0).reshape(n_trail, 1, 3).repeat(2, axis=1)
+        if len(p) > 1:
+            seg[-(len(p) - 1):] = np.stack([p[:-1], p[1:]], axis=1)
+        nodes.trail.points = seg
+        moving = bool(np.hypot(t.vx, t.vy) > 0.05)
+        if moving:
+            nodes.velocity.points = np.array([[[0, 0, 0.05], [float(t.vx), float(t.vy), 0.05]]], np.float32)
+        if moving != nodes.vel_visible:
+            nodes.vel_visible = nodes.velocity.visible = moving
+        has_skel = t.keypoints is not None
+        if has_skel:
+            pts = lift_keypoints(t.keypoints, cam, x, y) - np.array([x, y, 0.0])
+            nodes.skeleton.points = limb_segments(pts, COCO_SKELETON)
+        if has_skel != nodes.skel_visible:
+            nodes.skel_visible = nodes.skeleton.visible = has_skel
+
     def update(self, result: FrameResult, annotations: AnnotationSet | None = None) -> None:
         cam = self._camera_for(result)
-        sc = self.server.scene
         with self.server.atomic():
             seen = set()
             for t in result.tracks:
                 seen.add(t.id)
-                kind = "target" if t.is_target else ("track" if t.confirmed else "tentative")
-                color = COLORS[kind]
-                top = max(float(t.height), 0.3) + HEAD_M
                 nodes = self._tracks.get(t.id)
                 if nodes is None:
-                    base = f"/tracks/{t.id}"
-                    nodes = _TrackNodes(
-                        body=sc.add_box(f"{base}/body", dimensions=(BODY_W, BODY_W, top), color=color, opacity=0.55),
-                        label=sc.add_label(f"{base}/label", f"#{t.id}", anchor="bottom-center"),
-                        trail=sc.add_line_segments(f"{base}/trail", points=np.zeros((1, 2, 3), np.float32), colors=color, thickness=0.03),
-                        velocity=sc.add_arrows(f"{base}/velocity", points=np.zeros((1, 2, 3), np.float32), colors=color,
-                                               shaft_radius=0.025, head_radius=0.06, head_length=0.12),
-                        skeleton=sc.add_line_segments(f"{base}/skeleton", points=np.zeros((1, 2, 3), np.float32), colors=color, thickness=0.03),
-                        positions=deque(maxlen=self.trail_length),
-                    )
-                    self._tracks[t.id] = nodes
-                x, y = float(t.x), float(t.y)
-                nodes.positions.append((x, y))
-                nodes.body.position = (x, y, top / 2)
-                nodes.body.dimensions = (BODY_W, BODY_W, top)
-                nodes.body.color = color
-                nodes.label.position = (x, y, top + 0.05)
-                nodes.label.text = f"#{t.id} target" if t.is_target else f"#{t.id}"
-                p = np.array([(px, py, 0.02) for px, py in nodes.positions], np.float32)
-                trail = np.stack([p[:-1], p[1:]], axis=1) if len(p) > 1 else np.zeros((0, 2, 3), np.float32)
-                nodes.trail.points, nodes.trail.visible = _segments_or_dummy(trail)
-                nodes.trail.colors = np.tile(np.array(color, np.uint8), (max(len(trail), 1), 2, 1))
-                v = np.array([[[x, y, 0.05], [x + float(t.vx), y + float(t.vy), 0.05]]], np.float32)
-                nodes.velocity.points = v
-                nodes.velocity.visible = bool(np.hypot(t.vx, t.vy) > 0.05)
-                nodes.velocity.colors = np.tile(np.array(color, np.uint8), (1, 1))
-                segs = np.zeros((0, 2, 3), np.float32)
-                if t.keypoints is not None:
-                    segs = skeleton_segments(lift_keypoints(t.keypoints, cam, x, y), COCO_SKELETON)
-                nodes.skeleton.points, nodes.skeleton.visible = _segments_or_dummy(segs)
-                nodes.skeleton.colors = np.tile(np.array(color, np.uint8), (max(len(segs), 1), 2, 1))
+                    top = max(float(t.height), 0.3) + HEAD_M
+                    nodes = self._tracks[t.id] = self._new_track(t.id, COLORS["tentative"], top)
+                self._update_track(nodes, t, cam)
             for gone in [i for i in self._tracks if i not in seen]:
-                n = self._tracks.pop(gone)
-                for h in (n.body, n.label, n.trail, n.velocity, n.skeleton):
+                for h in self._tracks.pop(gone).handles():
                     h.remove()
             pts = [(d.x, d.y) for d in result.detections if d.x is not None and d.y is not None]
             if pts:
@@ -172,7 +206,10 @@ class TrackScene:
             else:
                 self._detections.visible = False
             self._update_gt(result, annotations)
+            # one text per frame: the browser test and the benchmark count 3D updates with it
+            self._frame_label.text = f"frame {result.frame} · {result.strategy}"
         self.frames_drawn += 1
+        self.last_frame = result.frame
 
     def _update_gt(self, result: FrameResult, annotations: AnnotationSet | None) -> None:
         sc = self.server.scene
@@ -224,6 +261,9 @@ def _new_server(port: int = 0):
     with contextlib.redirect_stdout(io.StringIO()):
         server = viser.ViserServer(host="127.0.0.1", port=port, verbose=False)
     server.gui.configure_theme(show_share_button=False, show_logo=False)
+    # behind and above the robot, looking ahead: forward (+x) points into the screen
+    server.initial_camera.position = (-5.0, 0.0, 4.5)
+    server.initial_camera.look_at = (2.0, 0.0, 0.0)
     return server
 
 

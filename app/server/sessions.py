@@ -65,7 +65,16 @@ class SessionStats:
     fps: float = 0.0  # EMA of processed frames per second
     dropped: int = 0  # live: frames never processed
     reconnects: int = 0
+    scene_ms: float = 0.0  # EMA of one 3D view update (publisher thread, beside the tracker)
+    scene_updates: int = 0  # frames drawn in the 3D view
+    scene_skipped: int = 0  # frames the 3D view skipped because the next one was already there
     _last_t: float | None = None
+
+    def add_scene(self, seconds: float, skipped: int) -> None:
+        a = 0.2 if self.scene_updates > 5 else 1.0 / (self.scene_updates + 1)
+        self.scene_ms += a * (seconds * 1000 - self.scene_ms)
+        self.scene_updates += 1
+        self.scene_skipped += skipped
 
     def add(self, process_s: float, publish_s: float) -> None:
         a = 0.2 if self.processed > 5 else 1.0 / (self.processed + 1)
@@ -112,6 +121,8 @@ class Session:
         self._cond = threading.Condition()
         self._stop = threading.Event()
         self._thread: threading.Thread | None = None
+        self._publisher: threading.Thread | None = None
+        self._shown_seq = 0
         self.broadcaster = Broadcaster()
         self.events: deque[tuple[float, str, str]] = deque(maxlen=50)  # (unix time, state, message)
 
@@ -119,6 +130,9 @@ class Session:
     def start(self) -> "Session":
         self._thread = threading.Thread(target=self._main, name=f"session-{self.id}", daemon=True)
         self._thread.start()
+        if self.on_frame is not None:
+            self._publisher = threading.Thread(target=self._publish_loop, name=f"session-{self.id}-3d", daemon=True)
+            self._publisher.start()
         return self
 
     def close(self, timeout: float = 10.0) -> None:
@@ -126,8 +140,9 @@ class Session:
         self.broadcaster.publish(("closed", None))
         with self._cond:
             self._cond.notify_all()
-        if self._thread is not None and self._thread is not threading.current_thread():
-            self._thread.join(timeout)
+        for th in (self._thread, self._publisher):
+            if th is not None and th is not threading.current_thread():
+                th.join(timeout)
         self._release()
 
     @property
@@ -180,18 +195,35 @@ class Session:
         return result, time.perf_counter() - t0
 
     def _show(self, shown: Shown, process_s: float | None) -> None:
-        """Publish a frame to the 3D view and the stream; its cost is the server's overhead."""
+        """Publish a frame: hand it to the 3D-view thread and the stream (what the tracker's
+        thread pays for this is `server_ms`; the 3D update runs beside it, `scene_ms`)."""
         t0 = time.perf_counter()
-        self.shown = shown
-        if self.on_frame is not None:
-            try:
-                self.on_frame(self, shown)
-            except Exception:
-                log.exception("3D view update failed (session %s)", self.id)
+        with self._cond:
+            self.shown = shown
+            self._shown_seq += 1
+            self._cond.notify_all()
         if self.broadcaster.has_subscribers:
             self.broadcaster.publish(("frame", shown.result))
         if process_s is not None:
             self.stats.add(process_s, time.perf_counter() - t0)
+
+    def _publish_loop(self) -> None:
+        """3D view updates off the tracker's thread: always the newest shown frame."""
+        done = 0
+        while not self._stop.is_set():
+            with self._cond:
+                if self._shown_seq == done:
+                    self._cond.wait(0.5)
+                seq, shown = self._shown_seq, self.shown
+            if seq == done or shown is None:
+                continue
+            t0 = time.perf_counter()
+            try:
+                self.on_frame(self, shown)
+            except Exception:
+                log.exception("3D view update failed (session %s)", self.id)
+            self.stats.add_scene(time.perf_counter() - t0, seq - done - 1)
+            done = seq
 
     def _set_state(self, state: str, message: str = "") -> None:
         changed = (state, message) != (self.state, self.message)
@@ -224,6 +256,9 @@ class Session:
             "reconnects": s.reconnects,
             "process_ms": round(s.process_ms, 2),
             "server_ms": round(s.publish_ms, 3),
+            "scene_ms": round(s.scene_ms, 3),
+            "scene_updates": s.scene_updates,
+            "scene_skipped": s.scene_skipped,
             "fps": round(s.fps, 2),
             "events": [{"t": round(t, 3), "state": st, "message": m} for t, st, m in list(self.events)[-10:]],
             "timing_ms": {} if self.shown is None else {k: round(float(v), 2) for k, v in self.shown.result.timing_ms.items()},
@@ -432,6 +467,9 @@ class RecordedSession(Session):
                     self._set_state("paused")
                 self._wait(1.0)
                 continue
+            if self.realtime and time.perf_counter() < next_due:
+                self._wait(next_due - time.perf_counter())  # woken early by a command: look again
+                continue
             nxt = self._pos + 1
             if nxt < len(self._results):  # replay from the cache
                 self._show_pos(nxt, None, None)
@@ -449,7 +487,6 @@ class RecordedSession(Session):
                     self._set_state("playing")
             if self.realtime:
                 next_due = max(next_due + 1.0 / (self.frames.fps * speed), time.perf_counter() - 0.5)
-                self._wait(next_due - time.perf_counter())
 
     def _release(self) -> None:
         if not self.alive:

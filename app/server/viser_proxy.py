@@ -44,7 +44,7 @@ async def viser_ws(ws: WebSocket):
     try:
         upstream = await websockets.connect(
             f"ws://127.0.0.1:{scene.port}", subprotocols=[proto] if proto else None,
-            max_size=None, compression=None, open_timeout=5,
+            max_size=None, compression=None, open_timeout=5, close_timeout=1,
         )
     except Exception as exc:
         log.warning("viser proxy: cannot reach the 3D view: %s", exc)
@@ -67,15 +67,29 @@ async def viser_ws(ws: WebSocket):
             else:
                 await ws.send_text(data)
 
-    tasks = [asyncio.create_task(browser_to_viser()), asyncio.create_task(viser_to_browser())]
+    to_viser, to_browser = asyncio.create_task(browser_to_viser()), asyncio.create_task(viser_to_browser())
     try:
-        await asyncio.wait(tasks, return_when=asyncio.FIRST_COMPLETED)
+        await asyncio.wait({to_viser, to_browser}, return_when=asyncio.FIRST_COMPLETED)
     finally:
-        for t in tasks:
+        browser_gone = to_viser.done()
+        for t in (to_viser, to_browser):
             t.cancel()
-        await asyncio.gather(*tasks, return_exceptions=True)
-        await upstream.close()
-        try:
-            await ws.close()
-        except (RuntimeError, WebSocketDisconnect):
-            pass  # already closed by the browser
+            t.add_done_callback(_consume)
+        # no await once the browser is gone: the connection's task may be torn down right away
+        _abort(upstream)
+        if not browser_gone:
+            try:
+                await ws.close()
+            except (RuntimeError, WebSocketDisconnect):
+                pass  # closed meanwhile
+
+
+def _consume(task: asyncio.Task) -> None:
+    if not task.cancelled():
+        task.exception()  # retrieved: a closed socket mid-send is expected here
+
+
+def _abort(upstream) -> None:
+    transport = getattr(upstream, "transport", None)
+    if transport is not None:
+        transport.abort()

@@ -49,6 +49,7 @@ class Segment:
     z0: float
     z1: float
     tile: int
+    offset_m: float = 0.0  # where along its texture the segment starts (shared textures)
 
 
 @dataclass(frozen=True)
@@ -161,6 +162,12 @@ def _outdoor(rng, inner) -> Environment:
     floors = _floor_tiles(ab, tx.paving(rng))
     sky_tile = ab.add(tx.sky(rng), 1.0)
     segments = []
+    # a few facade textures, shared by the blocks (each at its own offset): a small atlas keeps
+    # the per-frame lookups in cache
+    fronts = []
+    for _ in range(4):
+        t = tx.facade(rng, 16.0, 26.0, ppm=16.0)
+        fronts.append(ab.add(t.image, t.px_per_m))
     # building fronts 10-16 m beyond the plaza, in blocks of varied width, height and setback
     for side in range(4):
         off = rng.uniform(10.0, 16.0)
@@ -176,8 +183,7 @@ def _outdoor(rng, inner) -> Environment:
             nx, ny = uy, -ux  # outward normal of a counter-clockwise ring
             p0 = (a[0] + ux * s + nx * back, a[1] + uy * s + ny * back)
             p1 = (a[0] + ux * (s + w) + nx * back, a[1] + uy * (s + w) + ny * back)
-            t = tx.facade(rng, w, height)
-            segments.append(Segment(p0, p1, 0.0, height, ab.add(t.image, t.px_per_m)))
+            segments.append(Segment(p0, p1, 0.0, height, int(rng.choice(fronts)), float(rng.uniform(0, 16.0))))
             s += w + rng.uniform(0.0, 4.0)
     cars = [ab.add(tx.solid(rng, tx._rand_colour(rng, 30, 230), stripes=True).image, 40.0) for _ in range(3)]
     green = ab.add(tx.solid(rng, (40, 120, 50)).image, 30.0)
@@ -205,6 +211,17 @@ def _outdoor(rng, inner) -> Environment:
             cxm, cym = (box[0] + box[2]) / 2, (box[1] + box[3]) / 2
             blocks.append(Block(cxm - 1.3, cym - 1.3, cxm + 1.3, cym + 1.3, 2.4, 5.0, green))
     return Environment("outdoor", ab.build(), ab.tiles, segments, blocks, floors, None, None, sky_tile, inner)
+
+
+def _wrap(x: np.ndarray, period: float) -> np.ndarray:
+    """x mod period in [0, period); floor-based (np.mod on float32 is ~30x slower)."""
+    return x - period * np.floor(x * (1.0 / period))
+
+
+def _wrap_inplace(x: np.ndarray, period: float) -> None:
+    q = np.floor(x * np.float32(1.0 / period))
+    q *= np.float32(period)
+    x -= q
 
 
 class BackgroundRenderer:
@@ -256,27 +273,39 @@ class BackgroundRenderer:
         mapy = np.zeros((H, W), np.float32)
         depth = np.full((H, W), FAR, np.float32)
 
-        def plane(rows: np.ndarray, dist: np.ndarray, tile_of_row: np.ndarray):
-            X = xr + dist[:, None] * dx[None, :]
-            Y = yr + dist[:, None] * dy[None, :]
-            for ti in np.unique(tile_of_row):
-                sel = tile_of_row == ti
-                t = tiles[int(ti)]
-                r = rows[sel]
-                mapx[r] = t.x0 + np.mod(X[sel] * t.px_per_m, t.w)
-                mapy[r] = t.y0 + np.mod(Y[sel] * t.px_per_m, t.h)
-            depth[rows] = dist[:, None]
+        dxf, dyf = dx.astype(np.float32), dy.astype(np.float32)
 
-        # floor
+        def plane(r0: int, dist: np.ndarray, tile_index: int):
+            """Rows r0.. r0+len(dist) hit a horizontal plane at horizontal distances dist."""
+            if len(dist) == 0:
+                return
+            t = tiles[tile_index]
+            rows = slice(r0, r0 + len(dist))
+            d = (dist.astype(np.float32) * np.float32(t.px_per_m))[:, None]
+            mx = mapx[rows]
+            np.multiply(d, dxf[None, :], out=mx)
+            mx += np.float32(xr * t.px_per_m)
+            _wrap_inplace(mx, t.w)
+            mx += np.float32(t.x0)
+            my = mapy[rows]
+            np.multiply(d, dyf[None, :], out=my)
+            my += np.float32(yr * t.px_per_m)
+            _wrap_inplace(my, t.h)
+            my += np.float32(t.y0)
+            depth[rows] = dist.astype(np.float32)[:, None]
+
+        # floor: rows below the horizon are contiguous, distance grows towards the horizon
         rb = self.below
         dist = h / -self.tan_phi[rb]
         near, mid, far = env.floor_tiles
-        plane(rb, dist, np.where(dist < 4.0, near, np.where(dist < 9.0, mid, far)))
+        for lo, hi, tile in ((0.0, 4.0, near), (4.0, 9.0, mid), (9.0, np.inf, far)):
+            sel = np.flatnonzero((dist >= lo) & (dist < hi))
+            if sel.size:
+                plane(int(rb[sel[0]]), dist[sel], tile)
         # ceiling or sky
         ra = self.above
         if env.ceiling_height is not None:
-            dist = (env.ceiling_height - h) / self.tan_phi[ra]
-            plane(ra, dist, np.full(len(ra), env.ceiling_tile))
+            plane(int(ra[0]), (env.ceiling_height - h) / self.tan_phi[ra], env.ceiling_tile)
         else:
             t = tiles[env.sky_tile]
             sx = t.x0 + np.mod(alpha, 2 * np.pi) / (2 * np.pi) * (t.w - 1)
@@ -320,8 +349,9 @@ class BackgroundRenderer:
         if not hit.any():
             return
         tile = self.env.tiles[seg.tile]
-        ax = tile.x0 + np.mod(s[cols] * length * tile.px_per_m, tile.w)
-        ay = tile.y0 + np.clip((seg.z1 - z) * tile.px_per_m, 0, tile.h - 1)
+        ax = tile.x0 + _wrap((s[cols] * length + seg.offset_m) * tile.px_per_m, tile.w)
+        # the texture stands on the ground: a lower building shows the lower part of its front
+        ay = tile.y0 + np.clip(tile.h - z * tile.px_per_m, 0, tile.h - 1)
         mapx[ix] = np.where(hit, ax[None, :], mapx[ix])
         mapy[ix] = np.where(hit, ay, mapy[ix])
         depth[ix] = np.where(hit, tc[None, :], depth[ix])
@@ -361,10 +391,10 @@ class BackgroundRenderer:
         px = xr + t_hit * dx[cols][None, :]
         py = yr + t_hit * dy[cols][None, :]
         along = np.where(x_face[None, :], py, px)
-        ax_side = np.mod(along * tile.px_per_m, tile.w)
+        ax_side = _wrap(along * tile.px_per_m, tile.w)
         ay_side = np.clip((b.z1 - z_in) * tile.px_per_m, 0, tile.h - 1)
-        ax = tile.x0 + np.where(side, ax_side, np.mod(px * tile.px_per_m, tile.w))
-        ay = tile.y0 + np.where(side, ay_side, np.mod(py * tile.px_per_m, tile.h))
+        ax = tile.x0 + np.where(side, ax_side, _wrap(px * tile.px_per_m, tile.w))
+        ay = tile.y0 + np.where(side, ay_side, _wrap(py * tile.px_per_m, tile.h))
         mapx[ix] = np.where(hit, ax, mapx[ix])
         mapy[ix] = np.where(hit, ay, mapy[ix])
         depth[ix] = np.where(hit, t_hit, depth[ix])

@@ -261,7 +261,9 @@ def recolour(c: CutOut, name: str, coat_hue: int | None, legs_hue: int | None, v
         hsv[..., 0][m] = hue
         hsv[..., 1][m] = np.clip(np.maximum(hsv[..., 1][m], 80.0) * 1.5, 0, 230)
         hsv[..., 2][m] = np.clip(hsv[..., 2][m] * value_gain + (30.0 if value_gain > 1 else 0.0), 0, 255)
-    out = cv2.cvtColor(np.clip(hsv, 0, 255).astype(np.uint8), cv2.COLOR_HSV2BGR)
+    tinted = cv2.cvtColor(np.clip(hsv, 0, 255).astype(np.uint8), cv2.COLOR_HSV2BGR)
+    changed = (coat if coat_hue is not None else False) | (legs if legs_hue is not None else False)
+    out = np.where(np.asarray(changed)[..., None], tinted, c.bgra[..., :3])  # the rest keeps its exact pixels
     return replace(c, name=name, bgra=np.dstack([out, c.bgra[..., 3]]))
 
 

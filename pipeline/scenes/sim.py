@@ -15,6 +15,7 @@ with the camera model, then:
   keypoint threshold): the detection has no ankle and no ground position;
 - with probability p_false per frame one false positive: a person-shaped skeleton at a random
   bearing and range (2-8 m), lower confidence;
+- the Detection fields come from pipeline.detection.describe, as for the real detector;
 - the box spans the joints (plus margins) around the neck's column: a person on the seam is
   one detection whose box has u1 > W.
 """
@@ -27,8 +28,8 @@ import numpy as np
 
 from ..camera import EquirectCamera
 from ..config import DetectorConfig
+from ..detection import describe
 from ..types import KP, Detection, Skeleton
-from ..wrap import circular_mean_u
 from .script import NECK_FRACTION, PersonTruth, Scene, wrap_col
 
 # (joint, height as a fraction of stature, sideways offset m; + = the person's left)
@@ -78,37 +79,6 @@ def body_pixels(camera: EquirectCamera, x: float, y: float, stature: float) -> n
         u, v = camera.project(rho * math.cos(b), rho * math.sin(b), z)
         out[i] = (u, v)
     return out
-
-
-def describe(skeleton: Skeleton, camera: EquirectCamera, keypoint_threshold: float) -> Detection:
-    """Skeleton -> Detection: neck = shoulders' midpoint, ankle = ankles' midpoint, eq. 2-4."""
-    kp = skeleton.keypoints
-    W = camera.width
-
-    def midpoint(a: int, b: int, both_needed: bool):
-        seen = [j for j in (a, b) if kp[j, 2] >= keypoint_threshold]
-        if not seen or (both_needed and len(seen) < 2):
-            return None
-        u = circular_mean_u(kp[seen, 0], W) if camera.wraps else float(np.mean(kp[seen, 0]))
-        if u >= W:  # np.mod of a tiny negative angle rounds up to W
-            u -= W
-        return (float(u), float(np.mean(kp[seen, 1])))
-
-    neck = midpoint(KP["left_shoulder"], KP["right_shoulder"], both_needed=True)
-    ankle = midpoint(KP["left_ankle"], KP["right_ankle"], both_needed=False)
-    if neck is not None:
-        bearing = float(camera.pixel_to_bearing(neck[0], neck[1])[0])
-    else:
-        u0, _, u1, _ = skeleton.box
-        bearing = float(camera.pixel_to_bearing((u0 + u1) / 2.0 % W, 0.0)[0])
-    x = y = h = None
-    if ankle is not None:
-        gx, gy = camera.ground_position(ankle[0], ankle[1])
-        if np.isfinite(gx):
-            x, y = float(gx), float(gy)
-            if neck is not None:
-                h = float(camera.neck_height(math.hypot(x, y), neck[1]))
-    return Detection(skeleton=skeleton, neck=neck, ankle=ankle, bearing_deg=bearing, x=x, y=y, height=h)
 
 
 def _skeleton(px: np.ndarray, scores: np.ndarray, camera: EquirectCamera, score: float, rng, noise_px: float) -> Skeleton:

@@ -127,13 +127,14 @@ def render_scene(
     out_dir: str | os.PathLike,
     cache: Path | None = None,
     progress: Callable[[int, int], None] | None = None,
+    cutouts=None,
 ) -> RenderResult:
     """Render every frame to DIR/NAME.mp4 and write the ground truth next to it."""
     from .render import SceneRenderer
 
     out = check_output_dir(out_dir)
     t_start = time.perf_counter()
-    renderer = SceneRenderer(scene, cache=cache)
+    renderer = SceneRenderer(scene, cutouts=cutouts, cache=cache)
     t_setup = time.perf_counter() - t_start
     video = out / f"{scene.name}.mp4"
     totals = {"background": 0.0, "people": 0.0, "encode": 0.0}

@@ -47,21 +47,23 @@ def evaluate_files(
     config: ScorerConfig = ScorerConfig(),
     name: str = "",
     strict: bool = False,
-    frame_limit: int | None = None,
+    only_frames=None,
 ) -> Evaluation:
     """Validate both files against each other, then score.
 
     InputError when: the video sizes differ, the annotations have no target, no annotated frame
     is in the tracks file at all (surely the wrong pair of files), or (strict) any is missing.
-    frame_limit: score only frames < frame_limit (a run over the first N frames of a video).
+    only_frames: score only these frames (a run over part of a video: its first N frames, or
+    every k-th); annotated frames outside it are neither tracked nor lost.
     """
     ann = load_annotations(annotations_path)
     log = load_tracks(tracks_path)
     where = str(annotations_path)
     check_same_video(log, ann, where)
     gt = build_ground_truth(ann, gt_source, where)
-    if frame_limit is not None:
-        gt.frames = {f: p for f, p in gt.frames.items() if f < frame_limit}
+    if only_frames is not None:
+        keep = set(only_frames)
+        gt.frames = {f: p for f, p in gt.frames.items() if f in keep}
     if gt.target_track_id is None:
         raise InputError(f"{where}: no target: set field 'target_track_id' (or 'is_target' on its annotations)")
     frames = gt.target_frames()

@@ -1,7 +1,7 @@
 """The target: which track is the person the robot guides, and how sure we are.
 
 Choice (TargetConfig.rule): "first" -- the first confirmed track (paper: the first person
-detected; among tracks born in the same frame, the one most nearly ahead); "closest_ahead" -- the closest confirmed track within ahead_max_range_m and
+detected; among the tracks confirmed in that frame, the one most nearly ahead); "closest_ahead" -- the closest confirmed track within ahead_max_range_m and
 +-ahead_max_bearing_deg of forward (MonoPTrack).
 
 Re-identification: while the target track is matched, its body-crop features train an
@@ -9,12 +9,15 @@ appearance model (reid.AppearanceModel; it learns only from crops that still loo
 trained). Every other track matched in the same frame is, by that fact, someone else: its
 features go to a per-track model of "other people", and it can never inherit the target. When the
 target is lost (its track deleted, or no detection for lost_after_misses frames), a track inherits
-the target only if, over its last few crops,
+the target only if the mean f of its last few crops' features satisfies
 
-    s_target >= reid_accept   and   s_target >= max_k s_other_k + reid_margin
+    s_target(f) >= reid_accept   and   s_target(f) >= max(s_other_k(f), s_own(f)) + reid_margin
 
-(a stranger who does not look like the target is refused; so is a look-alike who is closer to a
-known other person). Before the model is trained, a lost target is chosen again by the rule among
+where k runs over the other known people and s_own is the track's own "other person" model
+(frozen while the target is lost; only for tracks seen beside the target). A stranger who does
+not look like the target is refused; so is anyone closer to a known other person, and a track
+seen beside the target that still looks like itself (a look-alike) -- but a track that the
+tracker swapped onto the target (it no longer looks like its old self) can inherit it. Before the model is trained, a lost target is chosen again by the rule among
 tracks never seen together with it. Confidence: the appearance similarity of the latest crop (1.0
 while untrained), times 0.9^misses while the track coasts; 0 when lost.
 """
@@ -34,6 +37,7 @@ from .tracker import TrackState
 
 EVIDENCE_FRAMES = 3  # crops a candidate needs before it may inherit the target
 COAST_DECAY = 0.9
+FIRST_WINDOW_S = 0.5
 OTHERS_EVERY = 4  # other people's looks change slowly: learn them every 4th frame (crop features cost ~0.1 ms)
 
 
@@ -58,7 +62,7 @@ class TargetStatus:
 @dataclass
 class _TrackLook:
     model: AppearanceModel
-    recent: deque = field(default_factory=lambda: deque(maxlen=EVIDENCE_FRAMES))  # target similarity of recent crops
+    recent: deque = field(default_factory=lambda: deque(maxlen=EVIDENCE_FRAMES))  # features of recent crops
 
 
 class TargetManager:
@@ -154,26 +158,38 @@ class TargetManager:
                 if rng <= self.config.ahead_max_range_m and abs(bearing) <= self.config.ahead_max_bearing_deg:
                     ahead.append((rng, t.id, t))
             return min(ahead)[2] if ahead else None
-        # several people seen from the same first frame: the one most nearly ahead
-        return min(pool, key=lambda t: (t.born_t, abs(math.atan2(*t.robot_position(pose)[::-1])), t.id)) if pool else None
+        if not pool:
+            return None
+        # "the first person detected": people in view from the start are born a frame or two apart
+        # (a missed detection), so all tracks born within FIRST_WINDOW_S of the first confirmed one
+        # compete, and the one most nearly ahead wins (once it is confirmed)
+        t_first = min(t.born_t for t in pool)
+        rivals = [t for t in tracks if t.id not in exclude and t.born_t <= t_first + FIRST_WINDOW_S and t.corrections >= 2]
+        best = min(rivals, key=lambda t: (abs(math.atan2(*t.robot_position(pose)[::-1])), t.id))
+        return best if best.confirmed else None
 
     def _reidentify(self, tracks: list[TrackState], feats: dict[int, np.ndarray], pose: Pose2D) -> TrackState | None:
         if not self.model.trained:
             return self._choose(tracks, pose, exclude=set(self.others) | {self.target_id})
         best, best_s = None, -1.0
         for t in tracks:
-            if t.id == self.target_id or t.id in self.others or t.id not in feats:
+            if t.id == self.target_id or t.id not in feats:
                 continue
-            look = self.candidates.setdefault(t.id, self._new_look())
-            f = feats[t.id]
-            look.model.update(f)
-            look.recent.append(self.model.score(f))
+            known = t.id in self.others
+            look = self.others[t.id] if known else self.candidates.setdefault(t.id, self._new_look())
+            look.recent.append(feats[t.id])
+            if not known:
+                look.model.update(feats[t.id])
             if len(look.recent) < EVIDENCE_FRAMES:
                 continue
             self.reid_checks += 1
-            s_t = float(np.mean(look.recent))
-            s_o = max((o.model.score(look.model.mean) for o in self.others.values()), default=0.0)
-            if s_t >= self.config.reid_accept and s_t >= s_o + self.config.reid_margin:
+            f = np.mean(look.recent, axis=0)
+            s_t = self.model.score(f)
+            # a track seen beside the target may inherit it only if it no longer looks like the
+            # person it was (its model is frozen while the target is lost): the tracker swapped
+            s_own = look.model.score(f) if known else -1.0
+            s_o = max((o.model.score(f) for k, o in self.others.items() if k != t.id), default=-1.0)
+            if s_t >= self.config.reid_accept and s_t >= max(s_o, s_own) + self.config.reid_margin:
                 if s_t > best_s:
                     best, best_s = t, s_t
             else:

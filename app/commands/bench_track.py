@@ -1,0 +1,92 @@
+"""`panotrack bench-track`: the tracker's benchmarks on the observation simulator (docs/tracker.md).
+
+(a) seam sweep: the seam_crossings scene over N seeds, ID switches at seam crossings;
+(b) timing: the tracking step (predict, associate, update) and re-id for 5 people, both backends;
+(c) GNN vs greedy association, and with vs without ego-motion, over the scene suite.
+"""
+from __future__ import annotations
+
+import os
+import platform
+import time
+from dataclasses import replace
+
+from pipeline.atomic import atomic_write_json
+from pipeline.config import TrackerConfig
+from pipeline.errors import InputError
+
+from ._common import add_json_flag, print_json
+
+VARIANTS = {
+    "gnn + ego-motion": dict(association="gnn", use_pose=True),
+    "greedy + ego-motion": dict(association="greedy", use_pose=True),
+    "gnn, no ego-motion": dict(association="gnn", use_pose=False),
+    "gnn, ref birth rule": dict(association="gnn", use_pose=True, birth_rule="ref"),
+}
+
+
+def register(sub) -> None:
+    p = sub.add_parser("bench-track", help="tracker benchmarks on the observation simulator")
+    p.add_argument("--seeds", type=int, default=100, help="seeds of the seam sweep (default 100)")
+    p.add_argument("--compare-seeds", type=int, default=2, help="seeds per scene for the comparisons (default 2)")
+    p.add_argument("--scenes", default=None, help="comma-separated scenes for the comparisons (default: the suite)")
+    p.add_argument("--skip", default="", help="comma-separated parts to skip: seam,timing,compare")
+    p.add_argument("--out", metavar="FILE", default=None, help="also write the JSON result to FILE")
+    add_json_flag(p)
+    p.set_defaults(func=run)
+
+
+def run(args) -> int:
+    from pipeline.scenes.suite import SUITE
+    from pipeline.tracking.simbench import run_sim, step_timing, summarise, textured_background
+
+    log = (lambda s: None) if args.json else (lambda s: print(s, flush=True))
+    if args.seeds < 0 or args.compare_seeds < 0:
+        raise InputError("--seeds and --compare-seeds must be >= 0")
+    skip = {s.strip() for s in args.skip.split(",") if s.strip()}
+    bad = skip - {"seam", "timing", "compare"}
+    if bad:
+        raise InputError(f"--skip: unknown part(s) {', '.join(sorted(bad))} (seam, timing, compare)")
+    scenes = [s.strip() for s in args.scenes.split(",")] if args.scenes else list(SUITE)
+    unknown = [s for s in scenes if s not in SUITE]
+    if unknown:
+        raise InputError(f"--scenes: unknown scene(s) {', '.join(unknown)}; valid: {', '.join(SUITE)}")
+    doc: dict = {"machine": {"cpus": os.cpu_count(), "python": platform.python_version(), "load": _load()}}
+    t_all = time.time()
+    if "seam" not in skip:
+        t0 = time.time()
+        runs = [run_sim("seam_crossings", s, appearance=False) for s in range(args.seeds)]
+        doc["seam_sweep"] = summarise(runs) | {"wall_s": round(time.time() - t0, 1),
+                                               "seeds_with_seam_switch": [r.seed for r in runs if r.seam_switches]}
+        s = doc["seam_sweep"]
+        log(f"(a) seam sweep, {args.seeds} seeds: {s['seam_crossings']} crossings, {s['seam_switches']} ID switches "
+            f"at the seam (seeds {s['seeds_with_seam_switch'] or 'none'}); {s['id_switches']} ID switches in all")
+    if "timing" not in skip:
+        img = textured_background()
+        doc["timing"] = [step_timing(5, backend=b, image=img) for b in ("batched", "filterpy")]
+        for t in doc["timing"]:
+            log(f"(b) 5 people, {t['backend']}: track step median {t['track_step_ms']['median']:.3f} ms, "
+                f"re-id {t['reid_ms']['median']:.3f} ms, together {t['total_ms']['median']:.3f} ms")
+    if "compare" not in skip:
+        table = {}
+        for name, v in VARIANTS.items():
+            cfg = replace(TrackerConfig(), association=v["association"], birth_rule=v.get("birth_rule", "gated"))
+            runs = [run_sim(sc, seed, cfg, use_pose=v["use_pose"]) for sc in scenes for seed in range(args.compare_seeds)]
+            table[name] = summarise(runs)
+            t = table[name]
+            log(f"(c) {name:22s}: ID switches {t['id_switches']:4d}, target tracked {t['target_tracked_mean']:.3f}, "
+                f"target one ID {t['target_one_id_fraction']:.2f}, target error {t['target_error_m_mean']} m")
+        doc["compare"] = {"scenes": scenes, "seeds": args.compare_seeds, "variants": table}
+    doc["wall_s"] = round(time.time() - t_all, 1)
+    if args.out:
+        atomic_write_json(args.out, doc)
+    if args.json:
+        print_json(doc)
+    return 0
+
+
+def _load():
+    try:
+        return [round(x, 2) for x in os.getloadavg()]
+    except OSError:  # pragma: no cover
+        return None

@@ -1,0 +1,48 @@
+"""`panotrack scene-recall`: detector recall per distance band on rendered scenes (FULL, TILES, ROI)."""
+from __future__ import annotations
+
+import sys
+
+from pipeline.errors import InputError
+
+from ._common import add_json_flag, add_model_flag, print_json
+
+
+def register(sub) -> None:
+    p = sub.add_parser(
+        "scene-recall",
+        help="recall of FULL / TILES / ROI per distance band (1-10 m) on rendered frames with exact ground truth",
+    )
+    p.add_argument("--frames", metavar="N", default="8", help="rendered frames per distance band (4 people each; default 8)")
+    p.add_argument("--seed", metavar="N", default="0", help="random seed of the placements (default 0)")
+    add_model_flag(p)
+    add_json_flag(p)
+    p.set_defaults(func=_run)
+
+
+def _int(text: str, what: str, lo: int) -> int:
+    try:
+        v = int(text)
+    except (TypeError, ValueError):
+        raise InputError(f"{what} must be an integer, got {text!r}") from None
+    if v < lo:
+        raise InputError(f"{what} must be >= {lo}, got {v}")
+    return v
+
+
+def _run(args) -> int:
+    from pipeline.scenes.recall import run_recall
+
+    frames = _int(args.frames, "--frames", 1)
+    seed = _int(args.seed, "--seed", 0)
+    progress = None
+    if not args.json and sys.stderr.isatty():
+        progress = lambda i, n: print(f"\rframes {i}/{n}", end="" if i < n else "\n", file=sys.stderr)
+    report = run_recall(frames_per_band=frames, seed=seed, model_path=args.model, progress=progress)
+    if args.json:
+        print_json(report.to_json())
+    else:
+        print(report.table())
+        print(f"\nrender {report.render_ms:.0f} ms/frame; detect ms/frame: "
+              + ", ".join(f"{k} {v:.0f}" for k, v in report.detect_ms.items()))
+    return 0
