@@ -164,3 +164,58 @@ def machine() -> dict:
     from .pose import available_cores
 
     return {"cores": available_cores(), "load_avg_1_5_15": load}
+
+
+def scene_recall_study(
+    estimator: PoseEstimator,
+    config: DetectorConfig,
+    tile_sizes: list[tuple[int, int]],
+    frames_per_band: int = 8,
+    seed: int = 0,
+    log=lambda s: None,
+) -> dict:
+    """Recall of TILES per tile input size (and FULL) on the scene engineer's rendered frames with
+    exact ground truth (pipeline.scenes.recall: 4 people per frame in each distance band), matched
+    with that module's rule. Unmatched detections are counted too (duplicates, false positives)."""
+    from .scenes.background import BackgroundRenderer, build_environment
+    from .scenes.people import scene_people
+    from .scenes.recall import BANDS, band_scene, match
+    from .scenes.render import PeopleRenderer, PreparedCutOut
+
+    names = [f"tiles {w}x{h}" for w, h in tile_sizes] + ["full 640x320"]
+    strategies = [make_strategy("tiles", estimator, replace(config, tile_input_size=s)) for s in tile_sizes]
+    strategies.append(make_strategy("full", estimator, config))
+    prepared = [PreparedCutOut.of(c) for c in scene_people()]
+    hits = {n: {b: 0 for b in BANDS} for n in names}
+    extra = {n: 0 for n in names}
+    people = {b: 0 for b in BANDS}
+    for band in BANDS:
+        log(f"scenes: band {band[0]:g}-{band[1]:g} m, {frames_per_band} frames")
+        for k in range(frames_per_band):
+            scene = band_scene(band, k, seed)
+            cam = scene.camera()
+            img, depth = BackgroundRenderer(build_environment(scene), cam).render((0.0, 0.0, 0.0))
+            img = img.copy()
+            truth = scene.truth_at(0)
+            PeopleRenderer(cam).draw_all(img, depth, [(prepared[p.appearance % len(prepared)], p) for p in truth])
+            people[band] += len(truth)
+            for n, strategy in zip(names, strategies):
+                res = strategy.detect(img, cam)
+                found = match(res.detections, truth, cam.width)
+                hits[n][band] += len(found)
+                extra[n] += max(0, len(res.detections) - len(found))
+    total = sum(people.values())
+    return {
+        "people": total,
+        "frames_per_band": frames_per_band,
+        "bands_m": [f"{b[0]:g}-{b[1]:g}" for b in BANDS],
+        "results": [
+            {
+                "detector": n,
+                "recall": round(sum(hits[n].values()) / max(1, total), 4),
+                "recall_by_band": {f"{b[0]:g}-{b[1]:g}": round(hits[n][b] / max(1, people[b]), 4) for b in BANDS},
+                "unmatched_detections": extra[n],
+            }
+            for n in names
+        ],
+    }

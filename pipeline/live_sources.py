@@ -109,6 +109,7 @@ class LiveSource:
         self._stop = threading.Event()
         self._thread: threading.Thread | None = None
         self._last_frame_at: float | None = None
+        self.outages: list[str] = []  # one line per failed open / lost stream, in order (last 100)
 
     # -- lifecycle -----------------------------------------------------------------------------
     def start(self) -> "LiveSource":
@@ -164,6 +165,7 @@ class LiveSource:
                 if not self.status.startswith("cannot open"):
                     self.status = f"cannot open {describe(self.spec)}"
                 self.status += f"; retrying in {delay:.1f} s"
+                self._outage(self.status)
                 self._stop.wait(delay)
                 delay = min(delay * 2, self.backoff_max_s)
                 continue
@@ -183,9 +185,14 @@ class LiveSource:
             if got_any:
                 delay = self.backoff_s  # it worked for a while: start the backoff afresh
             self.status = f"stream {describe(self.spec)} lost; reconnecting in {delay:.1f} s"
+            self._outage(self.status)
             self._stop.wait(delay)
             delay = min(delay * 2, self.backoff_max_s)
         self.status = "closed"
+
+    def _outage(self, message: str) -> None:
+        self.outages.append(message)
+        del self.outages[:-100]
 
     def _read_until_failure(self, cap: Capture) -> bool:
         got_any = False

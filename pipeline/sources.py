@@ -136,7 +136,7 @@ class FolderSource(FrameSource):
                 continue
             self._yielded += 1
             return Frame(i, i / self.fps, _as_bgr(img))
-        if self._yielded == 0:
+        if self._yielded == 0 and self.skipped == len(self.files):
             raise InputError(f"folder {self.path}: none of its {len(self.files)} image files is readable")
         raise StopIteration
 

@@ -7,9 +7,10 @@ the first frame and two afterwards (640x320 and 576x192 cannot share a batch).
 
 - FULL  (paper's baseline): the whole frame letterboxed to config.full_size (640x320).
 - TILES: the band of rows config.tile_band, cut into config.tile_count equal tiles of width
-  W/n + overlap at full resolution; tile i starts at column i*W/n - overlap/2, so tile 0 crosses
-  the seam and is cut with wrap: every pair of neighbours (the last and the first included)
-  shares `overlap` columns, and a person no wider than that lies whole in one tile.
+  W/n + overlap at full resolution (overlap = 150 px at W = 1920, in proportion otherwise);
+  tile i starts at column i*W/n - overlap/2, so tile 0 crosses the seam and is cut with wrap:
+  every pair of neighbours (the last and the first included) shares `overlap` columns, and a
+  person no wider than that lies whole in one tile.
 - ROI:   FULL plus a roi_size crop at full resolution centred on the target (wrapping across the
   seam). First frame: FULL only, and the first (best) person becomes the target.
 
@@ -35,7 +36,8 @@ from .wrap import crop_wrap, normalize_box, pixel_distance
 
 # Tile model input when config.tile_input_size is None: chosen by measured recall and speed,
 # see docs/detection.md (`panotrack bench-detect --tile-sizes`).
-DEFAULT_TILE_INPUT = (544, 352)
+DEFAULT_TILE_INPUT = (640, 384)
+REFERENCE_WIDTH = 1920  # the paper's panoramas; tile overlap and cut strip are given for it
 STRATEGY_NAMES = ("full", "tiles", "roi")
 
 
@@ -49,13 +51,20 @@ def shift_skeleton(s: Skeleton, du: float, dv: float, width: float, height: floa
     return Skeleton(kp, normalize_box((u0 + du, v0 + dv, u1 + du, v1 + dv), width), s.score, source)
 
 
+def frame_scale(width: int) -> float:
+    """Pixel lengths in the config are for a REFERENCE_WIDTH-wide panorama (a person 1 m away is
+    150 px wide there); other frame sizes scale them."""
+    return width / REFERENCE_WIDTH
+
+
 def tile_regions(width: int, height: int, config: DetectorConfig) -> list[Box]:
     """TILES boxes (u0, v0, u1, v1) in frame pixels; u0 may be negative (the tile wraps)."""
     n = config.tile_count
     v0 = int(round(height * config.tile_band[0]))
     v1 = int(round(height * config.tile_band[1]))
-    tw = int(round(width / n + config.tile_overlap_px))
-    starts = [int(round(i * width / n - config.tile_overlap_px / 2)) for i in range(n)]
+    overlap = config.tile_overlap_px * frame_scale(width)
+    tw = int(round(width / n + overlap))
+    starts = [int(round(i * width / n - overlap / 2)) for i in range(n)]
     return [(float(u), float(v0), float(u + tw), float(v1)) for u in starts]
 
 
@@ -116,7 +125,8 @@ class Strategy:
         if self.config.cut_copy_strip_px <= 0:
             return skeletons
         t0 = time.perf_counter()
-        out = drop_cut_copies(skeletons, regions, width, self.config.cut_copy_strip_px, self.config.keypoint_threshold)
+        strip = self.config.cut_copy_strip_px * frame_scale(width)
+        out = drop_cut_copies(skeletons, regions, width, strip, self.config.keypoint_threshold)
         timing["merge_cut"] = timing.get("merge_cut", 0.0) + (time.perf_counter() - t0) * 1000.0
         return out
 

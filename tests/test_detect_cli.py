@@ -137,3 +137,18 @@ def test_bench_detect_json(tmp_path, capsys, pano_small):
         assert s["fps"] == pytest.approx(1000 / s["ms"]["total"], rel=1e-2)
         assert 0 < s["model_share"] <= 1
     assert "| ROI |" in md.read_text()
+
+
+@pytest.mark.model
+def test_bench_detect_scene_recall_table(capsys, tmp_path):
+    md = tmp_path / "b.md"
+    argv = ["bench-detect", "--frames", "1", "--warmup", "0", "--strategies", "full",
+            "--recall-scenes", "1", "--tile-sizes", "640x384", "--json", "--md", str(md)]
+    assert main(argv) == 0
+    doc = json.loads(capsys.readouterr().out)
+    sc = doc["scene_recall"]
+    assert sc["people"] == 4 * len(sc["bands_m"])
+    assert [r["detector"] for r in sc["results"]] == ["tiles 640x384", "full 640x320"]
+    # near people (1-2 m) are found by TILES on rendered frames
+    assert sc["results"][0]["recall_by_band"]["1-2"] >= 0.5
+    assert "| tiles 640x384 |" in md.read_text()

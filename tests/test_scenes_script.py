@@ -139,3 +139,17 @@ def _signed_du(a, b, width=1920):
 
 def _du(a, b, width=1920):
     return abs(_signed_du(a, b, width))
+
+
+@pytest.mark.parametrize("seed", [None, 1, 2])
+def test_nobody_walks_through_anybody_or_the_robot(seed):
+    import itertools
+
+    for name in SUITE:
+        s = get_scene(name, seed)
+        ts = np.arange(0.0, s.duration_s, 0.05)
+        pos = np.array([[p.path.position(t) for t in ts] for p in s.people])  # (people, T, 2)
+        robot = np.array([s.robot.pose(t)[:2] for t in ts])
+        assert np.hypot(*(pos - robot[None]).transpose(2, 0, 1)).min() >= 0.9, name
+        for i, j in itertools.combinations(range(len(pos)), 2):
+            assert np.hypot(*(pos[i] - pos[j]).T).min() >= 0.7, (name, i + 1, j + 1)

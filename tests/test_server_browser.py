@@ -1,9 +1,10 @@
 """`panotrack serve` end to end: the real command, the real pose model, a real headless Chromium.
 
-The source is a short equirectangular video with real person pixels (the detection engineer's
-panorama sample, turned a few pixels per frame so the people move). The page must load, the
-3D scene (read from viser's own scene tree in the iframe) must hold the robot, the tracks and
-their skeletons, and frames must advance; SIGINT must stop the server cleanly.
+The source is a short rendered scene (the scene engineer's default demo, cut to 1.5 s at 10 fps
+and 1280x640) with its ground-truth file. The page must load, the 3D scene (read from viser's
+own scene tree in the iframe) must hold the robot, the tracks, their skeletons and the ground
+truth, and frames must advance; the exported standalone HTML must play from disk; SIGINT must
+stop the server cleanly with no thread left.
 """
 from __future__ import annotations
 
@@ -27,15 +28,15 @@ CHROMIUM_ARGS = ["--no-sandbox", "--use-gl=swiftshader", "--enable-unsafe-swifts
                  "--disable-component-update", "--disable-sync", "--no-first-run"]
 
 
-def sample_video(path: Path, n: int = 16, size=(1280, 640), step_px: int = 6) -> Path:
-    from pipeline.panorama_sample import default_sample
+def short_scene(out: Path) -> tuple[Path, Path]:
+    import dataclasses
 
-    pano = default_sample(*size).image
-    vw = cv2.VideoWriter(str(path), cv2.VideoWriter_fourcc(*"MJPG"), 10.0, size)
-    for i in range(n):
-        vw.write(np.roll(pano, i * step_px, axis=1))
-    vw.release()
-    return path
+    from pipeline.scenes.suite import DEFAULT_SCENE, get_scene
+    from pipeline.scenes.video import render_scene
+
+    scene = dataclasses.replace(get_scene(DEFAULT_SCENE), duration_s=1.5, fps=10.0, width=1280, height=640, name="short_demo")
+    r = render_scene(scene, out)
+    return r.video, r.annotations
 
 
 def start_serve(args: list[str], cwd: Path) -> tuple[subprocess.Popen, dict]:
@@ -78,11 +79,12 @@ def test_serve_shows_robot_tracks_skeletons_and_advancing_frames(tmp_path):
     from playwright.sync_api import sync_playwright
 
     assert Path(CHROMIUM).exists(), "Debian chromium is missing: run scripts/setup.sh (apt-get install chromium)"
-    video = sample_video(tmp_path / "people.avi")
-    proc, started = start_serve([str(video), "--data-dir", str(tmp_path), "--strategy", "tiles"], cwd=tmp_path)
+    video, truth = short_scene(tmp_path)
+    proc, started = start_serve([str(video), "--data-dir", str(tmp_path), "--annotations", str(truth.parent),
+                                 "--strategy", "tiles"], cwd=tmp_path)
     try:
         url = started["url"]
-        assert url.startswith("http://127.0.0.1:") and started["source"] == "people.avi"
+        assert url.startswith("http://127.0.0.1:") and started["source"] == "short_demo.mp4"
         with sync_playwright() as pw:
             browser = pw.chromium.launch(executable_path=CHROMIUM, args=CHROMIUM_ARGS)
             try:
@@ -90,9 +92,13 @@ def test_serve_shows_robot_tracks_skeletons_and_advancing_frames(tmp_path):
                 errors = []
                 page.on("pageerror", lambda e: errors.append(str(e)))
                 page.goto(url)
-                page.wait_for_function("window.__panotrack && window.__panotrack.framesSeen >= 2", timeout=60_000)
-                f1 = page.evaluate("window.__panotrack.lastFrame.frame")
-                page.wait_for_function(f"window.__panotrack.lastFrame.frame > {f1}", timeout=30_000)
+                page.wait_for_function("window.__panotrack && window.__panotrack.framesSeen >= 1"
+                                       " && window.__panotrack.info", timeout=60_000)
+                n1, f1 = page.evaluate("[window.__panotrack.framesSeen, window.__panotrack.lastFrame.frame]")
+                if page.evaluate("window.__panotrack.info.state") == "ended":
+                    page.click("#btn-play")  # the short scene is over already: play it again (from the cache)
+                page.wait_for_function(f"window.__panotrack.framesSeen >= {n1 + 2}"
+                                       f" && window.__panotrack.lastFrame.frame != {f1}", timeout=30_000)
                 page.wait_for_function("window.__panotrack.imagesShown >= 1", timeout=30_000)
                 deadline = time.monotonic() + 30
                 nodes: list[str] = []
@@ -104,12 +110,20 @@ def test_serve_shows_robot_tracks_skeletons_and_advancing_frames(tmp_path):
                 assert "/robot/camera" in nodes and "/ground/rings" in nodes
                 assert any(n.startswith("/tracks/") and n.endswith("/body") for n in nodes), nodes
                 assert any(n.startswith("/tracks/") and n.endswith("/skeleton") for n in nodes), nodes
+                assert any(n.startswith("/ground_truth/") and n.endswith("/marker") for n in nodes), nodes
                 last = page.evaluate("window.__panotrack.lastFrame")
                 assert last["tracks"] and any(t["keypoints"] for t in last["tracks"])
                 assert page.locator("#state").inner_text() in ("playing", "ended")
                 assert errors == []
                 sid = page.evaluate("window.__panotrack.session")
-                page.close()  # the browser disconnects mid-stream: the server carries on
+                second = browser.new_page()  # a second tab on the same session
+                second.goto(url)
+                second.wait_for_function("window.__panotrack && window.__panotrack.framesSeen >= 1", timeout=30_000)
+                page.close()  # one tab goes away mid-stream: the other and the server carry on
+                n = second.evaluate("window.__panotrack.framesSeen")
+                second.click("#btn-step")  # the second tab controls the session too
+                second.wait_for_function(f"window.__panotrack.framesSeen > {n}", timeout=30_000)
+                second.close()
                 # the demo export: a standalone HTML file that plays the 3D view from disk
                 html = browser.new_context().request.get(url.rstrip("/") + f"/api/sessions/{sid}/recording.html")
                 assert html.ok

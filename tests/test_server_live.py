@@ -90,7 +90,8 @@ def test_a_source_that_ends_is_reopened_with_backoff_and_says_so():
 
 
 def _client(tmp_path, factory):
-    s = Settings(data_dirs=(tmp_path,), annotations_dir=tmp_path / "ann", open_default_session=False, enable_viser=False)
+    s = Settings(data_dirs=(tmp_path,), annotations_dir=tmp_path / "ann", open_default_session=False, enable_viser=False,
+                 live_stall_s=0.6, live_backoff_s=0.1)
     return TestClient(create_app(s, processor_factory=factory))
 
 
@@ -98,14 +99,12 @@ def test_mjpeg_stream_that_stalls_and_comes_back_keeps_the_session_alive(tmp_pat
     before = {t.ident for t in threading.enumerate()}
     factory = FakeFactory(delay_s=0.08)  # slower than the 20 fps stream: frames must drop
     with MjpegServer(fps=20, stall_after=15, stall_s=1.5) as stream, _client(tmp_path, factory) as c:
-        mgr = c.app.state.sessions
-        live = LiveSource(stream.url, stall_s=0.6, backoff_s=0.1)
-        s = mgr.create(OpenedSource(spec=stream.url, label="test stream", live=live))
-        seen_states = set()
+        r = c.post("/api/sessions", json={"source": stream.url})
+        assert r.status_code == 201 and r.json()["kind"] == "live"
+        sid = r.json()["id"]
 
         def progressed():
-            info = c.get(f"/api/sessions/{s.id}").json()
-            seen_states.add((info["state"], info["source_status"]))
+            info = c.get(f"/api/sessions/{sid}").json()
             return info if info["reconnects"] >= 1 and info["processed"] >= 15 and info["state"] == "live" else None
 
         info = wait_until(progressed, timeout=25, step=0.05, what="stream to stall, reconnect and resume")
@@ -116,9 +115,9 @@ def test_mjpeg_stream_that_stalls_and_comes_back_keeps_the_session_alive(tmp_pat
         assert said[-1][0] == "live"
         calls = factory.made[0].calls
         assert calls == sorted(calls) and len(set(calls)) == len(calls)  # newest-first, never twice
-        r = c.post(f"/api/sessions/{s.id}/control", json={"action": "seek", "value": 3})
+        r = c.post(f"/api/sessions/{sid}/control", json={"action": "seek", "value": 3})
         assert r.status_code == 400 and "recorded" in r.json()["detail"]
-        img = c.get(f"/api/sessions/{s.id}/frame.jpg")
+        img = c.get(f"/api/sessions/{sid}/frame.jpg")
         assert img.status_code == 200
     assert extra_threads(before) == []
 

@@ -121,3 +121,13 @@ def test_truncated_jpeg_still_decodes_or_errors_cleanly(tmp_path):
     p.write_bytes(buf.tobytes()[:40])  # header only
     with pytest.raises(InputError, match="cut.jpg"):
         list(open_source(p))
+
+
+def test_folder_seek(tmp_path):
+    for i in range(5):
+        cv2.imwrite(str(tmp_path / f"f{i}.png"), numbered_frame(i))
+    src = open_source(tmp_path)
+    src.seek(3)
+    assert [f.index for f in src] == [3, 4]
+    src.seek(10)
+    assert list(src) == []

@@ -166,3 +166,11 @@ def test_people_in_the_tile_overlaps_are_one_detection_each(estimator):
     for ref in refs:
         near = [d for d in r.detections if d.neck is not None and pixel_distance(d.neck, ref.neck, W) < ref.tolerance_px]
         assert len(near) == 1, (ref.neck, [d.skeleton.source for d in near])
+
+
+def test_tile_overlap_scales_with_the_frame_width():
+    # 150 px is a person 1 m away in a 1920-wide panorama; at 3840 they are 300 px wide
+    big = tile_regions(3840, 1920, CFG)
+    assert {r[2] - r[0] for r in big} == {3840 / 3 + 300}
+    small = tile_regions(960, 480, CFG)
+    assert {r[2] - r[0] for r in small} == {960 / 3 + 75}

@@ -123,3 +123,20 @@ def test_world_robot_round_trip_and_turn_direction():
     assert (float(xr), float(yr)) == pytest.approx((3.0, 0.0))
     wx, wy = robot_to_world(pose, xr, yr)
     assert (float(wx), float(wy)) == pytest.approx((1.0, 5.0))
+
+
+def test_batched_correction_equals_one_by_one():
+    b = BatchUKF(CAM, CFG)
+    X = np.stack([_behind(3.0), _behind(700.0, rho=5.0), _behind(1500.0, rho=2.0)])
+    P = np.stack([P0, P0 * 0.5, P0 * 2.0])
+    pred = b.predict_measurement(X, P, Pose2D())
+    Z = pred.z + np.array([[8.0, -3.0, 5.0, 4.0]])  # a few px off each
+    Z[:, 0] = np.mod(Z[:, 0], CAM.width)
+    for dims in (FULL, NECK):
+        idx = list(dims)
+        Xb, Pb, d2b = b.update_many(X, P, pred.z, pred.S, pred.Pxz, Z[:, idx], dims)
+        for k in range(3):
+            x1, P1, d21 = b.update(X[k], P[k], pred.z[k], pred.S[k], pred.Pxz[k], Z[k, idx], dims)
+            np.testing.assert_allclose(Xb[k], x1, atol=1e-10)
+            np.testing.assert_allclose(Pb[k], P1, atol=1e-10)
+            assert d2b[k] == pytest.approx(d21)

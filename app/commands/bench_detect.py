@@ -3,13 +3,14 @@ frames/s, model vs non-model share), optionally with the tile-input-size recall 
 from __future__ import annotations
 
 import time
+from dataclasses import replace
 
 import cv2
 import numpy as np
 
 from pipeline.atomic import atomic_write_text
 from pipeline.config import DetectorConfig
-from pipeline.detection_bench import STAGES, machine, recall_study, time_strategy
+from pipeline.detection_bench import STAGES, machine, recall_study, scene_recall_study, time_strategy
 from pipeline.errors import InputError
 from pipeline.pose import PoseEstimator
 from pipeline.sources import open_source
@@ -30,8 +31,13 @@ def register(sub) -> None:
     p.add_argument("--warmup", type=int, default=3, metavar="N", help="untimed frames first (default 3)")
     p.add_argument("--strategies", default=",".join(STRATEGY_NAMES), metavar="S,...", help="subset of full,tiles,roi")
     p.add_argument("--recall", action="store_true", help="also measure recall and speed of TILES per tile input size")
+    p.add_argument("--recall-scenes", type=int, default=0, metavar="N",
+                   help="also measure recall per tile input size on N rendered frames per distance band (exact ground truth)")
     p.add_argument("--tile-sizes", default=DEFAULT_TILE_SIZES, metavar="WxH,...", help=f"sizes for --recall (default {DEFAULT_TILE_SIZES})")
     p.add_argument("--threads", type=int, default=0, metavar="N", help="onnxruntime threads (default: all cores)")
+    p.add_argument("--no-spinning", action="store_true",
+                   help="idle onnxruntime threads sleep instead of busy-waiting (slower alone, faster on a busy CPU)")
+    p.add_argument("--tile-input", default=None, metavar="WxH", help=f"TILES model input per tile (default {DEFAULT_TILE_INPUT[0]}x{DEFAULT_TILE_INPUT[1]})")
     p.add_argument("--md", metavar="FILE", default=None, help="also write the tables as Markdown to FILE")
     add_model_flag(p)
     add_json_flag(p)
@@ -68,7 +74,9 @@ def run(args) -> int:
         raise InputError(f"--strategies: {', '.join(bad) or 'none given'}; choose from {', '.join(STRATEGY_NAMES)}")
     sizes = [parse_size(s.strip(), "--tile-sizes") for s in args.tile_sizes.split(",") if s.strip()]
     log = (lambda s: None) if args.json else (lambda s: print(f"[bench-detect] {s}", flush=True))
-    config = DetectorConfig(threads=args.threads)
+    config = DetectorConfig(threads=args.threads, thread_spinning=not args.no_spinning)
+    if args.tile_input:
+        config = replace(config, tile_input_size=parse_size(args.tile_input, "--tile-input"))
     estimator = PoseEstimator(args.model, config)
     frames, described = bench_frames(args.input, max(args.frames, 1))
     before = machine()
@@ -82,6 +90,7 @@ def run(args) -> int:
         "frame_size": list(BENCH_SIZE),
         "distinct_frames": len(frames),
         "tile_input": "x".join(map(str, config.tile_input_size or DEFAULT_TILE_INPUT)),
+        "thread_spinning": config.thread_spinning,
         "machine_before": before,
         "strategies": [t.to_json() for t in timings],
     }
@@ -89,6 +98,8 @@ def run(args) -> int:
         results, others = recall_study(estimator, config, sizes, log=log)
         doc["tile_sizes"] = [r.to_json() for r in results]
         doc["recall_context"] = others
+    if args.recall_scenes > 0:
+        doc["scene_recall"] = scene_recall_study(estimator, config, sizes, args.recall_scenes, log=log)
     doc["machine_after"] = machine()
     doc["wall_s"] = round(time.time() - t0, 1)
     md = markdown(doc)
@@ -107,7 +118,8 @@ def markdown(doc: dict) -> str:
     m0, m1 = doc["machine_before"], doc["machine_after"]
     lines = [
         f"Frames: {doc['input']}, {doc['frame_size'][0]}x{doc['frame_size'][1]} ({doc['distinct_frames']} distinct); "
-        f"TILES input {doc['tile_input']} per tile; {m0['cores']} cores, load average (1/5/15 min) "
+        f"TILES input {doc['tile_input']} per tile; onnxruntime thread spinning {'on' if doc['thread_spinning'] else 'off'}; "
+        f"{m0['cores']} cores, load average (1/5/15 min) "
         f"{m0['load_avg_1_5_15']} before, {m1['load_avg_1_5_15']} after.",
         "",
         "| strategy | " + " | ".join(f"{s} ms" for s in STAGES) + " | frames/s | model share | non-model share | best frame ms (model ms) | frames/s at best | people/frame |",
@@ -139,4 +151,17 @@ def markdown(doc: dict) -> str:
         lines.append(f"| FULL 640x320 | {100 * f['recall']:.1f} % | " + " | ".join(f"{100 * f['recall_by_hfov_deg'][h]:.0f} %" for h in hf) + f" | {f['ms']:.1f} | {1000 / f['ms']:.1f} |")
         r = ctx["roi"]
         lines.append(f"| ROI, target only | {100 * r['target_recall']:.1f} % | " + " | ".join(f"{100 * r['recall_by_hfov_deg'][h]:.0f} %" for h in hf) + " | | |")
+    if "scene_recall" in doc:
+        sc = doc["scene_recall"]
+        lines += [
+            "",
+            f"Recall on rendered scenes with exact ground truth ({sc['frames_per_band']} frames x 4 people per distance band, "
+            f"{sc['people']} people):",
+            "",
+            "| detector | recall | " + " | ".join(f"{b} m" for b in sc["bands_m"]) + " | unmatched detections |",
+            "|---|---:|" + "---:|" * (len(sc["bands_m"]) + 1),
+        ]
+        for r in sc["results"]:
+            lines.append(f"| {r['detector']} | {100 * r['recall']:.1f} % | "
+                         + " | ".join(f"{100 * r['recall_by_band'][b]:.0f} %" for b in sc["bands_m"]) + f" | {r['unmatched_detections']} |")
     return "\n".join(lines) + "\n"

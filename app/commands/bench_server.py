@@ -36,9 +36,14 @@ def _run(args) -> int:
     print(f"\n| per frame | ms |\n|---|---|")
     print(f"| pipeline alone (mean of before/after, spread {r['baseline_spread_ms']} ms) | {r['baseline_ms_per_frame']} |")
     print(f"| through the server{'' if args.no_browser else ', one browser connected'} | {r['server_ms_per_frame']} |")
-    print(f"| overhead | {r['overhead_pct']} % |")
-    print(f"| server's own publish step (3D scene + stream), EMA | {r['server_publish_ms']} |")
+    print(f"| overhead, wall time | {r['overhead_pct']} % |")
+    print(f"| CPU of the server process per frame: pipeline alone / through the server | "
+          f"{r['baseline_cpu_ms_per_frame']} / {r['server_cpu_ms_per_frame']} |")
+    print(f"| overhead, CPU time | {r['cpu_overhead_pct']} % |")
+    print(f"| publish step on the tracker's thread (EMA) | {r['tracker_thread_publish_ms']} |")
+    print(f"| one 3D scene update, on its own thread (EMA) | {r['scene_update_ms']} |")
     if "frames_in_3d" in r:
-        print(f"\n3D view: {r['frames_in_3d']} of {r['frames_processed']} processed frames reached the browser's scene; "
+        print(f"\n3D view: {r['scene_updates']} updates sent ({r['scene_skipped']} skipped); "
+              f"{r['frames_in_3d']} of {r['frames_processed']} processed frames reached the browser's scene; "
               f"/ws/tracks delivered {r['stream_frames']}; {r['panorama_images']} panorama images shown")
     return 0

@@ -59,8 +59,9 @@ def run(args) -> int:
         doc["seam_sweep"] = summarise(runs) | {"wall_s": round(time.time() - t0, 1),
                                                "seeds_with_seam_switch": [r.seed for r in runs if r.seam_switches]}
         s = doc["seam_sweep"]
-        log(f"(a) seam sweep, {args.seeds} seeds: {s['seam_crossings']} crossings, {s['seam_switches']} ID switches "
-            f"at the seam (seeds {s['seeds_with_seam_switch'] or 'none'}); {s['id_switches']} ID switches in all")
+        log(f"(a) seam sweep, {args.seeds} seeds: {s['seam_crossings']} clear crossings, {s['seam_switches']} ID switches "
+            f"at the seam (seeds {s['seeds_with_seam_switch'] or 'none'}); crossings while hidden by someone: "
+            f"{s['seam_crossings_occluded']}, {s['seam_switches_occluded']} switched; {s['id_switches']} ID switches in all")
     if "timing" not in skip:
         img = textured_background()
         doc["timing"] = [step_timing(5, backend=b, image=img) for b in ("batched", "filterpy")]

@@ -34,6 +34,8 @@ def register(sub) -> None:
     p.add_argument("--fov", type=float, nargs=2, default=None, metavar=("H_DEG", "V_DEG"),
                    help="field of view the frames span (default 360 180)")
     p.add_argument("--tile-input", default=None, metavar="WxH", help="model input size for each tile (multiples of 32)")
+    p.add_argument("--no-spinning", action="store_true",
+                   help="idle onnxruntime threads sleep instead of busy-waiting (slower alone, faster on a busy CPU)")
     add_model_flag(p)
     add_json_flag(p)
     p.set_defaults(func=run)
@@ -63,7 +65,7 @@ def run(args) -> int:
     if args.max_frames is not None and args.max_frames <= 0:
         raise InputError("--max-frames must be a positive number of frames")
     cam_cfg = CameraConfig() if args.fov is None else replace(CameraConfig(), fov_h_deg=args.fov[0], fov_v_deg=args.fov[1])
-    det_cfg = DetectorConfig()
+    det_cfg = DetectorConfig(thread_spinning=not args.no_spinning)
     if args.tile_input:
         det_cfg = replace(det_cfg, tile_input_size=parse_size(args.tile_input, "--tile-input"))
     os.environ.setdefault("OPENCV_FFMPEG_LOGLEVEL", "-8")  # FFmpeg's own chatter about bad frames

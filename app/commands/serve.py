@@ -10,6 +10,7 @@ import logging
 import socket
 import sys
 import threading
+import time
 
 from pipeline.errors import InputError
 
@@ -50,6 +51,16 @@ def bind_socket(host: str, port: int) -> socket.socket:
     sock.listen(128)
     sock.set_inheritable(True)
     return sock
+
+
+def _threads_left(grace_s: float) -> list[str]:
+    """Threads other than main still alive after a grace period (idle pool workers wind down)."""
+    deadline = time.monotonic() + grace_s
+    while True:
+        left = [t for t in threading.enumerate() if t is not threading.main_thread() and t.is_alive()]
+        if not left or time.monotonic() > deadline:
+            return [t.name for t in left]
+        left[0].join(max(0.0, min(0.2, deadline - time.monotonic())))
 
 
 def _serve(args) -> int:
@@ -96,7 +107,7 @@ def _serve(args) -> int:
     finally:
         sock.close()
     say("panotrack: server stopped")
-    left = [t.name for t in threading.enumerate() if t is not threading.main_thread() and not t.daemon]
+    left = _threads_left(grace_s=3.0)
     if left:
         print(f"panotrack: warning: threads still running at exit: {', '.join(left)}", file=sys.stderr)
     return 0

@@ -4,7 +4,9 @@
     server     the same video as a server session (as fast as it can run), one headless Chromium
                on the page: 3D view through the proxied viser WebSocket, /ws/tracks, panorama JPEGs
 
-Per-frame time = wall time of the whole run / frames. Overhead = server / baseline - 1. The 3D
+Per-frame time = wall time of the whole run / frames. Overhead = server / baseline - 1, in wall
+time and in this process's CPU time (the browser runs in its own processes, so the CPU figure is
+what the server itself adds, whatever else the machine is doing). The 3D
 update rate is counted in the browser: distinct `/status/frame` texts the viser client received
 (a zustand store subscription), against frames processed. Baselines run before and after the
 server run and are averaged, so drift on a shared machine shows up as their spread.
@@ -30,26 +32,25 @@ COUNT_3D_UPDATES = """() => {
   const w = frame.contentWindow;
   if (!w.__viserSceneTree) return false;
   w.__benchTexts = new Set();
-  w.__viserSceneTree.subscribe((s) => {
-    const n = s['/status/frame'];
+  // sample the client's scene tree every 5 ms: a lower bound on the 3D updates it applied
+  w.setInterval(() => {
+    const n = w.__viserSceneTree.getState()['/status/frame'];
     if (n) w.__benchTexts.add(n.message.props.text);
-  });
+  }, 5);
   return true;
 }"""
 
 
-def make_video(path: Path, frames: int, size: tuple[int, int]) -> Path:
-    """Real person pixels (the panorama sample), turned 6 px per frame so people move."""
-    import cv2
+def make_video(out: Path, frames: int, size: tuple[int, int]) -> Path:
+    """The default demo scene (scene engineer's renderer), cut to `frames` frames at 10 fps."""
+    import dataclasses
 
-    from pipeline.panorama_sample import default_sample
+    from pipeline.scenes.suite import DEFAULT_SCENE, get_scene
+    from pipeline.scenes.video import render_scene
 
-    pano = default_sample(*size).image
-    vw = cv2.VideoWriter(str(path), cv2.VideoWriter_fourcc(*"MJPG"), 10.0, size)
-    for i in range(frames):
-        vw.write(np.roll(pano, 6 * i, axis=1))
-    vw.release()
-    return path
+    scene = dataclasses.replace(get_scene(DEFAULT_SCENE), duration_s=frames / 10.0, fps=10.0,
+                                width=size[0], height=size[1], name="bench")
+    return render_scene(scene, out).video
 
 
 def run_baseline(video: Path, strategy: str, model_path: str | None) -> dict:
@@ -59,7 +60,7 @@ def run_baseline(video: Path, strategy: str, model_path: str | None) -> dict:
     proc = SessionPipeline(strategy, {}, model_path)
     frames = RecordedFrames(video)
     n, per = 0, []
-    t0 = time.perf_counter()
+    t0, c0 = time.perf_counter(), time.process_time()
     while True:
         item = frames.read_next()
         if item is None:
@@ -69,13 +70,13 @@ def run_baseline(video: Path, strategy: str, model_path: str | None) -> dict:
         proc.process(img, i, t)
         per.append(time.perf_counter() - a)
         n += 1
-    wall = time.perf_counter() - t0
+    wall, cpu = time.perf_counter() - t0, time.process_time() - c0
     frames.close()
-    return {"frames": n, "wall_ms_per_frame": 1000 * wall / n, "process_ms_median": 1000 * float(np.median(per))}
+    return {"frames": n, "wall_ms_per_frame": 1000 * wall / n, "cpu_ms_per_frame": 1000 * cpu / n,
+            "process_ms_median": 1000 * float(np.median(per))}
 
 
 def run_server(video: Path, strategy: str, model_path: str | None, browser: bool) -> dict:
-    import httpx
     import uvicorn
 
     from .main import create_app
@@ -95,40 +96,41 @@ def run_server(video: Path, strategy: str, model_path: str | None, browser: bool
     out: dict = {"browser": browser}
     pw = chromium = None
     try:
-        with httpx.Client(base_url=base, timeout=30) as c:
-            _wait(lambda: _ok(c, "/api/info"), 30, "server start")
-            sid = c.post("/api/sessions", json={"source": video.name, "autoplay": False, "realtime": False}).json()["id"]
-            _wait(lambda: c.get(f"/api/sessions/{sid}").json()["state"] == "paused", 60, "session ready")
-            page = None
-            if browser:
-                from playwright.sync_api import sync_playwright
+        c = _Http(base)
+        _wait(lambda: _ok(c, "/api/info"), 30, "server start")
+        sid = c.post("/api/sessions", {"source": video.name, "autoplay": False, "realtime": False})["id"]
+        _wait(lambda: c.get(f"/api/sessions/{sid}")["state"] == "paused", 60, "session ready")
+        page = None
+        if browser:
+            from playwright.sync_api import sync_playwright
 
-                if not Path(CHROMIUM).exists():
-                    raise PanotrackError("bench: Debian chromium is missing (apt-get install chromium), or pass --no-browser")
-                pw = sync_playwright().start()
-                chromium = pw.chromium.launch(executable_path=CHROMIUM, args=CHROMIUM_ARGS)
-                page = chromium.new_page(viewport={"width": 1400, "height": 800})
-                page.goto(base + "/")
-                page.wait_for_function("window.__panotrack && window.__panotrack.session", timeout=30_000)
-                deadline = time.monotonic() + 30
-                while not page.evaluate(COUNT_3D_UPDATES):
-                    if time.monotonic() > deadline:
-                        raise PanotrackError("bench: the 3D view did not connect")
-                    time.sleep(0.2)
-            t0 = time.perf_counter()
-            c.post(f"/api/sessions/{sid}/control", json={"action": "play"})
-            info = _wait(lambda: (lambda j: j if j["state"] == "ended" else None)(c.get(f"/api/sessions/{sid}").json()),
-                         600, "end of video", step=0.05)
-            wall = time.perf_counter() - t0
-            n = info["processed"]
-            out.update(frames=n, wall_ms_per_frame=1000 * wall / n, process_ms_ema=info["process_ms"],
-                       server_ms_ema=info["server_ms"])
-            if page is not None:
-                time.sleep(1.0)  # let the last updates arrive
-                out["frames_in_3d"] = page.evaluate(
-                    "() => [...document.querySelectorAll('iframe')].find(f => f.src.includes('/viser/')).contentWindow.__benchTexts.size")
-                out["images_shown"] = page.evaluate("window.__panotrack.imagesShown")
-                out["stream_frames"] = page.evaluate("window.__panotrack.framesSeen")
+            if not Path(CHROMIUM).exists():
+                raise PanotrackError("bench: Debian chromium is missing (apt-get install chromium), or pass --no-browser")
+            pw = sync_playwright().start()
+            chromium = pw.chromium.launch(executable_path=CHROMIUM, args=CHROMIUM_ARGS)
+            page = chromium.new_page(viewport={"width": 1400, "height": 800})
+            page.goto(base + "/")
+            page.wait_for_function("window.__panotrack && window.__panotrack.session", timeout=30_000)
+            deadline = time.monotonic() + 30
+            while not page.evaluate(COUNT_3D_UPDATES):
+                if time.monotonic() > deadline:
+                    raise PanotrackError("bench: the 3D view did not connect")
+                time.sleep(0.2)
+        t0, c0 = time.perf_counter(), time.process_time()
+        c.post(f"/api/sessions/{sid}/control", {"action": "play"})
+        info = _wait(lambda: (lambda j: j if j["state"] == "ended" else None)(c.get(f"/api/sessions/{sid}")),
+                     600, "end of video", step=0.5)
+        wall, cpu = time.perf_counter() - t0, time.process_time() - c0
+        n = info["processed"]
+        out.update(frames=n, wall_ms_per_frame=1000 * wall / n, cpu_ms_per_frame=1000 * cpu / n,
+                   process_ms_ema=info["process_ms"], server_ms_ema=info["server_ms"], scene_ms_ema=info["scene_ms"],
+                   scene_updates=info["scene_updates"], scene_skipped=info["scene_skipped"])
+        if page is not None:
+            time.sleep(1.0)  # let the last updates arrive
+            out["frames_in_3d"] = page.evaluate(
+                "() => [...document.querySelectorAll('iframe')].find(f => f.src.includes('/viser/')).contentWindow.__benchTexts.size")
+            out["images_shown"] = page.evaluate("window.__panotrack.imagesShown")
+            out["stream_frames"] = page.evaluate("window.__panotrack.framesSeen")
     finally:
         if chromium is not None:
             chromium.close()
@@ -140,9 +142,33 @@ def run_server(video: Path, strategy: str, model_path: str | None, browser: bool
     return out
 
 
+class _Http:
+    """Just enough JSON over HTTP for the harness (stdlib: no client library needed)."""
+
+    def __init__(self, base: str):
+        self.base = base
+
+    def _call(self, path: str, data: dict | None = None):
+        import json
+        import urllib.request
+
+        req = urllib.request.Request(self.base + path, method="GET" if data is None else "POST",
+                                     data=None if data is None else json.dumps(data).encode(),
+                                     headers={"Content-Type": "application/json"})
+        with urllib.request.urlopen(req, timeout=30) as r:
+            return json.loads(r.read() or b"null")
+
+    def get(self, path: str):
+        return self._call(path)
+
+    def post(self, path: str, data: dict):
+        return self._call(path, data)
+
+
 def _ok(c, path) -> bool:
     try:
-        return c.get(path).status_code == 200
+        c.get(path)
+        return True
     except Exception:
         return False
 
@@ -160,7 +186,7 @@ def _wait(pred, timeout, what, step=0.1):
 def run(frames: int = 40, size: tuple[int, int] = (1920, 960), strategy: str = "tiles", model_path: str | None = None,
         browser: bool = True, log=print) -> dict:
     with tempfile.TemporaryDirectory(prefix="panotrack-bench-") as tmp:
-        video = make_video(Path(tmp) / "bench.avi", frames, size)
+        video = make_video(Path(tmp), frames, size)
         log(f"bench: {frames} frames at {size[0]}x{size[1]}, strategy {strategy}")
         b1 = run_baseline(video, strategy, model_path)
         log(f"  baseline (before): {b1['wall_ms_per_frame']:.1f} ms/frame")
@@ -169,14 +195,20 @@ def run(frames: int = 40, size: tuple[int, int] = (1920, 960), strategy: str = "
         b2 = run_baseline(video, strategy, model_path)
         log(f"  baseline (after): {b2['wall_ms_per_frame']:.1f} ms/frame")
     base = (b1["wall_ms_per_frame"] + b2["wall_ms_per_frame"]) / 2
+    base_cpu = (b1["cpu_ms_per_frame"] + b2["cpu_ms_per_frame"]) / 2
     result = {
         "frames": frames, "size": list(size), "strategy": strategy,
         "baseline_ms_per_frame": round(base, 2),
         "baseline_spread_ms": round(abs(b1["wall_ms_per_frame"] - b2["wall_ms_per_frame"]), 2),
         "server_ms_per_frame": round(srv["wall_ms_per_frame"], 2),
         "overhead_pct": round(100 * (srv["wall_ms_per_frame"] / base - 1), 1),
-        "server_publish_ms": srv["server_ms_ema"],
+        "baseline_cpu_ms_per_frame": round(base_cpu, 2),
+        "server_cpu_ms_per_frame": round(srv["cpu_ms_per_frame"], 2),
+        "cpu_overhead_pct": round(100 * (srv["cpu_ms_per_frame"] / base_cpu - 1), 1),
+        "tracker_thread_publish_ms": srv["server_ms_ema"],
+        "scene_update_ms": srv["scene_ms_ema"],
         "pipeline_ms_in_server": srv["process_ms_ema"],
+        "scene_updates": srv["scene_updates"], "scene_skipped": srv["scene_skipped"],
     }
     if browser:
         result.update(frames_in_3d=srv["frames_in_3d"], frames_processed=srv["frames"],

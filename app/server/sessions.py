@@ -198,14 +198,14 @@ class Session:
         """Publish a frame: hand it to the 3D-view thread and the stream (what the tracker's
         thread pays for this is `server_ms`; the 3D update runs beside it, `scene_ms`)."""
         t0 = time.perf_counter()
-        with self._cond:
-            self.shown = shown
-            self._shown_seq += 1
-            self._cond.notify_all()
+        self.shown = shown
         if self.broadcaster.has_subscribers:
             self.broadcaster.publish(("frame", shown.result))
         if process_s is not None:
             self.stats.add(process_s, time.perf_counter() - t0)
+        with self._cond:
+            self._shown_seq += 1
+            self._cond.notify_all()
 
     def _publish_loop(self) -> None:
         """3D view updates off the tracker's thread: always the newest shown frame."""
@@ -541,10 +541,16 @@ class LiveSession(Session):
     def _run(self) -> None:
         self.live.start()
         started = time.monotonic()
+        seen_outages = 0
         self._set_state("connecting", self.live.status)
         while not self._stop.is_set():
             frame = self.live.newest(timeout=min(0.5, max(0.05, self.no_frame_warn_s / 2)))
             self.stats.reconnects = self.live.stats.reconnects
+            outages = len(self.live.outages)
+            if outages > seen_outages and self.live.outages:
+                seen_outages = outages  # however short the outage, the session says so
+                if self.live.seconds_since_frame() is not None:  # never streamed yet: "waiting" says it
+                    self._set_state("reconnecting", self.live.outages[-1])
             if frame is None:
                 since = self.live.seconds_since_frame()
                 waited = time.monotonic() - started if since is None else since

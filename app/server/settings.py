@@ -42,6 +42,8 @@ class Settings:
     enable_viser: bool = True
     result_cache_frames: int = 100_000  # recorded sessions cache every result; a bound for sanity
     trail_length: int = 30  # frames of trail per track in the 3D view
+    live_stall_s: float = 5.0  # a live stream silent this long is closed and reopened (with backoff)
+    live_backoff_s: float = 0.5  # first reconnect delay; doubles up to 8 s
     max_annotation_bytes: int = 16 * 1024 * 1024  # annotation panel: PUT bodies above this get 413
 
     def __post_init__(self) -> None:

@@ -52,7 +52,8 @@ def open_source_spec(spec: str | None, settings: Settings, *, trusted: bool = Fa
         return _recorded(video, settings, label=f"default scene ({video.name})", annotation=ann)
     spec = str(spec).strip()
     if is_live_spec(spec):
-        return OpenedSource(spec=spec, label=describe(spec), live=LiveSource(spec, **(live_kwargs or {})))
+        kw = {"stall_s": settings.live_stall_s, "backoff_s": settings.live_backoff_s, **(live_kwargs or {})}
+        return OpenedSource(spec=spec, label=describe(spec), live=LiveSource(spec, **kw))
     if trusted:
         path = Path(spec).expanduser().resolve()
         if not path.exists():

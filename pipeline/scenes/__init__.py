@@ -1,11 +1,12 @@
-"""Synthetic 360 deg scenes with real person pixels and exact 3D ground truth.
+"""Synthetic 360 deg scenes with real person pixels and exact 3D ground truth (docs/scenes.md).
 
-script.py   scene description (people's walks, robot motion) and per-frame ground truth
-suite.py    the named scene suite (SUITE, get_scene, DEFAULT_SCENE)
-sim.py      observation-level simulator: noisy keypoint detections, no rendering
-occlusion.py who hides whom (bearing overlap)
-people.py   cut-outs of real people from the provisioned sample photos (cached)
-background.py procedural floor/walls/clutter panoramas
-render.py   billboard ray casting into the panorama
-video.py    mp4 + annotation + odometry writing; cache.py: ensure_scene
+script.py     scene description (walks, robot motion) and the per-frame ground truth
+suite.py      the named scene suite: SUITE, get_scene, DEFAULT_SCENE
+sim.py        observation-level simulator: noisy COCO-17 detections, no rendering
+occlusion.py  who hides whom (bearing overlap)
+people.py     cut-outs of real people from the provisioned sample photo (cached), variants
+textures.py   procedural textures; background.py: the world ray-cast into the panorama
+render.py     people as billboards ray-cast into the panorama; SceneRenderer
+video.py      mp4 + annotation + odometry files; cache.py: ensure_scene
+recall.py     detector recall per distance band on rendered frames
 """

@@ -213,6 +213,14 @@ def _outdoor(rng, inner) -> Environment:
     return Environment("outdoor", ab.build(), ab.tiles, segments, blocks, floors, None, None, sky_tile, inner)
 
 
+def _runs(cols: np.ndarray) -> list[tuple[int, int]]:
+    """Sorted column indices -> contiguous (start, stop) runs (a surface behind the robot is two)."""
+    breaks = np.flatnonzero(np.diff(cols) > 1)
+    starts = np.concatenate([[cols[0]], cols[breaks + 1]])
+    stops = np.concatenate([cols[breaks] + 1, [cols[-1] + 1]])
+    return [(int(a), int(b)) for a, b in zip(starts, stops)]
+
+
 def _wrap(x: np.ndarray, period: float) -> np.ndarray:
     """x mod period in [0, period); floor-based (np.mod on float32 is ~30x slower)."""
     return x - period * np.floor(x * (1.0 / period))
@@ -237,6 +245,7 @@ class BackgroundRenderer:
         self.theta = np.radians(theta)
         self.phi = np.radians(phi)
         self.tan_phi = np.tan(self.phi).astype(np.float64)
+        self.tan_phi32 = self.tan_phi.astype(np.float32)
         self.below = np.flatnonzero(self.tan_phi < 0)
         self.above = np.flatnonzero(self.tan_phi > 0)
         self._base: tuple | None = None  # (x, y, yaw, image, depth) of the last full render
@@ -340,21 +349,25 @@ class BackgroundRenderer:
         cols = np.flatnonzero((np.abs(det) > 1e-12) & (t > 0.05) & (s >= 0) & (s <= 1))
         if cols.size == 0:
             return
-        tc = t[cols]
-        rows = self._rows_for((seg.z0 - h) / tc.max() if seg.z0 - h > 0 else (seg.z0 - h) / tc.min(), (seg.z1 - h) / tc.min() if seg.z1 - h > 0 else (seg.z1 - h) / tc.max())
-        tp = self.tan_phi[rows]
-        z = h + tc[None, :] * tp[:, None]
-        ix = np.ix_(np.arange(rows.start, rows.stop), cols)
-        hit = (z >= seg.z0) & (z <= seg.z1) & (tc[None, :] < depth[ix])
-        if not hit.any():
-            return
         tile = self.env.tiles[seg.tile]
-        ax = tile.x0 + _wrap((s[cols] * length + seg.offset_m) * tile.px_per_m, tile.w)
-        # the texture stands on the ground: a lower building shows the lower part of its front
-        ay = tile.y0 + np.clip(tile.h - z * tile.px_per_m, 0, tile.h - 1)
-        mapx[ix] = np.where(hit, ax[None, :], mapx[ix])
-        mapy[ix] = np.where(hit, ay, mapy[ix])
-        depth[ix] = np.where(hit, tc[None, :], depth[ix])
+        t32 = t.astype(np.float32)
+        ax_all = (tile.x0 + _wrap((s * length + seg.offset_m) * tile.px_per_m, tile.w)).astype(np.float32)
+        for c0, c1 in _runs(cols):
+            tc = t32[c0:c1]
+            rows = self._rows_for(
+                (seg.z0 - h) / float(tc.max()) if seg.z0 - h > 0 else (seg.z0 - h) / float(tc.min()),
+                (seg.z1 - h) / float(tc.min()) if seg.z1 - h > 0 else (seg.z1 - h) / float(tc.max()),
+            )
+            z = np.float32(h) + tc[None, :] * self.tan_phi32[rows][:, None]
+            dview = depth[rows, c0:c1]
+            hit = (z >= seg.z0) & (z <= seg.z1) & (tc[None, :] < dview)
+            if not hit.any():
+                continue
+            # the texture stands on the ground: a lower building shows the lower part of its front
+            ay = np.float32(tile.y0) + np.clip(np.float32(tile.h) - z * np.float32(tile.px_per_m), 0, tile.h - 1)
+            np.copyto(mapx[rows, c0:c1], np.broadcast_to(ax_all[c0:c1][None, :], hit.shape), where=hit)
+            np.copyto(mapy[rows, c0:c1], ay, where=hit)
+            np.copyto(dview, np.broadcast_to(tc[None, :], hit.shape), where=hit)
 
     def _block(self, b: Block, xr, yr, dx, dy, mapx, mapy, depth):
         """Solid box: the ray enters its footprint at t_in, leaves at t_out (2D slab test); it hits
@@ -371,30 +384,33 @@ class BackgroundRenderer:
         cols = np.flatnonzero((t_out > t_in) & (t_in > 0.05))
         if cols.size == 0:
             return
-        ti, to = t_in[cols], t_out[cols]
-        x_face = (txn[cols] >= tyn[cols])  # entered through an x = const face
-        rows = self._rows_for(min((b.z0 - h) / ti.min(), (b.z0 - h) / to.max()), max((b.z1 - h) / ti.min(), (b.z1 - h) / to.max()))
-        tp = self.tan_phi[rows][:, None]
-        ix = np.ix_(np.arange(rows.start, rows.stop), cols)
-        z_in = h + ti[None, :] * tp
-        z_out = h + to[None, :] * tp
-        side = (z_in >= b.z0) & (z_in <= b.z1)
-        top = (z_in > b.z1) & (z_out <= b.z1)
-        bottom = (z_in < b.z0) & (z_out >= b.z0) & (b.z0 > 0)
-        with np.errstate(divide="ignore", invalid="ignore"):
-            t_top = np.where(top, (b.z1 - h) / tp, np.where(bottom, (b.z0 - h) / tp, ti[None, :]))
-        t_hit = np.where(side, ti[None, :], t_top)
-        hit = (side | top | bottom) & (t_hit < depth[ix])
-        if not hit.any():
-            return
         tile = self.env.tiles[b.tile]
-        px = xr + t_hit * dx[cols][None, :]
-        py = yr + t_hit * dy[cols][None, :]
-        along = np.where(x_face[None, :], py, px)
-        ax_side = _wrap(along * tile.px_per_m, tile.w)
-        ay_side = np.clip((b.z1 - z_in) * tile.px_per_m, 0, tile.h - 1)
-        ax = tile.x0 + np.where(side, ax_side, _wrap(px * tile.px_per_m, tile.w))
-        ay = tile.y0 + np.where(side, ay_side, _wrap(py * tile.px_per_m, tile.h))
-        mapx[ix] = np.where(hit, ax, mapx[ix])
-        mapy[ix] = np.where(hit, ay, mapy[ix])
-        depth[ix] = np.where(hit, t_hit, depth[ix])
+        for c0, c1 in _runs(cols):
+            ti, to = t_in[c0:c1], t_out[c0:c1]
+            x_face = txn[c0:c1] >= tyn[c0:c1]  # entered through an x = const face
+            rows = self._rows_for(
+                min((b.z0 - h) / ti.min(), (b.z0 - h) / to.max()), max((b.z1 - h) / ti.min(), (b.z1 - h) / to.max())
+            )
+            tp = self.tan_phi[rows][:, None]
+            z_in = h + ti[None, :] * tp
+            z_out = h + to[None, :] * tp
+            side = (z_in >= b.z0) & (z_in <= b.z1)
+            top = (z_in > b.z1) & (z_out <= b.z1)
+            bottom = (z_in < b.z0) & (z_out >= b.z0) & (b.z0 > 0)
+            with np.errstate(divide="ignore", invalid="ignore"):
+                t_top = np.where(top, (b.z1 - h) / tp, np.where(bottom, (b.z0 - h) / tp, ti[None, :]))
+            t_hit = np.where(side, ti[None, :], t_top)
+            dview = depth[rows, c0:c1]
+            hit = (side | top | bottom) & (t_hit < dview)
+            if not hit.any():
+                continue
+            px = xr + t_hit * dx[c0:c1][None, :]
+            py = yr + t_hit * dy[c0:c1][None, :]
+            along = np.where(x_face[None, :], py, px)
+            ax_side = _wrap(along * tile.px_per_m, tile.w)
+            ay_side = np.clip((b.z1 - z_in) * tile.px_per_m, 0, tile.h - 1)
+            ax = tile.x0 + np.where(side, ax_side, _wrap(px * tile.px_per_m, tile.w))
+            ay = tile.y0 + np.where(side, ay_side, _wrap(py * tile.px_per_m, tile.h))
+            np.copyto(mapx[rows, c0:c1], ax, where=hit, casting="same_kind")
+            np.copyto(mapy[rows, c0:c1], ay, where=hit, casting="same_kind")
+            np.copyto(dview, t_hit, where=hit, casting="same_kind")

@@ -2,11 +2,15 @@
 
     <cache>/scenes/NAME.mp4, NAME.json, NAME.odometry.csv (moving robot), NAME.stamp.json
 
-The stamp is written last and names the render version and seed: files without a matching
-stamp (an older renderer, an interrupted render) are rendered again.
+The stamp is written last and names the render version, the seed and a digest of the scene: files without a matching
+stamp (an older renderer, an interrupted render) are rendered again. A lock file serialises
+processes asking for the same scene at once (the server and a benchmark): the second one waits
+and then finds the finished render.
 """
 from __future__ import annotations
 
+import fcntl
+import hashlib
 import json
 from pathlib import Path
 
@@ -25,12 +29,22 @@ def ensure_scene(name: str, cache: Path | None = None, seed: int | None = None) 
     scene = get_scene(name, seed)
     out = scenes_dir(cache)
     video, ann, stamp = out / f"{name}.mp4", out / f"{name}.json", out / f"{name}.stamp.json"
-    want = {"render_version": RENDER_VERSION, "seed": scene.seed, "duration_s": scene.duration_s}
-    try:
-        if json.loads(stamp.read_text()) == want and video.is_file() and ann.is_file():
-            return video, ann
-    except (OSError, ValueError):
-        pass
-    render_scene(scene, out, cache=Path(cache) if cache else None)
-    atomic_write_json(stamp, want)
+    # the scene's full description (walks, robot, seed) is in its repr: a changed suite renders again
+    digest = hashlib.sha256(repr(scene).encode()).hexdigest()[:16]
+    want = {"render_version": RENDER_VERSION, "seed": scene.seed, "duration_s": scene.duration_s, "scene": digest}
+    if _fresh(stamp, want, video, ann):
+        return video, ann
+    out.mkdir(parents=True, exist_ok=True)
+    with open(out / f"{name}.lock", "w") as lock:
+        fcntl.flock(lock, fcntl.LOCK_EX)  # released when the file closes
+        if not _fresh(stamp, want, video, ann):
+            render_scene(scene, out, cache=Path(cache) if cache else None)
+            atomic_write_json(stamp, want)
     return video, ann
+
+
+def _fresh(stamp: Path, want: dict, video: Path, ann: Path) -> bool:
+    try:
+        return json.loads(stamp.read_text()) == want and video.is_file() and ann.is_file()
+    except (OSError, ValueError):
+        return False

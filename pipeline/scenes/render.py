@@ -34,6 +34,8 @@ from .people import CutOut
 from .script import PersonTruth
 
 MAX_LEVEL = 4  # cut-out pyramid: 1, 1/2, ..., 1/16
+SHADOW_SIGMA_M = 0.2  # contact shadow: a Gaussian blob on the floor around the feet
+SHADOW_DARK = 0.45  # darkening at its centre
 
 
 @dataclass
@@ -136,8 +138,43 @@ class PeopleRenderer:
         out = colour + dst * (1.0 - alpha[..., None])
         frame[ix] = np.clip(out + 0.5, 0, 255).astype(np.uint8)
 
+    def draw_shadow(self, frame: np.ndarray, depth: np.ndarray | None, p: PersonTruth) -> None:
+        """A soft contact shadow on the floor around (x, y): the billboard looks stood, not pasted.
+
+        Floor point of pixel (r, c): rho_r (cos theta_c, sin theta_c), rho_r = h / -tan(phi_r);
+        darkening SHADOW_DARK * exp(-d^2 / 2 sigma^2) with d its distance to the person, only
+        where the floor itself is what the pixel shows (depth equals rho_r)."""
+        cam = self.camera
+        rho = math.hypot(p.x, p.y)
+        reach = 3.0 * SHADOW_SIGMA_M
+        if rho <= reach + 0.05:
+            return
+        th = math.atan2(p.y, p.x)
+        h = cam.height_m
+        W = cam.width
+        half = math.asin(min(1.0, reach / rho))
+        u_lo = (math.pi - (th + half)) / (2 * math.pi) * W
+        u_hi = (math.pi - (th - half)) / (2 * math.pi) * W
+        cols = np.arange(int(math.floor(u_lo)) - 1, int(math.ceil(u_hi)) + 2) % W
+        tp = -self.tan_phi
+        r0 = int(np.searchsorted(tp, h / (rho + reach), side="left"))
+        r1 = int(np.searchsorted(tp, h / (rho - reach), side="right"))
+        rows = slice(max(0, r0), min(cam.height, r1))
+        if rows.stop <= rows.start:
+            return
+        ground = h / -self.tan_phi[rows]
+        gx = ground[:, None] * np.cos(self.theta[cols])[None, :]
+        gy = ground[:, None] * np.sin(self.theta[cols])[None, :]
+        w = SHADOW_DARK * np.exp(-((gx - p.x) ** 2 + (gy - p.y) ** 2) / (2 * SHADOW_SIGMA_M**2))
+        ix = np.ix_(np.arange(rows.start, rows.stop), cols)
+        if depth is not None:
+            w = np.where(np.abs(depth[ix] - ground[:, None]) < 0.02 * ground[:, None], w, 0.0)
+        frame[ix] = (frame[ix].astype(np.float32) * (1.0 - w[..., None]) + 0.5).astype(np.uint8)
+
     def draw_all(self, frame: np.ndarray, depth: np.ndarray | None, people: list[tuple[PreparedCutOut, PersonTruth]]) -> None:
-        """Far to near: a nearer person covers a farther one."""
+        """Shadows first, then people far to near: a nearer person covers a farther one."""
+        for _, p in people:
+            self.draw_shadow(frame, depth, p)
         for prepared, p in sorted(people, key=lambda cp: -math.hypot(cp[1].x, cp[1].y)):
             self.draw(frame, depth, prepared, p)
 

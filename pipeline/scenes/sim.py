@@ -68,17 +68,18 @@ class SimFrame:
     missed_ids: list[int] = field(default_factory=list)
 
 
+_FRAC = np.array([np.nan if f is None else f for _, f, _ in BODY_JOINTS])
+_SIDE = np.array([side for _, _, side in BODY_JOINTS])
+
+
 def body_pixels(camera: EquirectCamera, x: float, y: float, stature: float) -> np.ndarray:
     """(17, 2) exact joint pixels of a person standing at (x, y) robot frame, facing the camera."""
     rho = max(math.hypot(x, y), 1e-6)
     theta = math.atan2(y, x)
-    out = np.empty((17, 2))
-    for i, (_, frac, side) in enumerate(BODY_JOINTS):
-        z = camera.ankle_height_m if frac is None else frac * stature
-        b = theta - math.asin(max(-1.0, min(1.0, side / rho)))
-        u, v = camera.project(rho * math.cos(b), rho * math.sin(b), z)
-        out[i] = (u, v)
-    return out
+    z = np.where(np.isnan(_FRAC), camera.ankle_height_m, _FRAC * stature)
+    b = theta - np.arcsin(np.clip(_SIDE / rho, -1.0, 1.0))
+    u, v = camera.project(rho * np.cos(b), rho * np.sin(b), z)
+    return np.column_stack([u, v])
 
 
 def _skeleton(px: np.ndarray, scores: np.ndarray, camera: EquirectCamera, score: float, rng, noise_px: float) -> Skeleton:

@@ -81,13 +81,13 @@ def _target_circles(d: _Draw) -> dict:
 
 def _seam_crossings(d: _Draw) -> dict:
     return dict(
-        description="three people: the target circles at 3 m, two others cross the 0/360 seam behind the robot",
+        description="three people: the target circles at 3 m, two others cross the 0/360 seam 4-7 m behind the robot",
         duration_s=20.0,
         environment="outdoor",
         people=(
             _person(d, 1, Circle(0.0, 0.0, 3.0, d.speed(1.1), start_deg=90.0, ccw=True), True),
-            _person(d, 2, Walk(d.pts((-2.0, 4.0), (-2.2, -4.0), (-1.5, -4.5), (-1.4, 4.0)), d.speed(0.9))),
-            _person(d, 3, Walk(d.pts((-5.0, -5.0), (-5.5, 5.0), (-6.2, 5.4), (-6.0, -5.0)), d.speed(1.2))),
+            _person(d, 2, Walk(d.pts((-4.5, 4.0), (-4.5, -4.0), (-3.8, -4.5), (-3.8, 4.0)), d.speed(0.9))),
+            _person(d, 3, Walk(d.pts((-6.0, -5.0), (-6.2, 5.0), (-6.9, 5.4), (-6.8, -5.0)), d.speed(1.2))),
         ),
     )
 
@@ -112,21 +112,23 @@ def _occlusion_pass(d: _Draw) -> dict:
         environment="indoor",
         people=(
             _person(d, 1, Walk(d.pts((3.5, -1.5), (3.5, 1.5), (4.0, 1.9), (4.0, -1.5)), 0.5), True),
-            _person(d, 2, Walk(d.pts((1.5, 4.0), (1.5, -4.0)), d.speed(1.0), start_s=1.0)),
-            _person(d, 3, Walk(d.pts((2.0, -4.0), (2.0, 4.0)), d.speed(1.2), start_s=7.0)),
+            _person(d, 2, Walk(d.pts((1.5, 4.0), (1.5, -4.0), (-2.0, -5.0)), d.speed(1.0), start_s=1.0)),
+            _person(d, 3, Walk(d.pts((2.2, 5.0), (2.2, -5.0)), d.speed(1.2), start_s=7.0)),
         ),
     )
 
 
 def _side_by_side_swap(d: _Draw) -> dict:
     v = d.speed(0.9)
+    # the companion walks a step (1.1 s) behind, so the two cross without colliding; at the far
+    # end each turns to its own side and they come back 2 m apart, closing in near the robot
     return dict(
-        description="the target and a companion walk side by side away from the robot, swap sides, turn as a pair and come back",
+        description="the target and a companion (a step behind) walk away from the robot side by side, swap sides, turn and come back",
         duration_s=20.0,
         environment="outdoor",
         people=(
-            _person(d, 1, Walk(((2.0, 0.5), (4.0, 0.5), (6.0, -0.5), (7.0, -0.5), (7.5, 0.0), (7.0, 0.5), (4.0, 0.5), (2.5, 0.5)), v), True),
-            _person(d, 2, Walk(((2.0, -0.5), (4.0, -0.5), (6.0, 0.5), (7.0, 0.5), (6.5, 0.0), (7.0, -0.5), (4.0, -0.5), (2.5, -0.5)), v)),
+            _person(d, 1, Walk(((2.0, 0.5), (4.0, 0.5), (6.0, -0.5), (7.0, -0.5), (7.6, -1.0), (7.0, -1.5), (4.0, -1.0), (2.5, -0.5)), v), True),
+            _person(d, 2, Walk(((2.0, -0.5), (4.0, -0.5), (6.0, 0.5), (7.0, 0.5), (7.6, 1.0), (7.0, 1.5), (4.0, 1.0), (2.5, 0.5)), v, start_s=1.1)),
         ),
     )
 
@@ -175,16 +177,17 @@ def _turn_and_drive(d: _Draw) -> dict:
 
 
 def _crowd_five(d: _Draw) -> dict:
+    # each walker keeps to its own lane, so nobody walks through anybody
     return dict(
-        description="five people, the target among them, walking within 8 m of a static robot",
+        description="five people, the target among them, walking within 9 m of a static robot",
         duration_s=30.0,
         environment="outdoor",
         people=(
             _person(d, 1, Walk(d.pts((2.0, 0.0), (5.0, 3.0), (7.5, 0.0), (5.0, -3.0), (2.0, 0.0)), d.speed(0.9), loop=True), True),
-            _person(d, 2, Walk(d.pts((-6.0, 2.0), (6.0, 2.0), (6.6, 2.6), (-6.0, 2.6)), d.speed(1.1))),
-            _person(d, 3, Circle(0.0, 0.0, 4.5, d.speed(1.0), start_deg=200.0, ccw=False)),
-            _person(d, 4, Stand(*d.pts((-3.0, -4.0))[0])),
-            _person(d, 5, Walk(d.pts((6.0, -6.0), (-2.0, -2.0), (-6.0, 5.0)), d.speed(0.7))),
+            _person(d, 2, Walk(d.pts((-6.0, 5.0), (6.0, 5.0), (6.6, 5.6), (-6.0, 5.6)), d.speed(1.1))),
+            _person(d, 3, Circle(-3.5, 0.0, 2.2, d.speed(1.0), start_deg=200.0, ccw=False)),
+            _person(d, 4, Stand(*d.pts((0.5, -4.2))[0])),
+            _person(d, 5, Walk(d.pts((4.0, -6.0), (-6.0, -6.5), (-6.4, -5.8), (4.0, -5.4)), d.speed(0.7))),
         ),
     )
 

@@ -8,7 +8,9 @@ distance, confirmed tracks only. Per run:
 - id_switches: a person matched to a track other than the last one it was matched to;
 - seam crossings: frames where a person's neck column jumps across the seam; a crossing is
   switched when the person's matched track id in the +-SEAM_WINDOW frames around it is not
-  one id (only crossings where the person is matched both before and after count);
+  one id (only crossings where the person is matched both before and after count). Crossings
+  where the person is hidden behind someone within +-SEAM_CLEAR frames are counted apart
+  (seam_*_occluded): a switch there is an occlusion's, not the seam's;
 - target (proxies of M1/M2/M3): the fraction of frames in which the reported target is on the
   target (gate, and no other person closer), the number of times the reported target id
   changes, the mean ground error while on it.
@@ -31,6 +33,7 @@ from .target import TargetManager
 from .tracker import Tracker
 
 SEAM_WINDOW = 30  # frames either side of a seam crossing
+SEAM_CLEAR = 10  # a crossing is the seam's alone when the person is visible this many frames either side
 
 
 class SimStrategy:
@@ -60,6 +63,8 @@ class SimRun:
     id_switches: int = 0
     seam_crossings: int = 0
     seam_switches: int = 0
+    seam_crossings_occluded: int = 0  # crossings with the person hidden by someone within +-SEAM_CLEAR frames
+    seam_switches_occluded: int = 0
     target_tracked: float = 0.0
     target_id_changes: int = 0
     target_error_m: float | None = None
@@ -109,6 +114,7 @@ def run_sim(scene_name: str, seed: int, tracker_config: TrackerConfig = TrackerC
     last: dict[int, int] = {}
     crossings: list[tuple[int, int]] = []
     prev_u: dict[int, float] = {}
+    visible: dict[int, dict[int, bool]] = {}
     on_target, errors, target_ids = 0, [], []
     for f in frames:
         pose = Pose2D(*f.robot_pose) if use_pose else IDENTITY
@@ -127,6 +133,7 @@ def run_sim(scene_name: str, seed: int, tracker_config: TrackerConfig = TrackerC
             if p.id in prev_u and abs(p.neck_px[0] - prev_u[p.id]) > cam.width / 2:
                 crossings.append((p.id, f.frame))
             prev_u[p.id] = p.neck_px[0]
+            visible.setdefault(p.id, {})[f.frame] = p.visible
         if len(conf) and len(gt):
             ok = gate.mask(est, gt)
             d = np.linalg.norm(gt[:, None, :] - est[None, :, :], axis=2)
@@ -156,9 +163,14 @@ def run_sim(scene_name: str, seed: int, tracker_config: TrackerConfig = TrackerC
         ids_after = {tid for k, tid in matched.get(pid, []) if fr <= k <= fr + SEAM_WINDOW}
         if not ids_before or not ids_after:
             continue
-        run.seam_crossings += 1
-        if len(ids_before | ids_after) > 1:
-            run.seam_switches += 1
+        switched = len(ids_before | ids_after) > 1
+        vis = visible.get(pid, {})
+        if all(vis.get(k, True) for k in range(fr - SEAM_CLEAR, fr + SEAM_CLEAR + 1)):
+            run.seam_crossings += 1
+            run.seam_switches += switched
+        else:
+            run.seam_crossings_occluded += 1
+            run.seam_switches_occluded += switched
     run.target_tracked = on_target / max(1, len(frames))
     run.target_id_changes = max(0, len(target_ids) - 1)
     run.target_error_m = float(np.mean(errors)) if errors else None
@@ -174,6 +186,8 @@ def summarise(runs: list[SimRun]) -> dict:
         "seam_crossings": sum(r.seam_crossings for r in runs),
         "seam_switches": sum(r.seam_switches for r in runs),
         "runs_with_seam_switch": sum(1 for r in runs if r.seam_switches),
+        "seam_crossings_occluded": sum(r.seam_crossings_occluded for r in runs),
+        "seam_switches_occluded": sum(r.seam_switches_occluded for r in runs),
         "target_tracked_mean": round(float(np.mean([r.target_tracked for r in runs])), 4) if runs else None,
         "target_one_id_fraction": round(sum(1 for r in runs if r.target_id_changes == 0) / max(1, len(runs)), 4),
         "target_error_m_mean": round(float(np.mean(errs)), 4) if errs else None,

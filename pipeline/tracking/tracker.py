@@ -116,10 +116,11 @@ class Tracker:
         if p is None:
             return None
         u, v = float(p[0]), float(p[1])
-        if not (np.isfinite(u) and np.isfinite(v)) or not (0.0 <= v <= H) or not (-1.0 <= u <= W + 1.0):
+        # (NaN fails every comparison, so it is rejected here too)
+        if not (0.0 <= v <= H) or not (-1.0 <= u <= W + 1.0):
             self.stats.rejected_keypoints += 1
             return None
-        return (float(np.mod(u, W)) if self.camera.wraps else u, v)
+        return (u % W if self.camera.wraps else u, v)
 
     # -- the step -------------------------------------------------------------------------------
     def step(self, detections: list[Detection], t: float, robot_pose: Pose2D | None = None) -> list[TrackState]:
@@ -148,10 +149,12 @@ class Tracker:
             tr.age += 1
         pred = self._predict(dt, pose)
         matches = self._associate(pred, obs)
-        matched_tracks = set()
-        for i, j in matches:
-            self._correct(self.tracks[i], pred, i, obs.z[j], dets[j], pose)
-            matched_tracks.add(i)
+        matched_tracks = {i for i, _ in matches}
+        if self.config.backend == "filterpy":
+            for i, j in matches:
+                self._correct(self.tracks[i], pred, i, obs.z[j], dets[j], pose)
+        else:
+            self._correct_batched(pred, matches, obs, dets)
         for i, tr in enumerate(self.tracks):
             if i not in matched_tracks:
                 tr.misses += 1
@@ -216,7 +219,27 @@ class Tracker:
             tr.mahalanobis2 = None
         else:
             tr.x, tr.P, tr.mahalanobis2 = self.ukf.update(tr.x, tr.P, pred.z[i], pred.S[i], pred.Pxz[i], z, dims)
-        tr.z_pred = pred.z[i]
+        self._mark_corrected(tr, pred.z[i], det)
+
+    def _correct_batched(self, pred: MeasurementPrediction, matches, obs: Observations, dets) -> None:
+        """All matched tracks at once, one batched solve per pattern of observed parts."""
+        groups: dict[tuple[int, ...], list[tuple[int, int]]] = {}
+        for i, j in matches:
+            groups.setdefault(dims_of(obs.has_neck[j], obs.has_ankle[j]), []).append((i, j))
+        for dims, pairs in groups.items():
+            ii = [i for i, _ in pairs]
+            jj = [j for _, j in pairs]
+            X = np.stack([self.tracks[i].x for i in ii])
+            P = np.stack([self.tracks[i].P for i in ii])
+            z = obs.z[jj][:, list(dims)]
+            X, P, d2 = self.ukf.update_many(X, P, pred.z[ii], pred.S[ii], pred.Pxz[ii], z, dims)
+            for k, (i, j) in enumerate(pairs):
+                tr = self.tracks[i]
+                tr.x, tr.P, tr.mahalanobis2 = X[k], P[k], float(d2[k])
+                self._mark_corrected(tr, pred.z[i], dets[j])
+
+    def _mark_corrected(self, tr: TrackState, z_pred: np.ndarray, det: Detection) -> None:
+        tr.z_pred = z_pred
         tr.detection = det
         tr.corrections += 1
         tr.misses = 0

@@ -161,8 +161,9 @@ class BatchUKF:
         z = wrapped_mean(Z, self.Wm, _IS_U, self.period)
         dz = wrap_residual(Z, z[:, None, :], _IS_U, self.period)
         dx = X - x[:, None, :]
-        S = np.einsum("k,nki,nkj->nij", self.Wc, dz, dz) + self.R
-        Pxz = np.einsum("k,nki,nkj->nij", self.Wc, dx, dz)
+        dzw = dz * self.Wc[None, :, None]
+        S = np.swapaxes(dzw, 1, 2) @ dz + self.R  # sum_k Wc_k dz_k dz_k^T
+        Pxz = np.swapaxes(dx, 1, 2) @ dzw  # sum_k Wc_k dx_k dz_k^T
         return MeasurementPrediction(z, S, Pxz)
 
     def update(self, x: np.ndarray, P: np.ndarray, pred_z: np.ndarray, S: np.ndarray, Pxz: np.ndarray,
@@ -176,6 +177,20 @@ class BatchUKF:
         P = P - K @ Ss @ K.T
         d2 = float(y @ np.linalg.solve(Ss, y))
         return x, 0.5 * (P + P.T), d2
+
+
+    def update_many(self, x: np.ndarray, P: np.ndarray, pred_z: np.ndarray, S: np.ndarray, Pxz: np.ndarray,
+                    z: np.ndarray, dims) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """`update` for K tracks observed on the same entries dims: x (K, 5), z (K, len(dims))."""
+        idx = list(dims)
+        Ss = S[:, idx][:, :, idx]
+        y = wrap_residual(z, pred_z[:, idx], _IS_U[idx], self.period)
+        Pxz_s = Pxz[:, :, idx]
+        K = np.swapaxes(np.linalg.solve(Ss, np.swapaxes(Pxz_s, -1, -2)), -1, -2)  # (K, 5, d)
+        x = x + np.einsum("kij,kj->ki", K, y)
+        P = P - K @ Ss @ np.swapaxes(K, -1, -2)
+        d2 = np.einsum("ki,ki->k", y, np.linalg.solve(Ss, y[..., None])[..., 0])
+        return x, 0.5 * (P + np.swapaxes(P, -1, -2)), d2
 
 
 class FilterpyPersonUKF:
