@@ -114,6 +114,12 @@ def summarise(runs: list[RunResult], strategies: list[str]) -> dict:
         frames = sum(r.frames for r in mine)
         secs = sum(r.seconds for r in mine)
         avg["fps"] = frames / secs if secs > 0 else None
+        # eq. 7-9 over every annotated person, averaged over the multi-person videos
+        people = [r.evaluation.mot["all_people"] for r in mine if r.evaluation.mot]
+        for key in ("M1", "M2", "M3"):
+            vals = [p[key] for p in people if p[key] is not None]
+            avg[f"people_{key}"] = float(np.mean(vals)) if vals else None
+        avg["people_videos"] = len(people)
         table["average"] = avg
         out[s] = table
     return out

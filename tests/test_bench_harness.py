@@ -74,6 +74,13 @@ def test_bench_command_writes_markdown_json_and_plots(tmp_path, video, monkeypat
     for png in ("error_vs_distance.png", "tracked_bars.png"):
         assert (out / png).read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
     assert video.annotations.read_bytes() == before
+    # rescoring the same tracks gives the same scores and keeps the measured speed
+    assert main(["bench", "--rescore", str(out), "--gt-source", "exact", "--json"]) == 0
+    again = json.loads(capsys.readouterr().out)
+    assert again["results"]["roi"]["clip"]["M3"] == pytest.approx(doc["results"]["roi"]["clip"]["M3"])
+    assert again["results"]["roi"]["average"]["fps"] == pytest.approx(doc["results"]["roi"]["average"]["fps"], rel=1e-3)
+    assert main(["bench", "--rescore", str(tmp_path)]) == 2
+    assert "bench.json not found" in capsys.readouterr().err
 
 
 def test_bench_bad_arguments(tmp_path, capsys):

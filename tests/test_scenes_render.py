@@ -13,7 +13,7 @@ from pipeline.errors import InputError
 from pipeline.scenes.background import BackgroundRenderer, build_environment
 from pipeline.scenes.people import CutOut
 from pipeline.scenes.render import PeopleRenderer, PreparedCutOut, SceneRenderer
-from pipeline.scenes.script import PersonScript, RobotPath, Scene, Stand, Walk
+from pipeline.scenes.script import PersonScript, RobotPath, Scene, Stand
 from pipeline.scenes.suite import get_scene
 from pipeline.scenes.video import render_scene
 from scene_fixtures import marker_cutout

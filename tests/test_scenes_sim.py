@@ -5,7 +5,6 @@ import pytest
 from pipeline.scenes.script import PersonScript, RobotPath, Scene, Stand, Walk
 from pipeline.scenes.sim import simulate
 from pipeline.scenes.suite import SUITE
-from pipeline.types import KP
 
 W = 1920
 

@@ -55,3 +55,14 @@ def test_single_person_has_no_mot(tmp_path):
     a = write_annotations(tmp_path / "a.json", [person(0, 1, *A, target=True)], [0])
     e = evaluate_files(write_tracks(tmp_path / "t.jsonl", [frame_line(0, [])]), a, "exact")
     assert e.mot is None
+
+
+def test_all_people_form_of_eq_7_to_9(tmp_path):
+    # A: tracked by 1 then 3 (Frag 2), errors 0.1; B: tracked by 9 in frames 0 and 2 only, error 0.2.
+    lines = [frame_line(f, [track(1 if f < 2 else 3, 2.1, 0.0, target=True)] + ([track(9, 0.0, 2.2)] if f != 1 else []))
+             for f in range(4)]
+    p = _eval(tmp_path, range(4), lines).mot["all_people"]
+    assert p["per_person"][1] == {"annotated_frames": 4, "tracked_frames": 4, "M1": 1.0, "M2": 0.5, "M3": pytest.approx(0.1)}
+    assert p["per_person"][2]["M1"] == pytest.approx(3 / 4) and p["per_person"][2]["M2"] == 1.0
+    assert p["M1"] == pytest.approx((1 + 0.75) / 2) and p["M2"] == pytest.approx(0.75)
+    assert p["M3"] == pytest.approx((0.1 + 0.2) / 2)

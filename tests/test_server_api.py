@@ -241,9 +241,11 @@ def test_app_with_viser_serves_client_and_proxies_its_websocket(data):
         sid = create(c, realtime=False)["id"]
         wait_state(c, sid, lambda j: j["state"] == "ended", "end")
         assert c.get("/viser/").status_code == 200
-        with c.websocket_connect("/viser/ws", subprotocols=[f"viser-v{viser.__version__}"]) as ws:
-            msg = ws.receive_bytes()  # viser's first message (msgpack) came through the proxy
-            assert len(msg) > 0
+        proto = [f"viser-v{viser.__version__}"]
+        with c.websocket_connect("/viser/ws", subprotocols=proto) as ws, \
+                c.websocket_connect("/viser/ws", subprotocols=proto) as ws2:  # two tabs
+            assert ws.accepted_subprotocol == proto[0]
+            assert len(ws.receive_bytes()) > 0 and len(ws2.receive_bytes()) > 0  # viser's messages, proxied
         scene = c.app.state.scene
         info = wait_state(c, sid, lambda j: j["scene_updates"] + j["scene_skipped"] == 12, "3D view caught up")
         assert scene.scene.last_frame == 11 and scene.frames_drawn == info["scene_updates"] >= 1

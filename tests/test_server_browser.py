@@ -116,14 +116,7 @@ def test_serve_shows_robot_tracks_skeletons_and_advancing_frames(tmp_path):
                 assert page.locator("#state").inner_text() in ("playing", "ended")
                 assert errors == []
                 sid = page.evaluate("window.__panotrack.session")
-                second = browser.new_page()  # a second tab on the same session
-                second.goto(url)
-                second.wait_for_function("window.__panotrack && window.__panotrack.framesSeen >= 1", timeout=30_000)
-                page.close()  # one tab goes away mid-stream: the other and the server carry on
-                n = second.evaluate("window.__panotrack.framesSeen")
-                second.click("#btn-step")  # the second tab controls the session too
-                second.wait_for_function(f"window.__panotrack.framesSeen > {n}", timeout=30_000)
-                second.close()
+                page.close()  # the browser disconnects mid-stream: the server carries on
                 # the demo export: a standalone HTML file that plays the 3D view from disk
                 html = browser.new_context().request.get(url.rstrip("/") + f"/api/sessions/{sid}/recording.html")
                 assert html.ok

@@ -91,6 +91,14 @@
   $("strategy").addEventListener("change", (e) =>
     api(`/api/sessions/${state.session}/config`, { method: "PATCH", body: JSON.stringify({ strategy: e.target.value }) })
       .then(showInfo).catch((err) => banner(err.message)));
+  $("param-form").addEventListener("submit", (e) => {
+    e.preventDefault();
+    const m = /^\s*([\w.]+)\s*=\s*(.+?)\s*$/.exec($("param").value);
+    if (!m) { banner("parameter: write name=value, e.g. score_threshold=0.3"); return; }
+    const value = isNaN(Number(m[2])) ? m[2] : Number(m[2]);
+    api(`/api/sessions/${state.session}/config`, { method: "PATCH", body: JSON.stringify({ params: { [m[1]]: value } }) })
+      .then((info) => { banner(""); showInfo(info); }).catch((err) => banner(err.message));
+  });
   document.addEventListener("keydown", (e) => {
     if (e.target.tagName === "INPUT" || e.target.tagName === "SELECT") return;
     if (e.key === " ") { e.preventDefault(); $("btn-play").click(); }
@@ -111,6 +119,8 @@
     $("server-ms").textContent = `${info.server_ms.toFixed(2)} ms`;
     $("dropped").textContent = info.kind === "live" ? `${info.dropped} (reconnects ${info.reconnects})` : "–";
     $("btn-play").textContent = info.playing ? "❚❚" : "▶";
+    $("scene").textContent = `${info.scene_updates} (${info.scene_skipped} skipped, ${info.scene_ms.toFixed(1)} ms each)`;
+    $("params").textContent = Object.entries(info.params).map(([k, v]) => `${k}=${v}`).join(", ") || "defaults";
     const recorded = info.kind === "recorded";
     for (const id of ["btn-back", "btn-step", "seek", "speed"]) $(id).disabled = !recorded;
     if (recorded) {
@@ -193,6 +203,7 @@
     try {
       const info = await api("/api/info");
       if (info.startup_error) banner("the start-up source failed: " + info.startup_error);
+      $("param-names").innerHTML = info.params.map((p) => `<option value="${p}=">`).join("");
       const files = await api("/api/files");
       $("files").innerHTML = files.files.map((f) => `<option value="${f.name.replace(/"/g, "&quot;")}">`).join("");
       const list = await refreshSessions();

@@ -2,6 +2,7 @@
 Table 1 (M1, M2, M3 per video and average, frames per second), Markdown + JSON + PNG plots."""
 from __future__ import annotations
 
+import json
 import time
 from pathlib import Path
 
@@ -9,10 +10,12 @@ from pipeline.atomic import atomic_write_json, atomic_write_text
 from pipeline.config import ScorerConfig
 from pipeline.errors import InputError
 from pipeline.scoring import plots
+from pipeline.scoring.evaluate import evaluate_files
+from pipeline.scoring.tracks_io import load_tracks
 from pipeline.scoring.ground_truth import GT_SOURCES
 from pipeline.scoring.report import mot_markdown, ordering_markdown, paper_ordering, table1_markdown
 
-from ..benchmark import BenchVideo, machine, run_bench, summarise
+from ..benchmark import BenchVideo, RunResult, machine, run_bench, summarise
 from ._common import add_json_flag, add_model_flag, print_json
 
 STRATEGIES = ("full", "tiles", "roi", "mplt")
@@ -32,6 +35,8 @@ def register(sub) -> None:
     p.add_argument("--stride", type=int, default=1, metavar="K",
                    help="process every K-th frame only (a slower-than-real-time system dropping frames); default 1")
     p.add_argument("--gt-source", choices=GT_SOURCES, default="keypoints", help="ground truth: annotated keypoints (paper) or exact positions")
+    p.add_argument("--rescore", metavar="DIR", default=None,
+                   help="score the tracks of an earlier bench in DIR again (no tracking; its FPS are kept)")
     add_model_flag(p)
     add_json_flag(p)
     p.set_defaults(func=_run)
@@ -93,6 +98,8 @@ def _processor_factory(model):
 
 def _run(args) -> int:
     log = (lambda s: None) if args.json else (lambda s: print(s, flush=True))
+    if args.rescore:
+        return _rescore(args, log)
     if args.max_frames is not None and args.max_frames < 1:
         raise InputError("--max-frames must be >= 1")
     if args.stride < 1:
@@ -100,19 +107,46 @@ def _run(args) -> int:
     strategies = _strategies(args.strategies)
     out = Path(args.out)
     videos = _videos(args, log)
-    config = ScorerConfig()
     t0 = time.time()
-    runs = run_bench(videos, strategies, _processor_factory(args.model), out, args.max_frames, args.gt_source, config, log, args.stride)
+    runs = run_bench(videos, strategies, _processor_factory(args.model), out, args.max_frames, args.gt_source,
+                     ScorerConfig(), log, args.stride)
+    meta = {"max_frames": args.max_frames, "stride": args.stride, "gt_source": args.gt_source, "machine": machine(),
+            "wall_s": round(time.time() - t0, 1)}
+    return _report(out, videos, strategies, runs, meta, args.json)
+
+
+def _rescore(args, log) -> int:
+    """Score the tracks files of an earlier run again (new scorer or gate), keeping its timings."""
+    out = Path(args.rescore)
+    try:
+        old = json.loads((out / "bench.json").read_text())
+        videos = [BenchVideo(v["name"], Path(v["video"]), Path(v["annotations"])) for v in old["videos"]]
+        strategies = list(old["strategies"])
+        meta = {k: old.get(k) for k in ("max_frames", "stride", "machine", "wall_s")}
+        old_runs = [(r["video"], r["strategy"], Path(r["tracks"]), float(r["fps"])) for r in old["runs"]]
+    except FileNotFoundError:
+        raise InputError(f"--rescore: {out / 'bench.json'} not found") from None
+    except (ValueError, KeyError, TypeError) as exc:
+        raise InputError(f"--rescore: {out / 'bench.json'} is not a bench result ({exc})") from None
+    meta["gt_source"] = args.gt_source
+    by_name = {v.name: v for v in videos}
+    runs = []
+    for name, strategy, tracks, fps in old_runs:
+        frames = sorted(load_tracks(tracks).frames)
+        ev = evaluate_files(tracks, by_name[name].annotations, args.gt_source, ScorerConfig(), name=name, only_frames=frames)
+        runs.append(RunResult(name, strategy, tracks, len(frames), len(frames) / fps if fps > 0 else 0.0, ev))
+        log(f"{name}: {strategy}: rescored")
+    return _report(out, videos, strategies, runs, meta, args.json)
+
+
+def _report(out: Path, videos, strategies, runs, meta: dict, as_json: bool) -> int:
+    config = ScorerConfig()
     results = summarise(runs, strategies)
     claims = paper_ordering(results)
     doc = {
         "strategies": strategies,
         "videos": [{"name": v.name, "video": str(v.video), "annotations": str(v.annotations)} for v in videos],
-        "max_frames": args.max_frames,
-        "stride": args.stride,
-        "gt_source": args.gt_source,
-        "machine": machine(),
-        "wall_s": round(time.time() - t0, 1),
+        **meta,
         "results": results,
         "paper_ordering": claims,
         "runs": [r.to_json() for r in runs],
@@ -121,13 +155,14 @@ def _run(args) -> int:
     by_video = {v.name: {r.strategy: r.evaluation.score.sequence for r in runs if r.video == v.name} for v in videos}
     plots.error_vs_distance(by_strategy, out / "error_vs_distance.png", config.distance_bin_m)
     plots.tracked_bars(by_video, out / "tracked_bars.png")
-    m = doc["machine"]
+    m = meta.get("machine") or {}
+    mf, stride = meta.get("max_frames"), meta.get("stride") or 1
     md = [
         "# panotrack bench\n",
         f"{len(videos)} videos × {len(strategies)} systems, "
-        f"{'all frames' if args.max_frames is None else f'first {args.max_frames} frames of each'}"
-        f"{'' if args.stride == 1 else f', every {args.stride}th frame'}, "
-        f"ground truth from {args.gt_source}. Machine: {m['cores']} cores ({m['cpu']}), load {m['load_1min']}; "
+        f"{'all frames' if mf is None else f'first {mf} frames of each'}"
+        f"{'' if stride == 1 else f', every {stride}th frame'}, "
+        f"ground truth from {meta.get('gt_source')}. Machine: {m.get('cores')} cores ({m.get('cpu')}), load {m.get('load_1min')}; "
         "FPS is per-frame processing time on this CPU (no GPU), video decoding excluded.\n",
         table1_markdown(results, strategies),
         "**The paper's ordering**\n",
@@ -135,13 +170,13 @@ def _run(args) -> int:
     ]
     mot = mot_markdown(results, strategies)
     if mot:
-        md += ["**Multi-person metrics (ground-plane matching)**\n", mot]
+        md += ["**Multi-person videos: every annotated person (eq. 7-9 with N_v = people) and MOT metrics, "
+               "ground-plane matching**\n", mot]
     md += ["![error vs distance](error_vs_distance.png)\n", "![tracked / lost](tracked_bars.png)\n"]
     atomic_write_text(out / "bench.md", "\n".join(md))
     atomic_write_json(out / "bench.json", doc)
-    if args.json:
-        print_json({k: doc[k] for k in ("strategies", "videos", "max_frames", "stride", "machine", "wall_s", "results", "paper_ordering")}
-                   | {"out": str(out)})
+    if as_json:
+        print_json({k: v for k, v in doc.items() if k != "runs"} | {"out": str(out)})
     else:
         print()
         print(table1_markdown(results, strategies))

@@ -78,6 +78,15 @@ def run(args) -> int:
             log(f"(c) {name:22s}: ID switches {t['id_switches']:4d}, target tracked {t['target_tracked_mean']:.3f}, "
                 f"target one ID {t['target_one_id_fraction']:.2f}, target error {t['target_error_m_mean']} m")
         doc["compare"] = {"scenes": scenes, "seeds": args.compare_seeds, "variants": table}
+        moving = [sc for sc in scenes if SUITE[sc].robot.moves]
+        ego = {}
+        for name, use_pose in (("with ego-motion (odometry)", True), ("without (paper)", False)):
+            runs = [run_sim(sc, seed, use_pose=use_pose) for sc in moving for seed in range(args.compare_seeds)]
+            ego[name] = summarise(runs)
+            t = ego[name]
+            log(f"(c) moving robot, {name:26s}: ID switches {t['id_switches']:3d}, velocity error "
+                f"{t['velocity_error_ms_mean']} m/s, target tracked {t['target_tracked_mean']:.3f}")
+        doc["egomotion_moving_scenes"] = {"scenes": moving, "variants": ego}
     doc["wall_s"] = round(time.time() - t_all, 1)
     if args.out:
         atomic_write_json(args.out, doc)

@@ -12,7 +12,6 @@ Coordinates in a cut-out are (a, b) pixels, a to the right, b down, like the pho
 from __future__ import annotations
 
 import json
-import os
 from dataclasses import dataclass, replace
 from pathlib import Path
 

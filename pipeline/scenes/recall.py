@@ -168,7 +168,7 @@ def run_recall(
 
     estimator = PoseEstimator(model_path)
     strategies = {name: make_strategy(name, estimator) for name in ("full", "tiles", "roi")}
-    prepared = [PreparedCutOut.of(c) for c in (cutouts if cutouts is not None else scene_people())]
+    prepared = [PreparedCutOut.of(c) for c in (cutouts if cutouts is not None else scene_people(model_path=model_path))]
     stats = [BandStats(tuple(b)) for b in bands]
     detect_ms = {k: 0.0 for k in strategies}
     render_s, n_frames = 0.0, 0

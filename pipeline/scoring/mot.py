@@ -10,6 +10,12 @@ truth objects: the people with a ground position there; hypotheses: the tracks o
 - trackeval's HOTA needs a similarity in [0, 1]: s = max(0, 1 − d / r(ρ_GT)) inside the gate,
   with r(ρ) = max(range_abs_m, range_rel · ρ) the gate's range tolerance, and 0 outside; HOTA
   averages over its thresholds α = 0.05 … 0.95 on s.
+
+`people` applies eq. 7-9 in their general form, N_v = every annotated person, with "person i is
+tracked in frame f" meaning motmetrics matched i to some track there (MATCH or SWITCH event):
+M1 = mean_i T_i / F_i, M2 = mean_i 1 / Frag_i (distinct track ids matched to i), M3 = mean_i of
+the mean matched distance. It measures detection and tracking of everyone, whoever the tracker
+chose as its target.
 """
 from __future__ import annotations
 
@@ -52,9 +58,32 @@ def mot_metrics(log: TrackLog, gt: GroundTruth, gate: Gate = Gate(), confirmed_o
     summary = mm.metrics.create().compute(acc, metrics=MOT_METRICS, name="video")
     out = {k: _clean(summary[k].iloc[0]) for k in MOT_METRICS}
     out.update(hota(pairs, gt, gate))
+    out["all_people"] = people_metrics(acc.mot_events)
     out["people"] = len(gt.track_ids)
     out["frames"] = len(pairs)
     return out
+
+
+def people_metrics(events) -> dict:
+    """Eq. 7-9 averaged over every annotated person, from motmetrics' per-frame events."""
+    per: dict[int, dict] = {}
+    for oid, rows in events[events["Type"].isin(["MATCH", "SWITCH", "MISS"])].groupby("OId"):
+        hit = rows[rows["Type"] != "MISS"]
+        ids = hit["HId"].unique()
+        per[int(oid)] = {
+            "annotated_frames": int(len(rows)),
+            "tracked_frames": int(len(hit)),
+            "M1": len(hit) / len(rows),
+            "M2": 1.0 / len(ids) if len(ids) else 0.0,
+            "M3": float(hit["D"].mean()) if len(hit) else None,
+        }
+    m3 = [p["M3"] for p in per.values() if p["M3"] is not None]
+    return {
+        "M1": float(np.mean([p["M1"] for p in per.values()])) if per else None,
+        "M2": float(np.mean([p["M2"] for p in per.values()])) if per else None,
+        "M3": float(np.mean(m3)) if m3 else None,
+        "per_person": per,
+    }
 
 
 def hota(pairs, gt: GroundTruth, gate: Gate) -> dict:

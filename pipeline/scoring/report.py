@@ -95,6 +95,16 @@ def paper_ordering(results: dict) -> list[dict]:
             "holds": (better(roi, tiles) and strict(tiles, mplt)) if have else None,
             "values": {"roi": roi, "tiles": tiles, "mplt": mplt},
         })
+    for key, label in (("people_M1", "all people M1"), ("people_M3", "all people M3")):
+        roi, tiles, mplt = avg("roi", key), avg("tiles", key), avg("mplt", key)
+        if None in (roi, tiles, mplt):
+            continue
+        hi = key.endswith("M1")
+        claims.append({
+            "claim": f"{label} (eq. 7-9 over every annotated person): ROI {'>=' if hi else '<='} TILES {'>' if hi else '<'} MPLT",
+            "holds": (roi >= tiles > mplt) if hi else (roi <= tiles < mplt),
+            "values": {"roi": roi, "tiles": tiles, "mplt": mplt},
+        })
     fps = {s: avg(s, "fps") for s in ("roi", "tiles", "mplt")}
     have = None not in fps.values()
     claims.append({"claim": "FPS: ROI fastest of ROI, TILES, MPLT",
@@ -118,9 +128,11 @@ def mot_markdown(results: dict, strategies: list[str]) -> str:
         for v, r in results.get(s, {}).items():
             m = r.get("mot") if v != "average" else None
             if m:
-                rows.append(f"| {v} | {s.upper()} | {m['people']} | {_f(m['mota'])} | {_f(m['motp'])} | {_f(m['idf1'])} | "
-                            f"{_f(m.get('HOTA'))} | {m['num_switches']} |")
+                ap = m.get("all_people") or {}
+                rows.append(f"| {v} | {s.upper()} | {m['people']} | {_f(ap.get('M1'), 2)} | {_f(ap.get('M3'))} | {_f(m['mota'])} | "
+                            f"{_f(m['motp'])} | {_f(m['idf1'])} | {_f(m.get('HOTA'))} | {m['num_switches']} |")
     if not rows:
         return ""
-    head = ["| video | system | people | MOTA | MOTP (m) | IDF1 | HOTA | ID switches |", "|---|---|---|---|---|---|---|---|"]
+    head = ["| video | system | people | M1 all | M3 all (m) | MOTA | MOTP (m) | IDF1 | HOTA | ID switches |",
+            "|---|---|---|---|---|---|---|---|---|---|"]
     return "\n".join(head + sorted(rows)) + "\n"

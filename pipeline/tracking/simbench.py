@@ -11,12 +11,15 @@ distance, confirmed tracks only. Per run:
   one id (only crossings where the person is matched both before and after count). Crossings
   where the person is hidden behind someone within +-SEAM_CLEAR frames are counted apart
   (seam_*_occluded): a switch there is an occlusion's, not the seam's;
+- velocity error: |track velocity - the person's ground velocity|, both in the robot's axes
+  (without ego-motion a turning robot makes standing people seem to move);
 - target (proxies of M1/M2/M3): the fraction of frames in which the reported target is on the
   target (gate, and no other person closer), the number of times the reported target id
   changes, the mean ground error while on it.
 """
 from __future__ import annotations
 
+import math
 import time
 from dataclasses import dataclass, field
 
@@ -68,6 +71,7 @@ class SimRun:
     target_tracked: float = 0.0
     target_id_changes: int = 0
     target_error_m: float | None = None
+    velocity_error_ms: float | None = None  # mean |v_track - v_person| (m/s, ground velocity in robot axes)
     step_ms: list[float] = field(default_factory=list, repr=False)
     reid_ms: list[float] = field(default_factory=list, repr=False)
 
@@ -115,6 +119,8 @@ def run_sim(scene_name: str, seed: int, tracker_config: TrackerConfig = TrackerC
     crossings: list[tuple[int, int]] = []
     prev_u: dict[int, float] = {}
     visible: dict[int, dict[int, bool]] = {}
+    prev_world: dict[int, tuple[float, float, float]] = {}
+    vel_err: list[float] = []
     on_target, errors, target_ids = 0, [], []
     for f in frames:
         pose = Pose2D(*f.robot_pose) if use_pose else IDENTITY
@@ -138,14 +144,24 @@ def run_sim(scene_name: str, seed: int, tracker_config: TrackerConfig = TrackerC
             ok = gate.mask(est, gt)
             d = np.linalg.norm(gt[:, None, :] - est[None, :, :], axis=2)
             rows, cols = linear_sum_assignment(np.where(ok, d, 1e6))
+            c, sn = math.cos(f.robot_pose[2]), math.sin(f.robot_pose[2])
             for i, j in zip(rows, cols):
                 if not ok[i, j]:
                     continue
                 pid, tid = f.truth[i].id, conf[j].id
+                p = f.truth[i]
+                if pid in prev_world and f.t > prev_world[pid][0]:
+                    # the person's ground velocity in the robot's axes vs the track's
+                    t_prev, wx, wy = prev_world[pid]
+                    vx, vy = (p.world_x - wx) / (f.t - t_prev), (p.world_y - wy) / (f.t - t_prev)
+                    ev = np.array(conf[j].robot_velocity(pose))
+                    vel_err.append(float(np.hypot(ev[0] - (c * vx + sn * vy), ev[1] - (-sn * vx + c * vy))))
                 if pid in last and last[pid] != tid:
                     run.id_switches += 1
                 last[pid] = tid
                 matched.setdefault(pid, []).append((f.frame, tid))
+        for p in f.truth:
+            prev_world[p.id] = (f.t, p.world_x, p.world_y)
         # the target
         tgt = next((k for k, p in enumerate(f.truth) if p.is_target), None)
         rep = next((tr for tr in tracks if tr.id == status.target_id), None) if status.target_id is not None else None
@@ -174,6 +190,7 @@ def run_sim(scene_name: str, seed: int, tracker_config: TrackerConfig = TrackerC
     run.target_tracked = on_target / max(1, len(frames))
     run.target_id_changes = max(0, len(target_ids) - 1)
     run.target_error_m = float(np.mean(errors)) if errors else None
+    run.velocity_error_ms = float(np.mean(vel_err)) if vel_err else None
     return run
 
 
@@ -191,7 +208,13 @@ def summarise(runs: list[SimRun]) -> dict:
         "target_tracked_mean": round(float(np.mean([r.target_tracked for r in runs])), 4) if runs else None,
         "target_one_id_fraction": round(sum(1 for r in runs if r.target_id_changes == 0) / max(1, len(runs)), 4),
         "target_error_m_mean": round(float(np.mean(errs)), 4) if errs else None,
+        "velocity_error_ms_mean": _mean([r.velocity_error_ms for r in runs]),
     }
+
+
+def _mean(values):
+    v = [x for x in values if x is not None]
+    return round(float(np.mean(v)), 4) if v else None
 
 
 def percentile_ms(values: list[float]) -> dict:
