@@ -1,10 +1,11 @@
 """The paper's comparison, run here: FULL, TILES, ROI and the MPLT baseline on the same videos.
 
-For each video and strategy: a fresh tracker reads the frames, its FrameResults go to a tracks
-JSONL (DIR/tracks/<video>.<strategy>.jsonl), which is scored against the video's annotation file
-exactly as `panotrack score` does (over the frames processed). Speed is frames per second of the
-per-frame processing alone (decoding the video is not counted), all strategies sharing one pose
-model session.
+For each video: a fresh tracker per strategy; every decoded frame goes to all of them in turn
+(interleaved, so load changes on a shared machine hit every system alike). Each strategy's
+FrameResults go to a tracks JSONL (DIR/tracks/<video>.<strategy>.jsonl), scored against the
+video's annotation file exactly as `panotrack score` does (over the frames processed). Speed is
+frames per second of the per-frame processing alone (decoding is not counted); each strategy has
+its own pose model session (same model), so no strategy pays for another's buffer sizes.
 """
 from __future__ import annotations
 
@@ -67,21 +68,35 @@ def read_video(path: Path, max_frames: int | None = None, stride: int = 1) -> It
                 yield fr.index, fr.t, fr.image
 
 
-def run_one(processor: Processor, video: BenchVideo, strategy: str, out_dir: Path, max_frames: int | None,
-            gt_source: str, config: ScorerConfig, stride: int = 1) -> RunResult:
-    lines, times, done = [], [], []
+def run_video(video: BenchVideo, strategies: list[str], make_processor: Callable[[str, BenchVideo], Processor],
+              out_dir: Path, max_frames: int | None, gt_source: str, config: ScorerConfig, stride: int = 1,
+              log: Callable[[str], None] = lambda s: None) -> list[RunResult]:
+    """All strategies on one video, interleaved frame by frame: each frame is decoded once and
+    given to every system in turn (the order rotating), so a change in the machine's load
+    slows every system alike and the FPS stay comparable."""
+    procs = {s: make_processor(s, video) for s in strategies}
+    lines: dict[str, list[str]] = {s: [] for s in strategies}
+    times: dict[str, list[float]] = {s: [] for s in strategies}
+    done: list[int] = []
     for index, t, frame in read_video(video.video, max_frames, stride):
+        k = len(done) % len(strategies)
         done.append(index)
-        t0 = time.perf_counter()
-        result = processor(frame, index, t)
-        times.append((time.perf_counter() - t0) * 1000.0)
-        lines.append(json.dumps(result.to_json()))
-    if not lines:
+        for s in strategies[k:] + strategies[:k]:
+            t0 = time.perf_counter()
+            result = procs[s](frame, index, t)
+            times[s].append((time.perf_counter() - t0) * 1000.0)
+            lines[s].append(json.dumps(result.to_json()))
+        if len(done) % 50 == 0:
+            log(f"{video.name}: {len(done)} frames")
+    if not done:
         raise InputError(f"{video.video}: no frames could be read")
-    tracks_path = out_dir / "tracks" / f"{video.name}.{strategy}.jsonl"
-    atomic_write_text(tracks_path, "\n".join(lines) + "\n")
-    ev = evaluate_files(tracks_path, video.annotations, gt_source, config, name=video.name, only_frames=done)
-    return RunResult(video.name, strategy, tracks_path, len(lines), sum(times) / 1000.0, ev, times)
+    runs = []
+    for s in strategies:
+        tracks_path = out_dir / "tracks" / f"{video.name}.{s}.jsonl"
+        atomic_write_text(tracks_path, "\n".join(lines[s]) + "\n")
+        ev = evaluate_files(tracks_path, video.annotations, gt_source, config, name=video.name, only_frames=done)
+        runs.append(RunResult(video.name, s, tracks_path, len(done), sum(times[s]) / 1000.0, ev, times[s]))
+    return runs
 
 
 def run_bench(videos: list[BenchVideo], strategies: list[str], make_processor: Callable[[str, BenchVideo], Processor],
@@ -90,11 +105,10 @@ def run_bench(videos: list[BenchVideo], strategies: list[str], make_processor: C
               stride: int = 1) -> list[RunResult]:
     runs = []
     for v in videos:
-        for s in strategies:
-            log(f"{v.name}: {s} ...")
-            r = run_one(make_processor(s, v), v, s, out_dir, max_frames, gt_source, config, stride)
+        log(f"{v.name}: {', '.join(strategies)} ...")
+        for r in run_video(v, strategies, make_processor, out_dir, max_frames, gt_source, config, stride, log):
             sc = r.evaluation.score
-            log(f"{v.name}: {s}: M1 {sc.m1:.3f}  M2 {sc.m2:.3f}  M3 {'-' if sc.m3 is None else f'{sc.m3:.3f}'}  {r.fps:.2f} fps")
+            log(f"{v.name}: {r.strategy}: M1 {sc.m1:.3f}  M2 {sc.m2:.3f}  M3 {'-' if sc.m3 is None else f'{sc.m3:.3f}'}  {r.fps:.2f} fps")
             runs.append(r)
     return runs
 

@@ -106,7 +106,11 @@ class TrackingPipeline:
         t2 = time.perf_counter()
         status = self.target.update(tracks, frame, self.pose)
         t3 = time.perf_counter()
-        self.strategy.set_target(self._target_pixel(tracks, status))
+        pixel = self._target_pixel(tracks, status)
+        if pixel is not None:
+            # steer ROI to the re-identified target; with no target yet, the strategy keeps its own
+            # choice (ROI: the first person detected, followed frame to frame)
+            self.strategy.set_target(pixel)
         outputs = [self._output(tr, status) for tr in tracks]
         self._last_boxes = [o.box for o in outputs if o.box is not None]
         timing.update(egomotion=(t1 - t0) * 1e3, track=(t2 - t1) * 1e3, reid=(t3 - t2) * 1e3)

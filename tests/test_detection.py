@@ -52,3 +52,20 @@ def test_missing_joints_give_none_not_nan():
     up = describe(skeleton({"left_shoulder": (950, 300), "right_shoulder": (970, 300), "left_ankle": (960, 400)}), CAM, 0.3)
     assert up.ankle is not None and up.x is None and up.y is None and up.height is None
     assert up.to_json()["x"] is None
+
+
+def test_a_frame_at_once_equals_one_by_one():
+    from pipeline.detection import describe_all
+
+    people = [
+        skeleton({"left_shoulder": (950, 440), "right_shoulder": (970, 440), "left_ankle": (955, 633), "right_ankle": (965, 633)}),
+        skeleton({"left_shoulder": (1910, 440), "right_shoulder": (10, 440), "left_ankle": (1915, 633)}),
+        skeleton({"left_shoulder": (950, 440), "nose": (955, 420)}, box=(930, 400, 990, 700)),
+        skeleton({"right_shoulder": (300, 450), "left_shoulder": (320, 450), "right_ankle": (310, 700)}),
+    ]
+    together = describe_all(people, CAM, 0.3)
+    for d, s in zip(together, people):
+        alone = describe(s, CAM, 0.3)
+        assert (d.neck, d.ankle, d.x, d.y, d.height) == (alone.neck, alone.ankle, alone.x, alone.y, alone.height)
+        assert d.bearing_deg == pytest.approx(alone.bearing_deg)
+    assert together[3].ankle == pytest.approx((310, 700))  # the right ankle alone

@@ -180,12 +180,14 @@ def test_exports_tracks_jsonl_viser_recording_and_standalone_html(data):
 
 
 def test_list_delete_and_unknown_session(data):
-    with make_client(data) as c:
+    with make_client(data, max_sessions=2) as c:
         a = create(c)["id"]
         b = create(c, autoplay=False)["id"]
         ids = [s["id"] for s in c.get("/api/sessions").json()]
         assert ids == [a, b]
         assert [s["active"] for s in c.get("/api/sessions").json()] == [False, True]
+        r = c.post("/api/sessions", json={"source": "walk.avi"})
+        assert r.status_code == 400 and "delete one first" in r.json()["detail"]
         assert c.delete(f"/api/sessions/{a}").status_code == 204
         assert c.get(f"/api/sessions/{a}").status_code == 404
         assert c.delete(f"/api/sessions/{a}").status_code == 404

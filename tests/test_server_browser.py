@@ -16,11 +16,8 @@ import sys
 import time
 from pathlib import Path
 
-import cv2
-import numpy as np
 import pytest
 
-from app.cli import main as cli_main
 
 ROOT = Path(__file__).resolve().parents[1]
 CHROMIUM = "/usr/bin/chromium"
@@ -133,24 +130,3 @@ def test_serve_shows_robot_tracks_skeletons_and_advancing_frames(tmp_path):
         code, err = stop_serve(proc)
     assert code == 0, err
     assert "Traceback" not in err and "threads still running" not in err, err
-
-
-def test_serve_reports_user_mistakes_in_one_line(tmp_path, capsys):
-    assert cli_main(["serve", str(tmp_path / "missing.mp4")]) == 2
-    assert "missing.mp4" in capsys.readouterr().err
-    assert cli_main(["serve", str(tmp_path), "--host", "0.0.0.0"]) == 2
-    assert "--token is required" in capsys.readouterr().err
-    (tmp_path / "junk.mp4").write_bytes(b"not a video")
-    assert cli_main(["serve", str(tmp_path / "junk.mp4")]) == 2
-    assert "junk.mp4" in capsys.readouterr().err
-    import socket
-
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        s.listen()
-        port = s.getsockname()[1]
-        sample = tmp_path / "frames"
-        sample.mkdir()
-        cv2.imwrite(str(sample / "0000.jpg"), np.zeros((64, 128, 3), np.uint8))
-        assert cli_main(["serve", str(sample), "--port", str(port)]) == 2
-        assert "already in use" in capsys.readouterr().err

@@ -112,3 +112,13 @@ def test_track_command_bad_inputs(tmp_path, capsys):
     assert main(["track", str(video), "--out", str(tmp_path / "t.jsonl"), "--odometry", str(bad)]) == 2
     assert "lacks column" in capsys.readouterr().err
     assert not (tmp_path / "t.jsonl").exists()
+
+
+def test_bench_track_command_small(capsys):
+    assert main(["bench-track", "--seeds", "1", "--compare-seeds", "1", "--scenes", "stand_and_go",
+                 "--skip", "timing", "--json"]) == 0
+    doc = json.loads(capsys.readouterr().out)
+    assert doc["seam_sweep"]["runs"] == 1 and doc["seam_sweep"]["seam_switches"] == 0
+    assert set(doc["compare"]["variants"]) == {"gnn (default)", "greedy (ref code)", "gnn, ref birth rule"}
+    assert main(["bench-track", "--scenes", "nowhere"]) == 2
+    assert "unknown scene" in capsys.readouterr().err

@@ -76,13 +76,16 @@ def _videos(args, log) -> list[BenchVideo]:
 
 
 def _processor_factory(model):
-    """strategy -> a fresh per-video processor; one pose model session shared by all."""
+    """strategy -> a fresh per-video processor; one pose model session per strategy (same model)."""
     from pipeline.baselines.mplt import MPLTBaseline
     from pipeline.pose import PoseEstimator
 
-    estimator = PoseEstimator(model)
+    sessions: dict[str, PoseEstimator] = {}
 
     def make(strategy: str, video: BenchVideo):
+        if strategy not in sessions:
+            sessions[strategy] = PoseEstimator(model)
+        estimator = sessions[strategy]
         if strategy == "mplt":
             return MPLTBaseline(estimator=estimator).process
         from pipeline.runner import TrackingPipeline

@@ -42,6 +42,9 @@ def _run(args) -> int:
     print(f"| overhead, CPU time | {r['cpu_overhead_pct']} % |")
     print(f"| publish step on the tracker's thread (EMA) | {r['tracker_thread_publish_ms']} |")
     print(f"| one 3D scene update, on its own thread (EMA) | {r['scene_update_ms']} |")
+    print("\nCPU of the server process by thread, ms per frame:")
+    for role, ms in r["cpu_by_thread_ms_per_frame"].items():
+        print(f"- {role}: {ms}")
     if "frames_in_3d" in r:
         print(f"\n3D view: {r['scene_updates']} updates sent ({r['scene_skipped']} skipped); "
               f"{r['frames_in_3d']} of {r['frames_processed']} processed frames reached the browser's scene; "

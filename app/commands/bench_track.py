@@ -18,11 +18,13 @@ from pipeline.errors import InputError
 from ._common import add_json_flag, print_json
 
 VARIANTS = {
-    "gnn + ego-motion": dict(association="gnn", use_pose=True),
-    "greedy + ego-motion": dict(association="greedy", use_pose=True),
-    "gnn, no ego-motion": dict(association="gnn", use_pose=False),
-    "gnn, ref birth rule": dict(association="gnn", use_pose=True, birth_rule="ref"),
+    "gnn (default)": dict(association="gnn"),
+    "greedy (ref code)": dict(association="greedy"),
+    "gnn, ref birth rule": dict(association="gnn", birth_rule="ref"),
 }
+# A harder observation model for the association comparison: 8 px keypoint noise, 15 % misses,
+# a false positive in 20 % of frames.
+NOISY = dict(noise_px=8.0, p_miss=0.15, p_false=0.2)
 
 
 def register(sub) -> None:
@@ -72,18 +74,26 @@ def run(args) -> int:
         table = {}
         for name, v in VARIANTS.items():
             cfg = replace(TrackerConfig(), association=v["association"], birth_rule=v.get("birth_rule", "gated"))
-            runs = [run_sim(sc, seed, cfg, use_pose=v["use_pose"]) for sc in scenes for seed in range(args.compare_seeds)]
-            table[name] = summarise(runs)
-            t = table[name]
+            runs = [run_sim(sc, seed, cfg) for sc in scenes for seed in range(args.compare_seeds)]
+            table[name] = t = summarise(runs)
             log(f"(c) {name:22s}: ID switches {t['id_switches']:4d}, target tracked {t['target_tracked_mean']:.3f}, "
                 f"target one ID {t['target_one_id_fraction']:.2f}, target error {t['target_error_m_mean']} m")
         doc["compare"] = {"scenes": scenes, "seeds": args.compare_seeds, "variants": table}
+        crowded = [sc for sc in scenes if len(SUITE[sc].people) >= 3]
+        noisy = {}
+        for a in ("gnn", "greedy") if crowded else ():
+            cfg = replace(TrackerConfig(), association=a)
+            runs = [run_sim(sc, seed, cfg, appearance=False, sim_kwargs=NOISY)
+                    for sc in crowded for seed in range(args.compare_seeds)]
+            noisy[a] = t = summarise(runs)
+            log(f"(c) noisy, 3-5 people, {a:6s}: ID switches {t['id_switches']:4d}, "
+                f"target error {t['target_error_m_mean']} m")
+        doc["compare_noisy"] = {"scenes": crowded, "sim": NOISY, "variants": noisy}
         moving = [sc for sc in scenes if SUITE[sc].robot.moves]
         ego = {}
-        for name, use_pose in (("with ego-motion (odometry)", True), ("without (paper)", False)):
+        for name, use_pose in (("with ego-motion (odometry)", True), ("without (paper)", False)) if moving else ():
             runs = [run_sim(sc, seed, use_pose=use_pose) for sc in moving for seed in range(args.compare_seeds)]
-            ego[name] = summarise(runs)
-            t = ego[name]
+            ego[name] = t = summarise(runs)
             log(f"(c) moving robot, {name:26s}: ID switches {t['id_switches']:3d}, velocity error "
                 f"{t['velocity_error_ms_mean']} m/s, target tracked {t['target_tracked_mean']:.3f}")
         doc["egomotion_moving_scenes"] = {"scenes": moving, "variants": ego}

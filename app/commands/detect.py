@@ -138,7 +138,8 @@ def frame_record(frame: Frame, result: DetectionResult) -> dict:
 
 def print_frame(frame: Frame, result: DetectionResult, details: bool) -> None:
     ms = result.timing_ms.get("total", 0.0)
-    print(f"frame {frame.index} (t={frame.t:.2f} s): {len(result.detections)} people, {ms:.1f} ms")
+    n = len(result.detections)
+    print(f"frame {frame.index} (t={frame.t:.2f} s): {n} {'person' if n == 1 else 'people'}, {ms:.1f} ms")
     if not details:
         return
     for i, d in enumerate(result.detections):

@@ -77,14 +77,21 @@ def _serve(args) -> int:
         annotations_dir=args.annotations, model_path=args.model, default_strategy=args.strategy,
         source=args.source, viser_port=args.viser_port,
     )
-    model_store.check_model(settings.model_path)  # ModelError with the fix, before anything starts
     say = (lambda s: None) if args.json else (lambda s: print(s, flush=True))
-    if args.source is None:
-        say("panotrack: preparing the default scene (rendered once, then cached)...")
-    opened = open_source_spec(args.source, settings, trusted=True)  # a bad SOURCE fails here, clearly
-    if opened.frames is not None:
+    # cheap checks first, each a one-line error: the SOURCE, the port, the model; then the scene
+    opened = open_source_spec(args.source, settings, trusted=True) if args.source is not None else None
+    if opened is not None and opened.frames is not None:
         opened.frames.close()
     sock = bind_socket(settings.host, settings.port)
+    try:
+        model_store.check_model(settings.model_path)
+        if opened is None:
+            say("panotrack: preparing the default scene (rendered once, then cached)...")
+            opened = open_source_spec(None, settings, trusted=True)
+            opened.frames.close()
+    except BaseException:
+        sock.close()
+        raise
     port = sock.getsockname()[1]
     shown_host = settings.host if ":" not in settings.host else f"[{settings.host}]"
     url = f"http://{shown_host}:{port}/" + (f"?token={settings.token}" if settings.token else "")

@@ -13,6 +13,7 @@ server run and are averaged, so drift on a shared machine shows up as their spre
 """
 from __future__ import annotations
 
+import os
 import socket
 import tempfile
 import threading
@@ -116,12 +117,13 @@ def run_server(video: Path, strategy: str, model_path: str | None, browser: bool
                 if time.monotonic() > deadline:
                     raise PanotrackError("bench: the 3D view did not connect")
                 time.sleep(0.2)
-        t0, c0 = time.perf_counter(), time.process_time()
+        t0, c0, th0 = time.perf_counter(), time.process_time(), thread_cpu()
         c.post(f"/api/sessions/{sid}/control", {"action": "play"})
         info = _wait(lambda: (lambda j: j if j["state"] == "ended" else None)(c.get(f"/api/sessions/{sid}")),
                      600, "end of video", step=0.5)
         wall, cpu = time.perf_counter() - t0, time.process_time() - c0
         n = info["processed"]
+        out["cpu_by_thread_ms_per_frame"] = cpu_breakdown(th0, thread_cpu(), n)
         out.update(frames=n, wall_ms_per_frame=1000 * wall / n, cpu_ms_per_frame=1000 * cpu / n,
                    process_ms_ema=info["process_ms"], server_ms_ema=info["server_ms"], scene_ms_ema=info["scene_ms"],
                    scene_updates=info["scene_updates"], scene_skipped=info["scene_skipped"])
@@ -140,6 +142,47 @@ def run_server(video: Path, strategy: str, model_path: str | None, browser: bool
         th.join(20)
         sock.close()
     return out
+
+
+def thread_cpu() -> dict[int, tuple[str, float]]:
+    """native thread id -> (name, CPU seconds) for this process, from /proc (Linux)."""
+    names = {t.native_id: t.name for t in threading.enumerate()}
+    tick = os.sysconf("SC_CLK_TCK")
+    out = {}
+    for tid in os.listdir("/proc/self/task"):
+        try:
+            stat = Path(f"/proc/self/task/{tid}/stat").read_text()
+        except OSError:
+            continue
+        comm = stat[stat.index("(") + 1 : stat.rindex(")")]
+        fields = stat[stat.rindex(")") + 2 :].split()
+        out[int(tid)] = (names.get(int(tid), comm), (int(fields[11]) + int(fields[12])) / tick)
+    return out
+
+
+def cpu_breakdown(before: dict, after: dict, frames: int) -> dict[str, float]:
+    """CPU ms per frame by thread role (threads that came and went during the run count from 0)."""
+    roles: dict[str, float] = {}
+    for tid, (name, cpu) in after.items():
+        d = cpu - before.get(tid, (name, 0.0))[1]
+        if d <= 0:
+            continue
+        if name.startswith("session-") and name.endswith("-3d"):
+            role = "3D scene updates (publisher thread)"
+        elif name.startswith("session-"):
+            role = "session worker: decode + pipeline (Python side)"
+        elif name == "bench-uvicorn":
+            role = "uvicorn event loop: HTTP, /ws/tracks, viser proxy"
+        elif name.startswith("AnyIO worker") or name.startswith("asyncio_"):
+            role = "thread pool: panorama JPEGs, sync routes"
+        elif name.startswith(("Thread-", "ThreadPoolExecutor")) or "viser" in name.lower():
+            role = "viser server thread and others"
+        elif name == "MainThread":
+            role = "benchmark harness (main thread)"
+        else:
+            role = "native threads (onnxruntime, OpenCV)"
+        roles[role] = roles.get(role, 0.0) + 1000 * d / frames
+    return {k: round(v, 1) for k, v in sorted(roles.items(), key=lambda kv: -kv[1])}
 
 
 class _Http:
@@ -209,6 +252,7 @@ def run(frames: int = 40, size: tuple[int, int] = (1920, 960), strategy: str = "
         "scene_update_ms": srv["scene_ms_ema"],
         "pipeline_ms_in_server": srv["process_ms_ema"],
         "scene_updates": srv["scene_updates"], "scene_skipped": srv["scene_skipped"],
+        "cpu_by_thread_ms_per_frame": srv["cpu_by_thread_ms_per_frame"],
     }
     if browser:
         result.update(frames_in_3d=srv["frames_in_3d"], frames_processed=srv["frames"],

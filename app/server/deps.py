@@ -7,7 +7,6 @@ from __future__ import annotations
 
 from typing import TYPE_CHECKING
 
-from fastapi import Request
 from starlette.requests import HTTPConnection
 
 from .settings import Settings

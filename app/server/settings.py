@@ -33,15 +33,15 @@ class Settings:
     token: str | None = None  # required (query ?token= or header X-Panotrack-Token) when not loopback
     data_dirs: tuple[Path, ...] = field(default_factory=lambda: (Path.cwd(),))
     annotations_dir: Path = field(default_factory=lambda: Path("annotations"))
-    cache_dir: Path | None = None  # None = pipeline.model_store default (~/.cache/panotrack)
+    cache_dir: Path | None = None  # rendered default scene; None = pipeline.model_store default (~/.cache/panotrack)
     model_path: str | None = None  # None = $PANOTRACK_MODEL, else the cache
     default_strategy: str = "tiles"
     source: str | None = None  # the session opened at start-up (None = the default scene)
     open_default_session: bool = True  # False in API tests that make their own sessions
     viser_port: int = 0  # internal viser port on 127.0.0.1 (0 = pick a free one)
     enable_viser: bool = True
-    result_cache_frames: int = 100_000  # recorded sessions cache every result; a bound for sanity
     trail_length: int = 30  # frames of trail per track in the 3D view
+    max_sessions: int = 8  # each session holds its own model session and result cache
     live_stall_s: float = 5.0  # a live stream silent this long is closed and reopened (with backoff)
     live_backoff_s: float = 0.5  # first reconnect delay; doubles up to 8 s
     max_annotation_bytes: int = 16 * 1024 * 1024  # annotation panel: PUT bodies above this get 413

@@ -35,20 +35,20 @@ class OpenedSource:
     annotation_path: Path | None = None
 
 
-def default_scene() -> tuple[Path, Path | None]:
+def default_scene(cache: Path | None = None) -> tuple[Path, Path | None]:
     """(video, annotation) of the default rendered scene, rendering it on first use."""
     try:
         from pipeline.scenes.cache import ensure_scene
         from pipeline.scenes.suite import DEFAULT_SCENE
     except ImportError as exc:
         raise PanotrackError(f"the default scene is not available ({exc}); give a SOURCE") from exc
-    video, ann = ensure_scene(DEFAULT_SCENE)
+    video, ann = ensure_scene(DEFAULT_SCENE, cache=cache)
     return Path(video), (Path(ann) if ann else None)
 
 
 def open_source_spec(spec: str | None, settings: Settings, *, trusted: bool = False, live_kwargs: dict | None = None) -> OpenedSource:
     if spec is None or str(spec).strip() == "":
-        video, ann = default_scene()
+        video, ann = default_scene(settings.cache_dir)
         return _recorded(video, settings, label=f"default scene ({video.name})", annotation=ann)
     spec = str(spec).strip()
     if is_live_spec(spec):

@@ -1,0 +1,220 @@
+"""Recorded sessions (a video file, a folder of frames): every frame processed exactly once and in
+order (the tracker has state); results are kept, so showing an earlier frame again costs nothing.
+Seeking past the last processed frame processes the frames in between first (without pacing)."""
+from __future__ import annotations
+
+import bisect
+import time
+
+import numpy as np
+
+from pipeline.errors import InputError
+from pipeline.types import FrameResult
+
+from .session import ProcessorFactory, Session, Shown
+
+MAX_SPEED = 16.0
+MIN_SPEED = 1.0 / 16.0
+
+
+class RecordedSession(Session):
+    """A video file or folder of frames: every frame processed once, in order, results cached.
+
+    Frames are addressed by their index in the source (`FrameResult.frame`); a frame the source
+    skipped as unreadable simply has no result. `seek(f)` past the processed part processes every
+    frame up to f first.
+    """
+
+    kind = "recorded"
+
+    def __init__(self, source: str, frames, processor_factory: ProcessorFactory, strategy: str, params=None,
+                 *, autoplay: bool = True, speed: float = 1.0, realtime: bool = True, **kw):
+        super().__init__(source, processor_factory, strategy, params, **kw)
+        self.frames = frames  # frame_store.RecordedFrames (read_next, image_at, frame_count, fps)
+        self._results: list[FrameResult] = []
+        self._index: list[int] = []  # source frame index of each cached result (increasing)
+        self._pos = -1  # position in the cache of the frame shown
+        self.playing = autoplay
+        self.speed = float(speed)
+        self.realtime = realtime  # False: as fast as processing allows (benchmarks)
+        self._target: int | None = None  # source frame to go to (seek/step), applied by the worker
+        self._ended = False
+
+    def info(self) -> dict:
+        d = super().info()
+        d.update({
+            "playing": self.playing,
+            "speed": self.speed,
+            "fps_source": round(float(self.frames.fps), 3),
+            "frame_count": self.frames.frame_count,
+            "cached": len(self._results),
+            "ended": self._ended,
+        })
+        return d
+
+    # -- control -------------------------------------------------------------------------------
+    def play(self) -> None:
+        with self._cond:
+            if self._ended and self._pos >= len(self._results) - 1:
+                self._target = self._index[0] if self._index else 0  # again from the start (cached)
+            self.playing = True
+            self._cond.notify_all()
+
+    def pause(self) -> None:
+        with self._cond:
+            self.playing = False
+            self._cond.notify_all()
+
+    def step(self, n: int = 1) -> None:
+        with self._cond:
+            self.playing = False
+            if self._target is not None:
+                base = self._target
+                self._target = max(0, base + int(n))
+            else:
+                pos = max(0, self._pos + int(n))
+                if pos < len(self._index):
+                    self._target = self._index[pos]
+                else:
+                    last = self._index[-1] if self._index else -1
+                    self._target = last + (pos - len(self._index) + 1)
+            self._cond.notify_all()
+
+    def seek(self, index: int) -> None:
+        index = int(index)
+        if index < 0:
+            raise InputError(f"seek: frame must be >= 0, not {index}")
+        n = self.frames.frame_count
+        if n is not None and index >= n:
+            raise InputError(f"seek: frame {index} is past the end ({n} frames)")
+        with self._cond:
+            self._target = index
+            self._cond.notify_all()
+
+    def set_speed(self, speed: float) -> None:
+        speed = float(speed)
+        if not (MIN_SPEED <= speed <= MAX_SPEED):
+            raise InputError(f"speed must be between {MIN_SPEED:g} and {MAX_SPEED:g}, not {speed:g}")
+        with self._cond:
+            self.speed = speed
+            self._cond.notify_all()
+
+    # -- queries -------------------------------------------------------------------------------
+    def _pos_of(self, frame: int) -> int | None:
+        i = bisect.bisect_left(self._index, frame)
+        return i if i < len(self._index) and self._index[i] == frame else None
+
+    def result_at(self, index: int | None) -> FrameResult | None:
+        if index is None:
+            return None if self.shown is None else self.shown.result
+        pos = self._pos_of(int(index))
+        return None if pos is None else self._results[pos]
+
+    def image_at(self, index: int | None) -> tuple[int, np.ndarray] | None:
+        shown = self.shown
+        if index is None or (shown is not None and index == shown.index):
+            if shown is None or shown.image is None:
+                return None
+            return shown.index, shown.image
+        if self._pos_of(int(index)) is None:
+            return None
+        img = self.frames.image_at(int(index))
+        return None if img is None else (int(index), img)
+
+    def results(self) -> list[FrameResult]:
+        return list(self._results)
+
+    # -- worker --------------------------------------------------------------------------------
+    def _next_new(self) -> tuple[FrameResult, np.ndarray, float] | None:
+        item = self.frames.read_next()
+        if item is None:
+            return None
+        index, t, image = item
+        result, dt = self._process(image, index, t)
+        self._results.append(result)
+        self._index.append(index)
+        return result, image, dt
+
+    def _show_pos(self, pos: int, image: np.ndarray | None, process_s: float | None) -> None:
+        self._pos = pos
+        frame = self._index[pos]
+        if image is None:
+            image = self.frames.image_at(frame)
+        self._show(Shown(frame, self._results[pos], image), process_s)
+
+    def _end(self) -> None:
+        self._ended = True
+        with self._cond:
+            self.playing = False
+        n = len(self._results)
+        early = getattr(self.frames, "ended_early", None)
+        if n == 0:
+            self._set_state("error", f"SOURCE {self.label} delivered no readable frame" + (f": {early}" if early else ""))
+        elif early:
+            self._set_state("ended", f"the file ended early after {n} frames: {early}")
+        else:
+            self._set_state("ended", f"end of source after {n} frames")
+
+    def _go_to(self, frame: int) -> None:
+        """Show `frame`: from the cache, or by processing every frame up to it, in order."""
+        if self._index and frame <= self._index[-1]:
+            pos = bisect.bisect_left(self._index, frame)
+            self._show_pos(pos, None, None)
+            return
+        got = None
+        while not self._stop.is_set() and not self._ended:
+            if not self._index or self._index[-1] < frame:
+                self._set_state("seeking", f"processing frames up to {frame}")
+            got = self._next_new()
+            if got is None:
+                self._end()
+                break
+            if self._index[-1] >= frame:
+                break
+            self.stats.add(got[2], 0.0)  # processed on the way, not shown
+        if got is not None:
+            self._show_pos(len(self._results) - 1, got[1], got[2])
+        elif self._results:
+            self._show_pos(len(self._results) - 1, None, None)
+
+    def _run(self) -> None:
+        self._set_state("playing" if self.playing else "paused")
+        next_due = time.perf_counter()
+        while not self._stop.is_set():
+            with self._cond:
+                target, self._target = self._target, None
+                playing, speed = self.playing, self.speed
+            if target is not None:
+                self._go_to(target)
+                if not self._ended or self._pos < len(self._results) - 1:
+                    self._set_state("playing" if self.playing else "paused")
+                continue
+            if not playing:
+                if not self._ended or self._pos < len(self._results) - 1:
+                    self._set_state("paused")
+                self._wait(1.0)
+                continue
+            if self.realtime and time.perf_counter() < next_due:
+                self._wait(next_due - time.perf_counter())  # woken early by a command: look again
+                continue
+            nxt = self._pos + 1
+            if nxt < len(self._results):  # replay from the cache
+                self._show_pos(nxt, None, None)
+            elif self._ended:
+                with self._cond:
+                    self.playing = False
+                continue
+            else:
+                got = self._next_new()
+                if got is None:
+                    self._end()
+                    continue
+                self._show_pos(len(self._results) - 1, got[1], got[2])
+                if self.state != "playing":
+                    self._set_state("playing")
+            if self.realtime:
+                next_due = max(next_due + 1.0 / (self.frames.fps * speed), time.perf_counter() - 0.5)
+
+    def _release(self) -> None:
+        if not self.alive:
+            self.frames.close()

@@ -1,0 +1,280 @@
+"""One session: a worker thread runs the tracker on one source and publishes each frame result.
+
+The base class holds what recorded and live sessions share: the worker and 3D-publisher threads,
+run-time configuration, state and events, statistics. A failure never takes the app down: the
+session records the message and its state ("error", "ended", "reconnecting") instead.
+
+All control calls are thread-safe: they set a request under the session's condition variable
+and the worker applies it between frames, so the processor is only ever touched by the worker.
+"""
+from __future__ import annotations
+
+import logging
+import threading
+import time
+import uuid
+from collections import deque
+from dataclasses import dataclass
+from typing import Callable, Protocol
+
+import numpy as np
+
+from pipeline.errors import InputError, PanotrackError
+from pipeline.types import FrameResult
+
+from .broadcast import Broadcaster
+from .settings import STRATEGIES
+
+log = logging.getLogger("panotrack.server")
+
+
+class Processor(Protocol):
+    """The per-frame work: pipeline.runner.TrackingPipeline has this shape."""
+
+    def process(self, frame: np.ndarray, index: int, t: float) -> FrameResult: ...
+
+
+ProcessorFactory = Callable[[str, dict], Processor]  # (strategy, params) -> processor
+
+
+@dataclass
+class Shown:
+    """What a session currently shows."""
+
+    index: int
+    result: FrameResult
+    image: np.ndarray | None
+
+
+@dataclass
+class SessionStats:
+    processed: int = 0
+    process_ms: float = 0.0  # EMA of the pipeline's wall time per frame
+    publish_ms: float = 0.0  # EMA of what the server adds per frame (3D scene + stream)
+    fps: float = 0.0  # EMA of processed frames per second
+    dropped: int = 0  # live: frames never processed
+    reconnects: int = 0
+    scene_ms: float = 0.0  # EMA of one 3D view update (publisher thread, beside the tracker)
+    scene_updates: int = 0  # frames drawn in the 3D view
+    scene_skipped: int = 0  # frames the 3D view skipped because the next one was already there
+    _last_t: float | None = None
+
+    def add_scene(self, seconds: float, skipped: int) -> None:
+        a = 0.2 if self.scene_updates > 5 else 1.0 / (self.scene_updates + 1)
+        self.scene_ms += a * (seconds * 1000 - self.scene_ms)
+        self.scene_updates += 1
+        self.scene_skipped += skipped
+
+    def add(self, process_s: float, publish_s: float) -> None:
+        a = 0.2 if self.processed > 5 else 1.0 / (self.processed + 1)
+        self.process_ms += a * (process_s * 1000 - self.process_ms)
+        self.publish_ms += a * (publish_s * 1000 - self.publish_ms)
+        now = time.perf_counter()
+        if self._last_t is not None and now > self._last_t:
+            self.fps += a * (1.0 / (now - self._last_t) - self.fps)
+        self._last_t = now
+        self.processed += 1
+
+
+class Session:
+    """Base: worker thread, control requests, results, listeners. Subclasses implement `_run`."""
+
+    kind = "base"
+
+    def __init__(
+        self,
+        source: str,
+        processor_factory: ProcessorFactory,
+        strategy: str,
+        params: dict | None = None,
+        *,
+        on_frame: Callable[["Session", Shown], None] | None = None,
+        label: str | None = None,
+    ):
+        if strategy not in STRATEGIES:
+            raise InputError(f"strategy must be one of {', '.join(STRATEGIES)}, not {strategy!r}")
+        self.id = uuid.uuid4().hex[:8]
+        self.source = source
+        self.label = label or source
+        self.strategy = strategy
+        self.params = dict(params or {})
+        self._factory = processor_factory
+        self._processor: Processor | None = None
+        self._pending_config = False
+        self.on_frame = on_frame
+        self.state = "starting"
+        self.message = ""
+        self.stats = SessionStats()
+        self.shown: Shown | None = None
+        self.created = time.time()
+        self._cond = threading.Condition()
+        self._stop = threading.Event()
+        self._thread: threading.Thread | None = None
+        self._publisher: threading.Thread | None = None
+        self._shown_seq = 0
+        self.broadcaster = Broadcaster()
+        self.events: deque[tuple[float, str, str]] = deque(maxlen=50)  # (unix time, state, message)
+        self.annotations = None  # pipeline.annotations.AnnotationSet of the source, when it has one
+
+    # -- lifecycle -----------------------------------------------------------------------------
+    def start(self) -> "Session":
+        self._thread = threading.Thread(target=self._main, name=f"session-{self.id}", daemon=True)
+        self._thread.start()
+        if self.on_frame is not None:
+            self._publisher = threading.Thread(target=self._publish_loop, name=f"session-{self.id}-3d", daemon=True)
+            self._publisher.start()
+        return self
+
+    def close(self, timeout: float = 10.0) -> None:
+        self._stop.set()
+        self.broadcaster.publish(("closed", None))
+        with self._cond:
+            self._cond.notify_all()
+        for th in (self._thread, self._publisher):
+            if th is not None and th is not threading.current_thread():
+                th.join(timeout)
+        self._release()
+
+    @property
+    def alive(self) -> bool:
+        return self._thread is not None and self._thread.is_alive()
+
+    def _main(self) -> None:
+        try:
+            self._processor = self._factory(self.strategy, self.params)
+            self._run()
+        except PanotrackError as exc:
+            self._set_state("error", str(exc))
+        except Exception as exc:  # a bug must not kill the server: report it on the session
+            log.exception("session %s failed", self.id)
+            self._set_state("error", f"internal error: {type(exc).__name__}: {exc}")
+
+    def _release(self) -> None:  # subclasses close their sources
+        pass
+
+    # -- control (any thread) -------------------------------------------------------------------
+    def configure(self, strategy: str | None = None, params: dict | None = None) -> None:
+        """Change the strategy and/or main parameters; applied before the next processed frame."""
+        if strategy is not None and strategy not in STRATEGIES:
+            raise InputError(f"strategy must be one of {', '.join(STRATEGIES)}, not {strategy!r}")
+        with self._cond:
+            if strategy is not None:
+                self.strategy = strategy
+            if params:
+                self.params.update(params)
+            self._pending_config = True
+            self._cond.notify_all()
+
+    def _apply_config(self) -> None:
+        """Worker thread: hand the new strategy/params to the processor (keeping tracker state)."""
+        with self._cond:
+            if not self._pending_config:
+                return
+            self._pending_config = False
+            strategy, params = self.strategy, dict(self.params)
+        proc = self._processor
+        if hasattr(proc, "configure"):
+            proc.configure(strategy=strategy, **params)
+        else:
+            self._processor = self._factory(strategy, params)
+
+    def _process(self, image: np.ndarray, index: int, t: float) -> tuple[FrameResult, float]:
+        self._apply_config()
+        t0 = time.perf_counter()
+        result = self._processor.process(image, index, t)
+        return result, time.perf_counter() - t0
+
+    def _show(self, shown: Shown, process_s: float | None) -> None:
+        """Publish a frame: hand it to the 3D-view thread and the stream (what the tracker's
+        thread pays for this is `server_ms`; the 3D update runs beside it, `scene_ms`)."""
+        t0 = time.perf_counter()
+        self.shown = shown
+        if self.broadcaster.has_subscribers:
+            self.broadcaster.publish(("frame", shown.result))
+        if process_s is not None:
+            self.stats.add(process_s, time.perf_counter() - t0)
+        with self._cond:
+            self._shown_seq += 1
+            self._cond.notify_all()
+
+    def _publish_loop(self) -> None:
+        """3D view updates off the tracker's thread: always the newest shown frame."""
+        done = 0
+        while not self._stop.is_set():
+            with self._cond:
+                if self._shown_seq == done:
+                    self._cond.wait(0.5)
+                seq, shown = self._shown_seq, self.shown
+            if seq == done or shown is None:
+                continue
+            t0 = time.perf_counter()
+            try:
+                self.on_frame(self, shown)
+            except Exception:
+                log.exception("3D view update failed (session %s)", self.id)
+            self.stats.add_scene(time.perf_counter() - t0, seq - done - 1)
+            done = seq
+
+    def _set_state(self, state: str, message: str = "") -> None:
+        changed = (state, message) != (self.state, self.message)
+        self.state, self.message = state, message
+        if changed:
+            self.events.append((time.time(), state, message))
+            if message:
+                log.info("session %s: %s: %s", self.id, state, message)
+            self.broadcaster.publish(("status", self.info()))
+
+    def _wait(self, seconds: float) -> None:
+        with self._cond:
+            if not self._stop.is_set():
+                self._cond.wait(max(0.0, seconds))
+
+    # -- queries -------------------------------------------------------------------------------
+    def info(self) -> dict:
+        s = self.stats
+        return {
+            "id": self.id,
+            "kind": self.kind,
+            "source": self.label,
+            "state": self.state,
+            "message": self.message,
+            "strategy": self.strategy,
+            "params": dict(self.params),
+            "frame": None if self.shown is None else self.shown.index,
+            "processed": s.processed,
+            "dropped": s.dropped,
+            "reconnects": s.reconnects,
+            "process_ms": round(s.process_ms, 2),
+            "server_ms": round(s.publish_ms, 3),
+            "scene_ms": round(s.scene_ms, 3),
+            "scene_updates": s.scene_updates,
+            "scene_skipped": s.scene_skipped,
+            "fps": round(s.fps, 2),
+            "events": [{"t": round(t, 3), "state": st, "message": m} for t, st, m in list(self.events)[-10:]],
+            "timing_ms": {} if self.shown is None else {k: round(float(v), 2) for k, v in self.shown.result.timing_ms.items()},
+        }
+
+    def result_at(self, index: int | None) -> FrameResult | None:
+        raise NotImplementedError
+
+    def image_at(self, index: int | None) -> tuple[int, np.ndarray] | None:
+        raise NotImplementedError
+
+    def results(self) -> list[FrameResult]:
+        raise NotImplementedError
+
+    # recorded-only controls; live sessions refuse them with a clear message
+    def play(self) -> None:
+        raise InputError(f"session {self.id} is {self.kind}: play is not available")
+
+    def pause(self) -> None:
+        raise InputError(f"session {self.id} is {self.kind}: pause is not available")
+
+    def step(self, n: int = 1) -> None:
+        raise InputError(f"session {self.id} is {self.kind}: step is only for recorded sources")
+
+    def seek(self, index: int) -> None:
+        raise InputError(f"session {self.id} is {self.kind}: seek is only for recorded sources")
+
+    def set_speed(self, speed: float) -> None:
+        raise InputError(f"session {self.id} is {self.kind}: speed is only for recorded sources")
