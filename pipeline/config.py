@@ -93,6 +93,10 @@ class TargetConfig:
     reid_learning_rate: float = 0.05  # running-mean rate once trained
     lost_after_misses: int = 15  # the target counts as lost after this many frames without a detection
     min_crop_px: int = 8  # body crops narrower/shorter than this are not used for appearance
+    # Until a target is chosen, ROI detects with this strategy ("" = ROI's own full frame at
+    # 640x320, the paper): the downscaled frame misses people beyond 3-4 m, so the "first person
+    # detected" would be whoever happens to be near, not the person ahead.
+    roi_bootstrap: str = "tiles"
 
 
 @dataclass(frozen=True)

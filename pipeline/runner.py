@@ -31,7 +31,11 @@ from .wrap import circular_mean_u
 
 class TrackingPipeline:
     """Stateful per-video pipeline. `strategy` is a name ("full", "tiles", "roi") or an object with
-    `detect(frame, camera) -> DetectionResult` and `set_target(pixel)` (e.g. a simulator)."""
+    `detect(frame, camera) -> DetectionResult` and `set_target(pixel)` (e.g. a simulator).
+
+    With ROI, frames before the target is chosen go through `TargetConfig.roi_bootstrap` (TILES by
+    default) so that the target is chosen among everyone in view, not only the people the
+    downscaled frame can see."""
 
     def __init__(self, config: PanotrackConfig | None = None, estimator=None, strategy_name: str = "tiles",
                  camera_config: CameraConfig | None = None, odometry: OdometrySource | None = None, *,
@@ -40,6 +44,7 @@ class TrackingPipeline:
         if camera_config is not None:
             self.config = replace(self.config, camera=camera_config)
         strategy = strategy if strategy is not None else strategy_name
+        self.bootstrap = None
         if isinstance(strategy, str):
             from .pose import PoseEstimator
             from .strategies import make_strategy
@@ -48,6 +53,9 @@ class TrackingPipeline:
                 estimator = PoseEstimator(model_path, self.config.detector)
             self.strategy = make_strategy(strategy, estimator, self.config.detector)
             self.strategy_name = strategy
+            boot = self.config.target.roi_bootstrap
+            if strategy == "roi" and boot and boot != "roi":
+                self.bootstrap = make_strategy(boot, estimator, self.config.detector)
         else:
             self.strategy = strategy
             self.strategy_name = getattr(strategy, "name", "custom")
@@ -93,7 +101,8 @@ class TrackingPipeline:
         if not isinstance(frame, np.ndarray) or frame.ndim < 2:
             raise InputError(f"frame {index}: not an image array")
         self._setup(frame.shape[1], frame.shape[0])
-        det: DetectionResult = self.strategy.detect(frame, self.camera)
+        booting = self.bootstrap is not None and self.target.target_id is None
+        det: DetectionResult = (self.bootstrap if booting else self.strategy).detect(frame, self.camera)
         timing = {f"detect_{k}" if not k.startswith("detect") else k: float(v) for k, v in det.timing_ms.items()}
         timing["detect"] = (time.perf_counter() - t_start) * 1e3
 
@@ -116,7 +125,7 @@ class TrackingPipeline:
         timing.update(egomotion=(t1 - t0) * 1e3, track=(t2 - t1) * 1e3, reid=(t3 - t2) * 1e3)
         timing["total"] = (time.perf_counter() - t_start) * 1e3
         self.frames += 1
-        extra = {"robot_pose": self.pose.to_list(), **{k: v for k, v in status.to_json().items() if k != "target_id"}}
+        extra = {"robot_pose": self.pose.to_list(), "bootstrap": bool(booting), **{k: v for k, v in status.to_json().items() if k != "target_id"}}
         return FrameResult(
             frame=index, t=t, image_size=(self.camera.width, self.camera.height), strategy=self.strategy_name,
             target_id=status.target_id, tracks=outputs, timing_ms=timing, detections=det.detections, extra=extra,

@@ -180,18 +180,26 @@ def test_exports_tracks_jsonl_viser_recording_and_standalone_html(data):
 
 
 def test_list_delete_and_unknown_session(data):
-    with make_client(data, max_sessions=2) as c:
+    with make_client(data, max_sessions=3) as c:
         a = create(c)["id"]
         b = create(c, autoplay=False)["id"]
         ids = [s["id"] for s in c.get("/api/sessions").json()]
         assert ids == [a, b]
         assert [s["active"] for s in c.get("/api/sessions").json()] == [False, True]
+        create(c, autoplay=False)
         r = c.post("/api/sessions", json={"source": "walk.avi"})
         assert r.status_code == 400 and "delete one first" in r.json()["detail"]
         assert c.delete(f"/api/sessions/{a}").status_code == 204
         assert c.get(f"/api/sessions/{a}").status_code == 404
         assert c.delete(f"/api/sessions/{a}").status_code == 404
-        assert "walk.avi" in [f["name"] for f in c.get("/api/files").json()["files"]]
+        (data / "frames").mkdir()
+        cv2.imwrite(str(data / "frames" / "0000.jpg"), np.zeros((64, 128, 3), np.uint8))
+        (data / ".hidden").mkdir()
+        write_video(data / ".hidden" / "secret.avi", n=2)
+        listed = {f["name"]: f["kind"] for f in c.get("/api/files").json()["files"]}
+        assert listed == {"walk.avi": "video", "frames": "frames"}
+        sid = create(c, "frames", autoplay=False)["id"]  # a folder of frames is a source too
+        assert c.get(f"/api/sessions/{sid}").json()["frame_count"] == 1
         assert "/api/sessions" in c.get("/openapi.json").json()["paths"]
 
 

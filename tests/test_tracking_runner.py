@@ -122,3 +122,17 @@ def test_bench_track_command_small(capsys):
     assert set(doc["compare"]["variants"]) == {"gnn (default)", "greedy (ref code)", "gnn, ref birth rule"}
     assert main(["bench-track", "--scenes", "nowhere"]) == 2
     assert "unknown scene" in capsys.readouterr().err
+
+
+@pytest.mark.model
+def test_roi_boots_with_tiles_until_the_target_is_chosen(turning_video):
+    from pipeline.sources import open_source
+
+    pipe = TrackingPipeline(PanotrackConfig(), strategy_name="roi")
+    with open_source(turning_video) as src:
+        results = [pipe.process(f.image, f.index, f.t) for f in src]
+    boot = [r.extra["bootstrap"] for r in results]
+    chosen = next(k for k, r in enumerate(results) if r.target_id is not None)
+    assert all(boot[: chosen + 1]) and not any(boot[chosen + 1:])
+    assert chosen < len(results) - 1
+    assert results[-1].strategy == "roi" and results[-1].target_id == results[chosen].target_id

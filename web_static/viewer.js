@@ -59,6 +59,7 @@
     for (const [el, ext] of [["export-jsonl", "tracks.jsonl"], ["export-viser", "recording.viser"], ["export-html", "recording.html"]]) {
       $(el).href = withToken(`/api/sessions/${id}/${ext}`);
     }
+    $("play-recording").href = "/viser/?playbackPath=" + encodeURIComponent(withToken(`/api/sessions/${id}/recording.viser`));
     api(`/api/sessions/${id}/control`, { method: "POST", body: JSON.stringify({ action: "activate" }) }).catch(() => {});
     connectStream();
     pollInfo();

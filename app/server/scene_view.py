@@ -186,6 +186,9 @@ class TrackScene:
 
     def update(self, result: FrameResult, annotations: AnnotationSet | None = None) -> None:
         cam = self._camera_for(result)
+        if self.last_frame is not None and result.frame < self.last_frame:
+            for nodes in self._tracks.values():  # a seek back: the trails are of the future now
+                nodes.positions.clear()
         with self.server.atomic():
             seen = set()
             for t in result.tracks:

@@ -6,6 +6,7 @@ with a one-line `detail`; the server never dies of one.
 from __future__ import annotations
 
 import asyncio
+import os
 from pathlib import Path
 from typing import Literal
 
@@ -23,6 +24,8 @@ from .sessions import Session, SessionManager, result_jsonl
 from .settings import STRATEGIES, Settings
 
 router = APIRouter(tags=["sessions"])
+MAX_LISTED = 500
+FILES_DEPTH = 3
 
 
 class SessionCreate(BaseModel):
@@ -72,20 +75,20 @@ def server_info(settings: Settings = Depends(get_settings), sessions: SessionMan
 
 @router.get("/files")
 def list_files(settings: Settings = Depends(get_settings)) -> dict:
-    """Videos and frame folders under the data dirs (names usable as `source`)."""
-    out = []
+    """Videos and frame folders under the data dirs (names usable as `source`); at most
+    MAX_LISTED entries, FILES_DEPTH folders deep, hidden folders skipped."""
+    out: list[dict] = []
     for root in settings.data_dirs:
-        for p in sorted(root.rglob("*")):
-            if len(out) >= 500:
-                break
-            if any(part.startswith(".") for part in p.relative_to(root).parts):
-                continue
-            rel = p.relative_to(root).as_posix()
-            if p.is_file() and p.suffix.lower() in VIDEO_EXT:
-                out.append({"name": rel, "kind": "video"})
-            elif p.is_dir() and any(c.suffix.lower() in IMAGE_EXT for c in p.iterdir() if c.is_file()):
-                out.append({"name": rel, "kind": "frames"})
-    return {"files": out}
+        for here, dirs, files in os.walk(root):
+            rel = Path(here).relative_to(root)
+            dirs[:] = sorted(d for d in dirs if not d.startswith(".")) if len(rel.parts) < FILES_DEPTH else []
+            if rel.parts and any(Path(f).suffix.lower() in IMAGE_EXT for f in files):
+                out.append({"name": rel.as_posix(), "kind": "frames"})
+            out += [{"name": (rel / f).as_posix(), "kind": "video"} for f in sorted(files)
+                    if Path(f).suffix.lower() in VIDEO_EXT and not f.startswith(".")]
+            if len(out) >= MAX_LISTED:
+                return {"files": out[:MAX_LISTED], "truncated": True}
+    return {"files": out, "truncated": False}
 
 
 @router.get("/sessions")

@@ -38,6 +38,7 @@ from .tracker import TrackState
 EVIDENCE_FRAMES = 3  # crops a candidate needs before it may inherit the target
 COAST_DECAY = 0.9
 FIRST_WINDOW_S = 0.5
+MAX_OTHERS = 20
 OTHERS_EVERY = 4  # other people's looks change slowly: learn them every 4th frame (crop features cost ~0.1 ms)
 
 
@@ -113,10 +114,12 @@ class TargetManager:
             if new is not None and new.id != self.target_id:
                 self._set_target(new.id)
                 target, lost, reacquired = new, False, True
-        # forget looks of tracks that are gone
-        for d in (self.others, self.candidates):
-            for tid in [k for k in d if k not in alive]:
-                del d[tid]
+        # candidates die with their tracks; other people's looks are remembered (the person may
+        # come back under a new track while the target is lost), the most recent MAX_OTHERS
+        for tid in [k for k in self.candidates if k not in alive]:
+            del self.candidates[tid]
+        while len(self.others) > MAX_OTHERS:
+            del self.others[next(iter(self.others))]
         return self._status(target, lost, reacquired)
 
     # ------------------------------------------------------------------------------------------
