@@ -73,6 +73,7 @@ class TrackerConfig:
     # "ref": no birth within birth_min_px of a predicted ankle; "gated": ... unless the detection is
     # also outside that track's Mahalanobis gate (someone stepping out from behind another person)
     birth_rule: str = "gated"
+    protected_delete_factor: float = 1.0  # protected tracks (the target) die at delete_trace x this
     tentative_max_misses: int = 10  # an unconfirmed track missed this many frames in a row is dropped
 
 

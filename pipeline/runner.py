@@ -114,6 +114,7 @@ class TrackingPipeline:
         tracks = self.tracker.step(det.detections, t, self.pose)
         t2 = time.perf_counter()
         status = self.target.update(tracks, frame, self.pose)
+        self.tracker.protected = {status.target_id} if status.target_id is not None else set()
         t3 = time.perf_counter()
         pixel = self._target_pixel(tracks, status)
         if pixel is not None:

@@ -205,7 +205,9 @@ class TargetManager:
         if self.target_id is None:
             return TargetStatus(None, 0.0, "none", changes=self.changes)
         if lost or target is None:
-            return TargetStatus(self.target_id if target is not None else None, 0.0, "lost", changes=self.changes)
+            # the system no longer claims to know where the target is: no target in the output
+            # (the old id is kept inside, and comes back if its track is matched again)
+            return TargetStatus(None, 0.0, "lost", changes=self.changes)
         sim = self._last_sim if self.model.trained else None
         base = 1.0 if sim is None else float(np.clip(sim, 0.0, 1.0))
         conf = base * COAST_DECAY**target.misses

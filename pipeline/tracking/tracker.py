@@ -91,6 +91,8 @@ class Tracker:
         self._next_id = 1
         self._assign = ASSIGNERS[config.association]
         self._d2 = np.zeros((0, 0))
+        # tracks the caller wants kept longer while unseen (the target: ROI keeps looking for it)
+        self.protected: set[int] = set()
 
     # -- observations -------------------------------------------------------------------------
     def observations(self, detections: list[Detection]) -> tuple[Observations, list[Detection]]:
@@ -297,7 +299,8 @@ class Tracker:
         cfg = self.config
         keep = []
         for tr in self.tracks:
-            dead = float(np.trace(tr.P)) >= cfg.delete_trace or not np.all(np.isfinite(tr.x))
+            limit = cfg.delete_trace * (cfg.protected_delete_factor if tr.id in self.protected else 1.0)
+            dead = float(np.trace(tr.P)) >= limit or not np.all(np.isfinite(tr.x))
             if not tr.confirmed and tr.misses >= cfg.tentative_max_misses:
                 dead = True
             if dead:
