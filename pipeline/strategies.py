@@ -36,7 +36,7 @@ from .wrap import crop_wrap, normalize_box, pixel_distance
 
 # Tile model input when config.tile_input_size is None: chosen by measured recall and speed,
 # see docs/detection.md (`panotrack bench-detect --tile-sizes`).
-DEFAULT_TILE_INPUT = (640, 384)
+DEFAULT_TILE_INPUT = (576, 352)
 REFERENCE_WIDTH = 1920  # the paper's panoramas; tile overlap and cut strip are given for it
 STRATEGY_NAMES = ("full", "tiles", "roi")
 
