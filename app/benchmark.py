@@ -136,7 +136,29 @@ def summarise(runs: list[RunResult], strategies: list[str]) -> dict:
         avg["people_videos"] = len(people)
         table["average"] = avg
         out[s] = table
+    _m3_common(runs, strategies, out)
     return out
+
+
+def _m3_common(runs: list[RunResult], strategies: list[str], out: dict) -> None:
+    """M3 over the frames that every compared system tracked (the paper's three when present):
+    eq. 9 averages only tracked frames, so a system that loses far targets gets a smaller M3
+    from nearer frames; on common frames the errors compare like with like."""
+    group = [s for s in ("tiles", "roi", "mplt") if s in strategies]
+    if len(group) < 2:
+        group = list(strategies)
+    errs: dict[str, list[float]] = {s: [] for s in group}
+    for video in dict.fromkeys(r.video for r in runs):
+        seqs = {r.strategy: {m.frame: m.error_m for m in r.evaluation.score.sequence if m.tracked}
+                for r in runs if r.video == video and r.strategy in group}
+        if len(seqs) != len(group):
+            continue
+        common = set.intersection(*(set(v) for v in seqs.values()))
+        for s in group:
+            errs[s] += [seqs[s][f] for f in sorted(common)]
+    for s in group:
+        out[s]["average"]["M3_common"] = float(np.mean(errs[s])) if errs[s] else None
+        out[s]["average"]["M3_common_frames"] = len(errs[s])
 
 
 def machine() -> dict:

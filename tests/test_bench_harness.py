@@ -108,3 +108,20 @@ def test_paper_ordering_on_the_papers_own_table_1():
     assert [c["holds"] for c in paper_ordering(paper)] == [True, True, True]
     paper["tiles"]["average"].update(M1=0.80, M3=0.5, fps=20.0)  # TILES now worse than MPLT and fastest
     assert [c["holds"] for c in paper_ordering(paper)] == [False, False, False]
+
+
+def test_m3_on_common_frames(tmp_path, video):
+    def partial(offset, upto):
+        full = oracle(offset)
+
+        def process(frame, index, t):
+            return full(frame, index, t) if index < upto else blind(frame, index, t)
+        return process
+
+    # MPLT tracks frames 0-2 only; ROI and TILES all 8: common frames are 0-2
+    procs = {"roi": partial(0.1, 99), "tiles": partial(0.2, 99), "mplt": partial(0.3, 3)}
+    runs = run_bench([video], list(procs), lambda s, v: procs[s], tmp_path / "o", gt_source="exact")
+    res = summarise(runs, list(procs))
+    assert res["mplt"]["average"]["M3_common_frames"] == 3
+    assert [res[s]["average"]["M3_common"] for s in procs] == [pytest.approx(0.1, abs=1e-3), pytest.approx(0.2, abs=1e-3), pytest.approx(0.3, abs=1e-3)]
+    assert paper_ordering(res)[2]["claim"].startswith("M3 on the frames all three tracked") and paper_ordering(res)[2]["holds"]

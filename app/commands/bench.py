@@ -142,6 +142,10 @@ def _rescore(args, log) -> int:
     return _report(out, videos, strategies, runs, meta, args.json)
 
 
+def _round(x):
+    return None if x is None else round(float(x), 1)
+
+
 def _report(out: Path, videos, strategies, runs, meta: dict, as_json: bool) -> int:
     config = ScorerConfig()
     results = summarise(runs, strategies)
@@ -164,8 +168,8 @@ def _report(out: Path, videos, strategies, runs, meta: dict, as_json: bool) -> i
         "# panotrack bench\n",
         f"{len(videos)} videos × {len(strategies)} systems, "
         f"{'all frames' if mf is None else f'first {mf} frames of each'}"
-        f"{'' if stride == 1 else f', every {stride}th frame'}, "
-        f"ground truth from {meta.get('gt_source')}. Machine: {m.get('cores')} cores ({m.get('cpu')}), load {m.get('load_1min')}; "
+        f"{'' if stride == 1 else f', one frame in {stride} processed'}, "
+        f"ground truth from {meta.get('gt_source')}. Machine: {m.get('cores')} cores ({m.get('cpu')}), load {_round(m.get('load_1min'))}; "
         "FPS is per-frame processing time on this CPU (no GPU), video decoding excluded.\n",
         table1_markdown(results, strategies),
         "**The paper's ordering**\n",

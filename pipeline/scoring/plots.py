@@ -67,8 +67,12 @@ def tracked_bars(videos: dict[str, dict[str, list[TargetMatch]]], path: Path) ->
     for r, (v, s) in enumerate(rows):
         seq = videos[v][s]
         labels.append(f"{v} · {s.upper()}")
-        for m in seq:
-            ax.broken_barh([(m.frame, 1)], (r - 0.35, 0.7), color="tab:blue" if m.tracked else "tab:red", lw=0)
+        frames = [m.frame for m in seq]
+        # each frame's bar reaches the next scored frame (a run with --stride scores every k-th)
+        step = int(np.median(np.diff(frames))) if len(frames) > 1 else 1
+        widths = [min(b - a, step) for a, b in zip(frames, frames[1:])] + [step]
+        for m, w in zip(seq, widths):
+            ax.broken_barh([(m.frame, w)], (r - 0.35, 0.7), color="tab:blue" if m.tracked else "tab:red", lw=0)
         last = None
         for m in seq:
             if m.tracked and m.track_id != last:

@@ -95,6 +95,10 @@ def paper_ordering(results: dict) -> list[dict]:
             "holds": (better(roi, tiles) and strict(tiles, mplt)) if have else None,
             "values": {"roi": roi, "tiles": tiles, "mplt": mplt},
         })
+    roi, tiles, mplt = avg("roi", "M3_common"), avg("tiles", "M3_common"), avg("mplt", "M3_common")
+    if None not in (roi, tiles, mplt):
+        claims.append({"claim": "M3 on the frames all three tracked: ROI <= TILES < MPLT",
+                       "holds": roi <= tiles < mplt, "values": {"roi": roi, "tiles": tiles, "mplt": mplt}})
     for key, label in (("people_M1", "all people M1"), ("people_M3", "all people M3")):
         roi, tiles, mplt = avg("roi", key), avg("tiles", key), avg("mplt", key)
         if None in (roi, tiles, mplt):
