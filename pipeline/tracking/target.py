@@ -1,7 +1,8 @@
 """The target: which track is the person the robot guides, and how sure we are.
 
-Choice (TargetConfig.rule): "first" -- the first confirmed track (paper: the first person
-detected; among the tracks confirmed in that frame, the one most nearly ahead); "closest_ahead" -- the closest confirmed track within ahead_max_range_m and
+Choice (TargetConfig.rule): "first" -- the first track corrected choose_after_corrections
+times (paper: the first person detected; among the tracks born within FIRST_WINDOW_S of it, the
+one most nearly ahead); "closest_ahead" -- the closest confirmed track within ahead_max_range_m and
 +-ahead_max_bearing_deg of forward (MonoPTrack).
 
 Re-identification: while the target track is matched, its body-crop features train an
@@ -152,7 +153,8 @@ class TargetManager:
         self.candidates.pop(tid, None)
 
     def _choose(self, tracks: list[TrackState], pose: Pose2D, exclude: set[int]) -> TrackState | None:
-        pool = [t for t in tracks if t.confirmed and t.id not in exclude]
+        k = self.config.choose_after_corrections
+        pool = [t for t in tracks if (t.confirmed or t.corrections >= k) and t.id not in exclude]
         if self.config.rule == "closest_ahead":
             ahead = []
             for t in pool:
@@ -167,9 +169,9 @@ class TargetManager:
         # (a missed detection), so all tracks born within FIRST_WINDOW_S of the first confirmed one
         # compete, and the one most nearly ahead wins (once it is confirmed)
         t_first = min(t.born_t for t in pool)
-        rivals = [t for t in tracks if t.id not in exclude and t.born_t <= t_first + FIRST_WINDOW_S and t.corrections >= 2]
+        rivals = [t for t in tracks if t.id not in exclude and t.born_t <= t_first + FIRST_WINDOW_S and t.corrections >= 1]
         best = min(rivals, key=lambda t: (abs(math.atan2(*t.robot_position(pose)[::-1])), t.id))
-        return best if best.confirmed else None
+        return best if (best.confirmed or best.corrections >= k) else None
 
     def _reidentify(self, tracks: list[TrackState], feats: dict[int, np.ndarray], pose: Pose2D) -> TrackState | None:
         if not self.model.trained:
