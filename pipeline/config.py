@@ -98,9 +98,10 @@ class TargetConfig:
     # 640x320, the paper): the downscaled frame misses people beyond 3-4 m, so the "first person
     # detected" would be whoever happens to be near, not the person ahead.
     roi_bootstrap: str = "tiles"
-    # The target is chosen once a track has this many corrections (3 detections in a row), before
-    # the track counts as confirmed: the paper has its target from the first frame.
-    choose_after_corrections: int = 2
+    # The target is chosen once a track has this many corrections. 6 = when it is confirmed (ref
+    # code). Tried 2 (closer to the paper's "from the first frame"): on far_target the near
+    # bystander was then chosen before the far target had been seen thrice (M1 0.99 -> 0).
+    choose_after_corrections: int = 6
 
 
 @dataclass(frozen=True)

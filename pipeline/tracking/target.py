@@ -169,7 +169,7 @@ class TargetManager:
         # (a missed detection), so all tracks born within FIRST_WINDOW_S of the first confirmed one
         # compete, and the one most nearly ahead wins (once it is confirmed)
         t_first = min(t.born_t for t in pool)
-        rivals = [t for t in tracks if t.id not in exclude and t.born_t <= t_first + FIRST_WINDOW_S and t.corrections >= 1]
+        rivals = [t for t in tracks if t.id not in exclude and t.born_t <= t_first + FIRST_WINDOW_S and t.corrections >= 2]
         best = min(rivals, key=lambda t: (abs(math.atan2(*t.robot_position(pose)[::-1])), t.id))
         return best if (best.confirmed or best.corrections >= k) else None
 
