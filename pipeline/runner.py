@@ -113,7 +113,7 @@ class TrackingPipeline:
         t1 = time.perf_counter()
         tracks = self.tracker.step(det.detections, t, self.pose)
         t2 = time.perf_counter()
-        status = self.target.update(tracks, frame, self.pose)
+        status = self.target.update(tracks, frame, self.pose, t)
         self.tracker.protected = {status.target_id} if status.target_id is not None else set()
         t3 = time.perf_counter()
         pixel = self._target_pixel(tracks, status)

@@ -143,3 +143,38 @@ def test_closest_ahead_rule():
 def test_unknown_rule_is_a_clear_error():
     with pytest.raises(ValueError, match="target rule"):
         TargetManager(CAM, TargetConfig(rule="tallest"))
+
+
+def test_first_choice_is_provisional_until_a_person_more_ahead_confirms():
+    """A near bystander is confirmed first; the person straight ahead is first seen 0.2 s later
+    (far people are detected less often). Within the start window the target moves to the person
+    ahead, and that is not counted as a change of target."""
+    tracker, manager = Tracker(CAM, TrackerConfig()), TargetManager(CAM, TargetConfig())
+    ids_at = []
+    for k in range(40):
+        t = k / 30
+        img = background(0)
+        people = [(1.6, -2.2, "B")] + ([(6.5, -0.5, "A")] if k >= 6 else [])
+        dets = [paint(img, x, y, look) for (x, y, look) in people]
+        tracks = tracker.step(dets, t)
+        status = manager.update(tracks, img, t=t)
+        ids_at.append(status.target_id)
+    first_id = next(i for i in ids_at if i is not None)
+    final = ids_at[-1]
+    assert final != first_id, "the person more nearly ahead should take the provisional target"
+    ahead = [tr for tr in tracks if tr.id == final][0]
+    assert ahead.x[0] > 5.0  # the far person ahead, not the bystander
+    assert status.changes == 0
+
+
+def test_first_choice_settles_after_the_start_window():
+    """After FIRST_SETTLE_S the choice is final: a person appearing ahead later does not take it."""
+    tracker, manager = Tracker(CAM, TrackerConfig()), TargetManager(CAM, TargetConfig())
+    for k in range(90):
+        t = k / 30
+        img = background(0)
+        people = [(1.6, -2.2, "B")] + ([(5.0, 0.0, "A")] if k >= 45 else [])
+        tracks = tracker.step([paint(img, x, y, look) for (x, y, look) in people], t)
+        status = manager.update(tracks, img, t=t)
+    bystander = min(tracks, key=lambda tr: tr.born_t)
+    assert status.target_id == bystander.id

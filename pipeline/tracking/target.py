@@ -39,6 +39,10 @@ from .tracker import TrackState
 EVIDENCE_FRAMES = 3  # crops a candidate needs before it may inherit the target
 COAST_DECAY = 0.9
 FIRST_WINDOW_S = 0.5
+# Until this long after the first track's birth the "first" choice is provisional: a rival born
+# in FIRST_WINDOW_S that is more nearly ahead but confirmed later (a far person, seen less often)
+# still takes the target, and the switch is not a change of target.
+FIRST_SETTLE_S = 1.0
 MAX_OTHERS = 20
 OTHERS_EVERY = 4  # other people's looks change slowly: learn them every 4th frame (crop features cost ~0.1 ms)
 
@@ -83,9 +87,13 @@ class TargetManager:
         self._ever = False
         self._last_sim: float | None = None
         self._frame = 0
+        self._settle_until: float | None = None  # end of the provisional "first" choice (track time)
 
     # ------------------------------------------------------------------------------------------
-    def update(self, tracks: list[TrackState], image: np.ndarray | None, pose: Pose2D = IDENTITY) -> TargetStatus:
+    def update(
+        self, tracks: list[TrackState], image: np.ndarray | None, pose: Pose2D = IDENTITY, t: float | None = None
+    ) -> TargetStatus:
+        """One frame: choose / keep / re-identify the target. t (s) enables the provisional start window."""
         alive = {t.id: t for t in tracks}
         self._frame += 1
         target = alive.get(self.target_id) if self.target_id is not None else None
@@ -97,6 +105,16 @@ class TargetManager:
             if choice is not None:
                 self._set_target(choice.id)
                 target = choice
+                if t is not None and self.config.rule == "first":
+                    self._settle_until = min(tr.born_t for tr in tracks) + FIRST_SETTLE_S
+        elif self._settle_until is not None:
+            if t is None or t > self._settle_until or self.changes:
+                self._settle_until = None
+            else:
+                choice = self._choose(tracks, pose, exclude=set())
+                if choice is not None and choice.id != self.target_id:
+                    self._restart_with(choice.id)
+                    target = choice
         target_seen = target is not None and target.misses == 0
         if target_seen:
             # everyone matched together with the target is someone else
@@ -143,6 +161,13 @@ class TargetManager:
             if crop is not None and crop.size:
                 out[t.id] = appearance_features(crop)
         return out
+
+    def _restart_with(self, tid: int) -> None:
+        """Replace a provisional first choice: nothing learnt about the old one carries over."""
+        self.target_id = tid
+        self.model = AppearanceModel(self.config.reid_train_samples, self.config.reid_learning_rate)
+        self.others.clear()
+        self.candidates.clear()
 
     def _set_target(self, tid: int) -> None:
         if self.target_id is not None and tid != self.target_id:
