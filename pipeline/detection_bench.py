@@ -177,10 +177,9 @@ def scene_recall_study(
     """Recall of TILES per tile input size (and FULL) on the scene engineer's rendered frames with
     exact ground truth (pipeline.scenes.recall: 4 people per frame in each distance band), matched
     with that module's rule. Unmatched detections are counted too (duplicates, false positives)."""
-    from .scenes.background import BackgroundRenderer, build_environment
     from .scenes.people import scene_people
-    from .scenes.recall import BANDS, band_scene, match
-    from .scenes.render import PeopleRenderer, PreparedCutOut
+    from .scenes.recall import BANDS, match, render_band_frame
+    from .scenes.render import PreparedCutOut
 
     names = [f"tiles {w}x{h}" for w, h in tile_sizes] + ["full 640x320"]
     strategies = [make_strategy("tiles", estimator, replace(config, tile_input_size=s)) for s in tile_sizes]
@@ -192,12 +191,7 @@ def scene_recall_study(
     for band in BANDS:
         log(f"scenes: band {band[0]:g}-{band[1]:g} m, {frames_per_band} frames")
         for k in range(frames_per_band):
-            scene = band_scene(band, k, seed)
-            cam = scene.camera()
-            img, depth = BackgroundRenderer(build_environment(scene), cam).render((0.0, 0.0, 0.0))
-            img = img.copy()
-            truth = scene.truth_at(0)
-            PeopleRenderer(cam).draw_all(img, depth, [(prepared[p.appearance % len(prepared)], p) for p in truth])
+            img, cam, truth = render_band_frame(band, k, seed, prepared)
             people[band] += len(truth)
             for n, strategy in zip(names, strategies):
                 res = strategy.detect(img, cam)

@@ -52,6 +52,19 @@ def band_scene(band: tuple[float, float], index: int, seed: int, width: int = 19
                  width=width, height=height, environment=env, seed=seed * 1000 + index)
 
 
+def render_band_frame(band: tuple[float, float], index: int, seed: int, prepared: list[PreparedCutOut]):
+    """Render frame `index` of a band -> (image BGR, camera, truth of its people)."""
+    from .background import BackgroundRenderer, build_environment
+
+    scene = band_scene(band, index, seed)
+    cam = scene.camera()
+    bg, depth = BackgroundRenderer(build_environment(scene), cam).render((0.0, 0.0, 0.0))
+    img = bg.copy()
+    truth = scene.truth_at(0)
+    PeopleRenderer(cam).draw_all(img, depth, [(prepared[p.appearance % len(prepared)], p) for p in truth])
+    return img, cam, truth
+
+
 def tolerance_px(p: PersonTruth) -> float:
     return max(MIN_TOL_PX, TOL_FRACTION * (p.ankle_px[1] - p.neck_px[1]))
 
@@ -163,7 +176,6 @@ def run_recall(
     """Render the band frames and run FULL, TILES and ROI on them (the real model)."""
     from ..pose import PoseEstimator
     from ..strategies import make_strategy
-    from .background import BackgroundRenderer, build_environment
     from .people import scene_people
 
     estimator = PoseEstimator(model_path)
@@ -175,12 +187,7 @@ def run_recall(
     for bi, band in enumerate(bands):
         for k in range(frames_per_band):
             t0 = time.perf_counter()
-            scene = band_scene(band, k, seed)
-            cam = scene.camera()
-            bg, depth = BackgroundRenderer(build_environment(scene), cam).render((0.0, 0.0, 0.0))
-            img = bg.copy()
-            truth = scene.truth_at(0)
-            PeopleRenderer(cam).draw_all(img, depth, [(prepared[p.appearance % len(prepared)], p) for p in truth])
+            img, cam, truth = render_band_frame(band, k, seed, prepared)
             render_s += time.perf_counter() - t0
             n_frames += 1
             st = stats[bi]
