@@ -33,7 +33,7 @@ import numpy as np
 from .atomic import atomic_write_json
 from .camera import EquirectCamera
 from .config import CameraConfig
-from .errors import InputError
+from .errors import InputError, read_user_text
 
 FORMAT = "panotrack-annotations"
 JOINTS = ("neck", "left_ankle", "right_ankle")
@@ -179,12 +179,7 @@ def ground_truth_person(ann: PersonAnnotation, camera: EquirectCamera) -> tuple[
 def load_annotations(path: str | Path) -> AnnotationSet:
     """Read and validate an annotation file; InputError names the file and the field."""
     path = Path(path)
-    try:
-        text = path.read_text(encoding="utf-8")
-    except FileNotFoundError:
-        raise InputError(f"{path}: annotation file not found") from None
-    except OSError as exc:
-        raise InputError(f"{path}: cannot read ({exc.strerror})") from None
+    text = read_user_text(path, "annotation file")
     if not text.strip():
         raise InputError(f"{path}: annotation file is empty")
     try:

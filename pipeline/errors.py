@@ -6,6 +6,9 @@ non-zero. Everything else is a bug and may show a traceback.
 """
 
 
+from pathlib import Path
+
+
 class PanotrackError(Exception):
     """A user's mistake or a missing resource, reported as one line."""
 
@@ -20,3 +23,18 @@ class InputError(PanotrackError):
 
 class FrameSizeError(InputError):
     """A frame whose size does not fit the configured field of view."""
+
+
+def read_user_text(path: str | Path, what: str) -> str:
+    """A user's text file -> its contents; InputError naming the file for every way reading fails."""
+    path = Path(path)
+    try:
+        return path.read_text(encoding="utf-8")
+    except FileNotFoundError:
+        raise InputError(f"{path}: {what} not found") from None
+    except IsADirectoryError:
+        raise InputError(f"{path}: is a folder, not a {what}") from None
+    except UnicodeDecodeError:
+        raise InputError(f"{path}: not a text file ({what} expected)") from None
+    except OSError as exc:
+        raise InputError(f"{path}: cannot read ({exc.strerror})") from None

@@ -13,7 +13,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from ..annotations import AnnotationSet
-from ..errors import InputError
+from ..errors import InputError, read_user_text
 from ..types import FrameResult, TrackOutput
 
 
@@ -36,16 +36,7 @@ class TrackLog:
 def load_tracks(path: str | Path) -> TrackLog:
     """Read and validate a tracks JSONL file."""
     path = Path(path)
-    try:
-        text = path.read_text(encoding="utf-8")
-    except FileNotFoundError:
-        raise InputError(f"{path}: tracks file not found") from None
-    except IsADirectoryError:
-        raise InputError(f"{path}: is a folder, not a tracks file") from None
-    except UnicodeDecodeError:
-        raise InputError(f"{path}: not a text file (tracks JSONL expected)") from None
-    except OSError as exc:
-        raise InputError(f"{path}: cannot read ({exc.strerror})") from None
+    text = read_user_text(path, "tracks file")
     return parse_tracks(text.splitlines(), str(path))
 
 
