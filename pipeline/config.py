@@ -35,6 +35,9 @@ class DetectorConfig:
     # A crop's copy of a person whose torso centre is this close to the crop's left/right border
     # yields to another crop's copy of them (half the TILES overlap minus 16 px; 0 = paper only).
     cut_copy_strip_px: float = 59.0
+    # ... and one whose person box reaches this close to a crop's top or bottom edge (inside the
+    # frame) is cut there: the ROI crop is shorter than a person within ~2 m (0 = off).
+    cut_copy_touch_px: float = 2.0
     score_threshold: float = 0.25  # person box confidence
     nms_iou: float = 0.45
     keypoint_threshold: float = 0.3  # a joint counts as seen above this score
@@ -90,6 +93,9 @@ class TargetConfig:
     # --- added by the tracker (pipeline/tracking/target.py, reid.py) ------------------------
     reid_accept: float = 0.70  # appearance similarity (0..1) a track needs to inherit the target
     reid_margin: float = 0.05  # ... and it must beat its similarity to every other known person by this
+    # a track matched within this ground distance of the target is the target tracked twice, not
+    # "another person" for re-id (two bodies are at least a shoulder width, ~0.45 m, apart)
+    same_spot_m: float = 0.35
     reid_update_min: float = 0.55  # the model only learns from target crops at least this similar
     reid_learning_rate: float = 0.05  # running-mean rate once trained
     lost_after_misses: int = 15  # the target counts as lost after this many frames without a detection

@@ -14,6 +14,7 @@ import numpy as np
 from .types import KP, Box, Skeleton
 from .wrap import box_intersection_area, circular_mean_u, du_wrap, normalize_box
 
+CUT_INSIDE = 0.7  # a copy cut above or below is part of a person whose box holds 70 % of its box
 TORSO_JOINTS = (KP["left_shoulder"], KP["right_shoulder"], KP["left_hip"], KP["right_hip"])
 
 
@@ -84,9 +85,10 @@ def drop_cut_copies(
     width: float,
     strip_px: float,
     kp_threshold: float = 0.3,
+    height: float | None = None,
+    touch_px: float = 0.0,
 ) -> list[Skeleton]:
-    """Remove the copy of a person that a crop's left or right border cuts, when another crop
-    sees that person too.
+    """Remove the copy of a person that a crop's border cuts, when another crop sees that person too.
 
     Why: a person in a TILES overlap sits whole in one tile and at the border of the other; the
     model still reports all torso joints of the cut copy, a few pixels off, so on a torso ~15 px
@@ -96,6 +98,13 @@ def drop_cut_copies(
     horizontally and overlaps it by half the shorter torso vertically. Alone, it is kept.
     `regions` maps a crop's source name to its box in frame pixels; sources without a region
     (the whole frame) have no border.
+
+    Top and bottom (with `height` and touch_px > 0): a copy whose person box reaches within
+    touch_px of a crop's top or bottom edge, where that edge lies inside the frame, is cut there
+    too. Why: the 192-px ROI crop cannot hold a person closer than ~2 m; the model then reports
+    the part inside the crop with ankles on its bottom edge, a copy that eq. 1 keeps (its torso
+    box is the crop-high person box) and that the tracker took for a second person 0.2 m farther.
+    It yields when CUT_INSIDE of its person box lies within an uncut copy's person box.
     """
     boxes = [torso_box(s, width, kp_threshold) for s in skeletons]
     centres = [((b[0] + b[2]) / 2.0) % width for b in boxes]
@@ -108,11 +117,32 @@ def drop_cut_copies(
         right = float(du_wrap(r[2], centres[i], width))
         return 0.0 <= left < strip_px or 0.0 <= right < strip_px
 
-    edge = [near_edge(i) for i in range(len(skeletons))]
+    def cut_above_or_below(i: int) -> bool:
+        r = regions.get(skeletons[i].source)
+        if r is None or height is None or touch_px <= 0:
+            return False
+        b = skeletons[i].box
+        return (r[1] > 0 and b[1] <= r[1] + touch_px) or (r[3] < height and b[3] >= r[3] - touch_px)
+
+    side = [near_edge(i) for i in range(len(skeletons))]
+    end = [cut_above_or_below(i) for i in range(len(skeletons))]
+
+    def yields_to(i: int, j: int) -> bool:
+        # Side cuts: the torso test, and the side rule alone decides between two side cuts (TILES:
+        # a close person is cut below in both tiles of an overlap). A copy cut above or below
+        # yields only to an uncut one, when its person box lies within that one's: its torso may
+        # be a sliver (only the hips inside the crop, placed lower than the whole copy's hips).
+        if side[i] and not side[j] and _same_person(boxes[i], centres[i], boxes[j], centres[j], width):
+            return True
+        if end[i] and not end[j] and not side[j]:
+            b = normalize_box(skeletons[i].box, width)
+            area = box_area(b)
+            return area > 0 and box_intersection_area(b, skeletons[j].box, width) >= CUT_INSIDE * area
+        return False
+
     keep = []
     for i, s in enumerate(skeletons):
-        if edge[i] and any(_same_person(boxes[i], centres[i], boxes[j], centres[j], width)
-                           for j in range(len(skeletons)) if not edge[j] and skeletons[j].source != s.source):
+        if (side[i] or end[i]) and any(yields_to(i, j) for j in range(len(skeletons)) if skeletons[j].source != s.source):
             continue
         keep.append(s)
     return keep

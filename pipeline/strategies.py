@@ -120,13 +120,16 @@ class Strategy:
         timing["postprocess"] = timing.get("postprocess", 0.0) + (time.perf_counter() - t1) * 1000.0
         return out
 
-    def _drop_cut_copies(self, skeletons: list[Skeleton], regions: dict[str, Box], width: int, timing: dict) -> list[Skeleton]:
+    def _drop_cut_copies(
+        self, skeletons: list[Skeleton], regions: dict[str, Box], width: int, height: int, timing: dict
+    ) -> list[Skeleton]:
         """Before the paper's merge: drop copies cut by a crop border that another crop sees whole."""
         if self.config.cut_copy_strip_px <= 0:
             return skeletons
         t0 = time.perf_counter()
         strip = self.config.cut_copy_strip_px * frame_scale(width)
-        out = drop_cut_copies(skeletons, regions, width, strip, self.config.keypoint_threshold)
+        out = drop_cut_copies(skeletons, regions, width, strip, self.config.keypoint_threshold,
+                              height=height, touch_px=self.config.cut_copy_touch_px * frame_scale(width))
         timing["merge_cut"] = timing.get("merge_cut", 0.0) + (time.perf_counter() - t0) * 1000.0
         return out
 
@@ -180,7 +183,7 @@ class TilesStrategy(Strategy):
         regions = tile_regions(camera.width, camera.height, self.config)
         sources = [f"tile{i}" for i in range(len(regions))]
         skeletons = self._run_crops(frame, regions, self.input_size, sources, timing)
-        skeletons = self._drop_cut_copies(skeletons, dict(zip(sources, regions)), camera.width, timing)
+        skeletons = self._drop_cut_copies(skeletons, dict(zip(sources, regions)), camera.width, camera.height, timing)
         return self._finish(skeletons, camera, timing, regions, t_start)
 
 
@@ -213,7 +216,7 @@ class RoiStrategy(Strategy):
         if self.target is not None:
             regions = [roi_region(self.target, camera.width, camera.height, self.config.roi_size)]
             skeletons = skeletons + self._run_crops(frame, regions, tuple(self.config.roi_size), ["roi"], timing)
-            skeletons = self._drop_cut_copies(skeletons, {"roi": regions[0]}, camera.width, timing)
+            skeletons = self._drop_cut_copies(skeletons, {"roi": regions[0]}, camera.width, camera.height, timing)
         result = self._finish(skeletons, camera, timing, regions, t_start)
         self._follow(result.detections, camera.width)
         return result

@@ -2,6 +2,7 @@
 from __future__ import annotations
 
 import pytest
+from dataclasses import replace
 
 from pipeline.merge import drop_cut_copies, merge_duplicates, merge_score, points_box, torso_box
 from skeletons import skeleton, torso
@@ -107,3 +108,41 @@ def test_people_one_above_the_other_are_not_the_same_person():
     cut = _torso_between(564, 575, 400, 440, "tile1")
     whole = _torso_between(556, 572, 467, 507, "tile0")
     assert len(drop_cut_copies([whole, cut], TILE_REGIONS, 1920, 59)) == 2
+
+
+# -- copies cut by the ROI crop's top or bottom (measured: a target 1.4-2 m away, 250 px tall) ----
+ROI_REGION = {"roi": (677.0, 461.0, 1253.0, 653.0)}  # 576 x 192, inside the 960-px-high frame
+
+
+def test_a_person_taller_than_the_roi_crop_yields_to_the_full_frame_copy():
+    # measured (recede_approach, frame 9, target 1.4 m away): the crop holds thighs to shins, the
+    # model puts "hips" at row 558, below the whole copy's hips at 538, and ankles on the bottom edge
+    whole = skeleton({"left_shoulder": (934, 428), "right_shoulder": (978, 429), "left_hip": (938, 537), "right_hip": (972, 538),
+                      "left_ankle": (960, 680), "right_ankle": (970, 681)}, source="full", box=(896, 353, 1047, 712))
+    cut = skeleton({"left_hip": (934, 558), "right_hip": (988, 558.5), "left_ankle": (1005, 651), "right_ankle": (1019, 652)},
+                   source="roi", box=(902, 461, 1033, 653))
+    assert drop_cut_copies([whole, cut], ROI_REGION, 1920, 59, height=960, touch_px=2) == [whole]
+    # without the top/bottom rule both copies survive, and eq. 1 does not merge them
+    assert len(drop_cut_copies([whole, cut], ROI_REGION, 1920, 59)) == 2
+    assert len(merge_duplicates([whole, cut], 1920)) == 2
+
+
+def test_a_far_person_inside_the_roi_crop_is_kept_over_the_full_frame_copy():
+    roi = replace(torso(960, 500, half_w=6, source="roi"), box=(945, 480, 975, 600))  # clear of both edges
+    full = replace(torso(961, 501, half_w=6, source="full"), box=(944, 481, 976, 601))
+    out = drop_cut_copies([roi, full], ROI_REGION, 1920, 59, height=960, touch_px=2)
+    assert len(out) == 2  # nothing is cut: the paper's merge (eq. 1) decides
+
+
+def test_a_crop_edge_on_the_frame_border_cuts_nobody():
+    region = {"roi": (672.0, 768.0, 1248.0, 960.0)}  # clamped to the bottom of the frame
+    low = replace(torso(960, 800, source="roi"), box=(900, 780, 1030, 960))
+    full = replace(torso(960, 800, source="full"), box=(900, 780, 1030, 960))
+    assert len(drop_cut_copies([low, full], region, 1920, 59, height=960, touch_px=2)) == 2
+
+
+def test_a_close_person_cut_below_in_both_tiles_still_yields_by_the_side_rule():
+    whole = _torso_between(556, 572, 467, 507, "tile0")
+    cut = _torso_between(564, 575, 468, 504, "tile1")
+    whole, cut = (replace(s, box=(s.box[0], s.box[1], s.box[2], 720.0)) for s in (whole, cut))  # feet below the band
+    assert drop_cut_copies([whole, cut], TILE_REGIONS, 1920, 59, height=960, touch_px=2) == [whole]

@@ -88,6 +88,12 @@ def test_rendered_people_are_found_by_the_pose_model_at_their_ground_truth(fresh
     assert len(people) >= 2  # bus.jpg holds at least two whole people
     for p in people:
         assert p["neck"][1] < p["left_ankle"][1] - 200  # neck well above the ankles, high-res photo
+        # the shoes are part of the person: opaque rows reach well below the ankle joints (the
+        # cut used to end at the trouser hems, and the model then put rendered ankles too high)
+        alpha = cv2.imread(str(fresh_cache / "people" / p["file"]), cv2.IMREAD_UNCHANGED)[..., 3]
+        lowest = np.flatnonzero((alpha > 128).any(axis=1)).max()
+        ankle = max(p["left_ankle"][1], p["right_ankle"][1])
+        assert lowest > ankle + 0.1 * (ankle - p["neck"][1]), p["name"]
     ann = load_annotations(doc["annotations"])
     cap = cv2.VideoCapture(doc["video"])
     ok, frame = cap.read()

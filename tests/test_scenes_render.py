@@ -82,6 +82,34 @@ def test_farther_person_is_hidden_by_nearer_one_and_by_nearer_background():
     assert not frame.any()
 
 
+def test_feet_below_the_ankle_plane_lie_on_the_floor_and_are_not_hidden_by_it():
+    """A photo's shoes hang below z = 0 on the billboard (they point toward the photographer):
+    the floor under the person does not hide them, a wall in front still does."""
+    scene = one_person_scene(3.0, 0.0)
+    cam = scene.camera()
+    img = np.zeros((201, 41, 4), np.uint8)
+    img[10:180, 5:36] = (128, 128, 128, 255)
+    img[180:201, 5:36] = (0, 255, 0, 255)  # green "shoes": 20 px below the ankle row 180.5
+    feet = PreparedCutOut.of(CutOut("feet", img, (20.5, 40.5), (17.5, 180.5), (23.5, 180.5)))
+    p = scene.truth_at(0)[0]
+    s = (p.neck_height - cam.ankle_height_m) / 140.0
+    assert cam.ankle_height_m - 20 * s < -0.05  # half the shoe is below the floor plane
+    rows = np.arange(H)
+    phi = np.radians(90.0 - (rows + 0.5) * 180.0 / H)
+    floor = np.where(phi < 0, cam.height_m / np.tan(np.maximum(-phi, 1e-9)), np.inf)
+    depth = np.repeat(floor[:, None], W, axis=1).astype(np.float32)
+    frame = np.zeros((H, W, 3), np.uint8)
+    PeopleRenderer(cam).draw(frame, depth, feet, p)
+    green = (frame[..., 1] > 200) & (frame[..., 2] < 60)
+    _, v_ankle = cam.project(3.0, 0.0, cam.ankle_height_m)
+    v_floor = cam.project(3.0, 0.0, 0.0)[1]
+    shoe_rows = np.flatnonzero(green.any(axis=1))
+    assert shoe_rows.min() <= v_ankle + 1 and shoe_rows.max() > v_floor + 1  # drawn down past the floor line
+    frame = np.zeros((H, W, 3), np.uint8)
+    PeopleRenderer(cam).draw(frame, np.minimum(depth, 2.5), feet, p)  # a wall 2.5 m ahead
+    assert not frame.any()
+
+
 def test_turning_robot_shifts_the_panorama_and_the_texture_shows_it():
     scene = replace(get_scene("robot_turning"), width=W, height=H)
     bg = BackgroundRenderer(build_environment(scene), scene.camera())

@@ -178,3 +178,37 @@ def test_first_choice_settles_after_the_start_window():
         status = manager.update(tracks, img, t=t)
     bystander = min(tracks, key=lambda tr: tr.born_t)
     assert status.target_id == bystander.id
+
+
+def _track(tid, x, y, det, corrections=10):
+    from pipeline.tracking.tracker import TrackState
+
+    return TrackState(tid, np.array([x, y, 0.0, 0.0, 1.45]), np.eye(5) * 0.01, born_t=0.0,
+                      corrections=corrections, confirmed=True, detection=det)
+
+
+def test_the_target_tracked_twice_on_one_spot_is_not_someone_else():
+    """A split detection gives the target a second track 0.1 m from the first (measured: a person
+    taller than the ROI crop). That twin looks like the target; had it been learnt as "another
+    person who looks like the target", no track could ever inherit the target again."""
+    manager = TargetManager(CAM, TargetConfig(rule="closest_ahead"))
+    for k in range(40):
+        img = background()
+        tracks = [_track(1, 2.0, 0.0, paint(img, 2.0, 0.0, "A"))]
+        if 10 <= k < 30:
+            tracks.append(_track(2, 2.1, 0.05, paint(img, 2.1, 0.05, "A"), corrections=k - 9))
+        status = manager.update(tracks, img)
+    assert status.target_id == 1 and 2 not in manager.others
+    # track 1 ends (lost far away); A comes back as track 7 while C stands by
+    for k in range(20):
+        img = background()
+        status = manager.update([_track(7, 1.0, 2.5, paint(img, 1.0, 2.5, "A")), _track(8, -2.0, 1.0, paint(img, -2.0, 1.0, "C"))], img)
+    assert status.target_id == 7 and status.state == "tracking"
+
+
+def test_someone_half_a_metre_beside_the_target_is_someone_else():
+    manager = TargetManager(CAM, TargetConfig(rule="closest_ahead"))
+    for k in range(12):
+        img = background()
+        status = manager.update([_track(1, 2.0, 0.0, paint(img, 2.0, 0.0, "A")), _track(2, 2.0, 0.5, paint(img, 2.0, 0.5, "B"))], img)
+    assert status.target_id == 1 and 2 in manager.others

@@ -24,7 +24,7 @@ from ..errors import PanotrackError
 from ..types import KP
 
 PHOTO = "bus.jpg"
-CACHE_VERSION = 3  # bump when the cutting changes: old caches are rebuilt
+CACHE_VERSION = 4  # bump when the cutting changes: old caches are rebuilt
 POSE_INPUT = (1280, 1280)  # high resolution for the one-off keypoint location
 MIN_PERSON_SCORE = 0.7
 MIN_JOINT_SCORE = 0.5
@@ -73,8 +73,9 @@ def cut_person(photo: np.ndarray, keypoints: np.ndarray, box) -> tuple[np.ndarra
     """grabCut one person -> (BGRA crop, (a0, b0) of the crop in the photo).
 
     Seeds: outside the box is background; the torso polygon and thin limb lines are sure
-    foreground; thick limb lines and the head disc are probable foreground; the rest of the box
-    is probable background.
+    foreground; thick limb lines and the head disc are probable foreground; below each ankle the
+    shoe (down to the box's bottom) is probable foreground around a sure core; the rest of the
+    box is probable background.
     """
     H, W = photo.shape[:2]
     u0, v0, u1, v1 = box
@@ -113,6 +114,21 @@ def cut_person(photo: np.ndarray, keypoints: np.ndarray, box) -> tuple[np.ndarra
     for i in (KP["left_ankle"], KP["right_ankle"]):
         if seen[i]:
             cv2.circle(allowed, pt(i), max(5, int(0.45 * shoulder_w)), 1, -1)
+    # The feet: the ankle keypoint is the joint, the shoe reaches down to the sole at the
+    # model's box bottom and forward or sideways. Without these seeds grabCut gave shoes the
+    # pavement's colour, the people had no feet, and the pose model then put their ankles
+    # ~4 % of their height too high on every rendered person (a range bias of 5-8 %).
+    for i in (KP["left_ankle"], KP["right_ankle"]):
+        if seen[i]:
+            ax, ay = kp[i]
+            sole = max(ay + 0.1 * shoulder_w, by1 - 1)
+            foot_w = max(3, int(0.7 * shoulder_w))
+            cv2.rectangle(allowed, (int(ax - foot_w), int(ay)), (int(ax + foot_w), int(sole + 2)), 1, -1)
+            centre = (int(round(ax)), int(round((ay + sole) / 2)))
+            half_h = max(2, int((sole - ay) / 2))
+            cv2.ellipse(mask, centre, (max(2, int(0.3 * shoulder_w)), half_h), 0, 0, 360, cv2.GC_PR_FGD, -1)
+            # a sure core: a light shoe on light pavement is otherwise handed to the background
+            cv2.ellipse(mask, centre, (max(1, int(0.12 * shoulder_w)), max(1, int(0.75 * half_h))), 0, 0, 360, cv2.GC_FGD, -1)
     if seen[torso].all():
         cv2.fillConvexPoly(allowed, np.round(kp[torso]).astype(np.int32), 1)
         allowed = cv2.dilate(allowed, np.ones((3, 3), np.uint8), iterations=max(1, int(0.2 * shoulder_w)))

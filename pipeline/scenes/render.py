@@ -34,6 +34,7 @@ from .people import CutOut
 from .script import PersonTruth
 
 MAX_LEVEL = 4  # cut-out pyramid: 1, 1/2, ..., 1/16
+FOOT_ON_FLOOR = 0.98  # a foot pixel counts as 2 % nearer than the floor under it (see draw)
 SHADOW_SIGMA_M = 0.2  # contact shadow: a Gaussian blob on the floor around the feet
 SHADOW_DARK = 0.45  # darkening at its centre
 
@@ -128,7 +129,13 @@ class PeopleRenderer:
         samp = cv2.remap(img, mapa, mapb, cv2.INTER_LINEAR, borderMode=cv2.BORDER_CONSTANT, borderValue=(0, 0, 0, 0))
         alpha = samp[..., 3]
         if depth is not None:
-            hidden = depth[rows][:, cols] < (rho / g)[None, :]
+            # The photo's shoes reach below the ankle plane toward the camera; on the billboard
+            # they fall below z = 0. They lie on the floor in front of the body, so a foot pixel
+            # is compared with the floor point its ray meets, not with the billboard: the floor
+            # does not hide the person's own feet, nearer clutter still does.
+            tp = self.tan_phi[rows][:, None]
+            floor = np.where(tp < 0, h / np.maximum(-tp, 1e-9), np.inf)
+            hidden = depth[rows][:, cols] < np.minimum((rho / g)[None, :], FOOT_ON_FLOOR * floor)
             alpha = np.where(hidden, 0.0, alpha)
         if not np.any(alpha > 0):
             return

@@ -25,7 +25,7 @@ from ..errors import InputError, PanotrackError
 from .script import PersonTruth, Scene
 
 FOURCC = "mp4v"
-RENDER_VERSION = 2  # bump when the rendering changes: cached scenes (cache.py) are rendered again
+RENDER_VERSION = 3  # bump when the rendering changes: cached scenes (cache.py) are rendered again
 
 
 @dataclass

@@ -7,7 +7,8 @@ one most nearly ahead); "closest_ahead" -- the closest confirmed track within ah
 
 Re-identification: while the target track is matched, its body-crop features train an
 appearance model (reid.AppearanceModel; it learns only from crops that still look like it once
-trained). Every other track matched in the same frame is, by that fact, someone else: its
+trained). Every other track matched in the same frame (and not on the target's own spot,
+TargetConfig.same_spot_m: that is the target tracked twice) is, by that fact, someone else: its
 features go to a per-track model of "other people", and it can never inherit the target. When the
 target is lost (its track deleted, or no detection for lost_after_misses frames), a track inherits
 the target only if the mean f of its last few crops' features satisfies
@@ -117,9 +118,13 @@ class TargetManager:
                     target = choice
         target_seen = target is not None and target.misses == 0
         if target_seen:
-            # everyone matched together with the target is someone else
+            # everyone matched together with the target is someone else -- except a track on the
+            # target's own spot: that is the target tracked twice (a split detection), and
+            # calling it "someone else who looks like the target" would block every re-id later
+            beside = {tr.id for tr in tracks if tr.id != target.id and tr.misses == 0
+                      and math.hypot(tr.x[0] - target.x[0], tr.x[1] - target.x[1]) >= self.config.same_spot_m}
             for tid in feats:
-                if tid != target.id:
+                if tid in beside:
                     look = self.others.setdefault(tid, self.candidates.pop(tid, None) or self._new_look())
                     look.model.update(feats[tid])
             f = feats.get(target.id)
