@@ -13,7 +13,8 @@ real pose model runs through the real strategies (pipeline.strategies.make_strat
 A person is recalled when a detection's neck lies within max(MIN_TOL_PX, TOL_FRACTION *
 (ankle_v - neck_v)) of the true neck (wrapped pixel distance, paper eq. 6), one detection per
 person (greedy, nearest first). For recalled people with an ankle, the ground-position error
-|(x, y) - (x, y)_true| is kept as well.
+|(x, y) - (x, y)_true| is kept as well, and the range ratio |(x, y)| / |(x, y)_true|: its median
+is the detector's range bias (1.05 = ranges 5 % long: ankles placed too high).
 """
 from __future__ import annotations
 
@@ -96,6 +97,7 @@ class BandStats:
     targets: int = 0
     hits: dict[str, int] = field(default_factory=dict)  # "full", "tiles": all people; "roi", "full@target": targets
     errors: dict[str, list[float]] = field(default_factory=dict)  # ground position error (m) of recalled people
+    range_ratios: dict[str, list[float]] = field(default_factory=dict)  # detected / true range of recalled people
 
     def recall(self, key: str) -> float:
         n = self.targets if key in ("roi", "full@target") else self.people
@@ -104,6 +106,10 @@ class BandStats:
     def median_error(self, key: str) -> float:
         e = self.errors.get(key, [])
         return float(np.median(e)) if e else float("nan")
+
+    def median_range_ratio(self, key: str) -> float:
+        r = self.range_ratios.get(key, [])
+        return float(np.median(r)) if r else float("nan")
 
 
 @dataclass
@@ -129,6 +135,7 @@ class RecallReport:
                     "targets": b.targets,
                     "recall": {k: round(b.recall(k), 3) for k in keys},
                     "median_position_error_m": {k: _r(b.median_error(k)) for k in keys},
+                    "median_range_ratio": {k: _r(b.median_range_ratio(k)) for k in keys},
                 }
                 for b in self.bands
             ],
@@ -136,14 +143,16 @@ class RecallReport:
 
     def table(self) -> str:
         rows = [
-            "| distance | people | FULL | TILES | targets | ROI (target) | FULL (same targets) | median pos. error FULL / TILES / ROI |",
-            "|---|---|---|---|---|---|---|---|",
+            "| distance | people | FULL | TILES | targets | ROI (target) | FULL (same targets) | median pos. error FULL / TILES / ROI "
+            "| median range ratio FULL / TILES / ROI |",
+            "|---|---|---|---|---|---|---|---|---|",
         ]
         for b in self.bands:
             err = " / ".join(_fmt_m(b.median_error(k)) for k in ("full", "tiles", "roi"))
+            ratio = " / ".join(_fmt_ratio(b.median_range_ratio(k)) for k in ("full", "tiles", "roi"))
             rows.append(
                 f"| {b.band[0]:g}-{b.band[1]:g} m | {b.people} | {_pct(b.recall('full'))} | {_pct(b.recall('tiles'))} | "
-                f"{b.targets} | {_pct(b.recall('roi'))} | {_pct(b.recall('full@target'))} | {err} |"
+                f"{b.targets} | {_pct(b.recall('roi'))} | {_pct(b.recall('full@target'))} | {err} | {ratio} |"
             )
         return "\n".join(rows)
 
@@ -154,6 +163,10 @@ def _r(x: float):
 
 def _pct(x: float) -> str:
     return "-" if not math.isfinite(x) else f"{100 * x:.0f}%"
+
+
+def _fmt_ratio(x: float) -> str:
+    return "-" if not math.isfinite(x) else f"{x:.3f}"
 
 
 def _fmt_m(x: float) -> str:
@@ -212,6 +225,7 @@ def run_recall(
                         st.hits[key] = st.hits.get(key, 0) + 1
                         if d.x is not None:
                             st.errors.setdefault(key, []).append(math.hypot(d.x - p.x, d.y - p.y))
+                            st.range_ratios.setdefault(key, []).append(math.hypot(d.x, d.y) / math.hypot(p.x, p.y))
             if progress is not None:
                 progress(n_frames, len(bands) * frames_per_band)
     return RecallReport(stats, {k: v / max(1, n_frames) for k, v in detect_ms.items()}, 1000.0 * render_s / max(1, n_frames), frames_per_band, seed)
