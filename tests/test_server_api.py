@@ -101,6 +101,23 @@ def test_recorded_session_processes_every_frame_once_in_order_and_seeks_back_fro
         assert dec.shape[:2] == (128, 256) and int(np.argmax(col)) in (29, 30, 31)
 
 
+def test_the_panorama_of_a_frame_just_shown_comes_from_memory_not_from_the_file_again(data):
+    # the page asks for the frame /ws/tracks announced; the tracker has usually moved on by then
+    with make_client(data) as c:
+        sid = create(c, realtime=False)["id"]
+        wait_state(c, sid, lambda j: j["state"] == "ended", "end of video")
+        frames = c.app.state.sessions.get(sid).frames
+        reads = []
+        real = frames.image_at
+        frames.image_at = lambda i: reads.append(i) or real(i)
+        for i in (11, 10, 8):  # the last RECENT_IMAGES (4) frames shown
+            r = c.get(f"/api/sessions/{sid}/frame.jpg", params={"index": i, "width": 256})
+            assert r.status_code == 200 and r.headers["x-frame-index"] == str(i)
+        assert reads == []
+        assert c.get(f"/api/sessions/{sid}/frame.jpg", params={"index": 2, "width": 256}).status_code == 200
+        assert reads == [2]  # older frames are still read from the file
+
+
 def test_step_pause_play_and_seek_forward_process_in_order(data):
     factory = FakeFactory()
     with make_client(data, factory) as c:
@@ -270,3 +287,12 @@ def test_no_thread_left_after_shutdown(data):
         create(c, autoplay=False)
         wait_until(lambda: all(s["processed"] > 0 or s["state"] == "paused" for s in c.get("/api/sessions").json()))
     assert extra_threads(before) == []
+
+
+def test_websockets_are_not_compressed_unless_asked(tmp_path):
+    from app.server.main import uvicorn_config
+
+    plain = Settings(data_dirs=(tmp_path,), open_default_session=False, enable_viser=False)
+    assert uvicorn_config(create_app(plain)).ws_per_message_deflate is False
+    slow_link = Settings(data_dirs=(tmp_path,), open_default_session=False, enable_viser=False, ws_compression=True)
+    assert uvicorn_config(create_app(slow_link)).ws_per_message_deflate is True

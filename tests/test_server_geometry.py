@@ -9,7 +9,7 @@ import pytest
 
 from app.server.auth import _token_of
 from app.server.lift import lift_keypoints, limb_segments
-from app.server.overlays import _box_parts, render_overlay
+from app.server.overlays import _box_parts, downscale, render_overlay
 from app.server.processing import apply_params, tunable_params
 from pipeline.camera import EquirectCamera
 from pipeline.config import PanotrackConfig
@@ -76,6 +76,20 @@ def test_overlay_draws_regions_from_the_result():
     out = cv2.imdecode(np.frombuffer(render_overlay(img, r, width=400, quality=95), np.uint8), cv2.IMREAD_COLOR)
     assert out[50, 390].max() > 100 and out[50, 20].max() > 100  # top edge on both sides of the seam
     assert out[50, 200].max() < 30 and out[100, 390].max() < 30
+
+
+def test_the_display_downscale_looks_like_an_area_filter_at_any_width():
+    import cv2
+
+    yy, xx = np.mgrid[0:960, 0:1920]
+    img = np.dstack([(xx * 7 + yy * 3) % 256, (xx // 8) % 256, (yy // 4) % 256]).astype(np.uint8)
+    img = cv2.GaussianBlur(img, (9, 9), 3)
+    for w, h in ((700, 350), (640, 320), (960, 480), (1280, 640), (321, 160)):
+        out = downscale(img, w, h)
+        ref = cv2.resize(img, (w, h), interpolation=cv2.INTER_AREA)
+        assert out.shape == (h, w, 3) and out.dtype == np.uint8
+        assert np.abs(out.astype(int) - ref).mean() < 2.0, (w, h)  # same picture, fewer milliseconds
+    assert downscale(img, 1920, 960) is img
 
 
 def test_params_are_typed_and_unknown_ones_named():

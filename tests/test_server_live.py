@@ -140,3 +140,19 @@ def test_stream_that_never_delivers_a_frame_is_reported_not_fatal(tmp_path):
         assert "no frame from" in info["message"] and "retrying" in info["message"]
         assert c.get("/api/sessions").status_code == 200
     assert extra_threads(before) == []
+
+
+def test_a_live_session_keeps_the_images_of_its_last_few_frames_for_the_page():
+    from app.server.live_session import LiveSession
+    from app.server.session import RECENT_IMAGES, Shown
+    from pipeline.types import FrameResult
+
+    s = LiveSession("cam", LiveSource("http://127.0.0.1:9/none.mjpg"), FakeFactory(), "tiles")  # never started
+    shown = [3, 5, 6, 9, 12]  # live frame numbers skip the dropped ones
+    for i in shown:
+        s._show(Shown(i, FrameResult(i, i / 10, (8, 4), "tiles", None, []), np.full((4, 8, 3), i, np.uint8)), 0.01)
+    assert s.image_at(None)[0] == 12
+    for i in shown[-RECENT_IMAGES:]:  # the page asks for the frame it heard about, often one behind
+        index, img = s.image_at(i)
+        assert index == i and img[0, 0, 0] == i
+    assert s.image_at(shown[0]) is None and s.image_at(4) is None  # gone, or never shown

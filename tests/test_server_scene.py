@@ -66,3 +66,15 @@ def test_ground_truth_marker_and_error_line_to_the_target(scene):
     np.testing.assert_allclose(line[1][:2], [2.3, 1.0], atol=1e-5)  # ends on the target track
     scene.update(result(1, []), anns)  # no annotation for frame 1: the marker goes
     assert scene._gt == {}
+
+
+def test_the_live_view_draws_no_shadow_maps():
+    # shadow maps cost a viewer without a GPU most of its frame rate (docs/server.md, Speed);
+    # what viser will send every client, read from its message buffer
+    server = _new_server(0)
+    try:
+        msgs = server._websock_server._broadcast_buffer.message_from_id.values()
+        lights = [m for m in msgs if type(m).__name__ == "EnableLightsMessage"]
+        assert lights and lights[-1].enabled and not lights[-1].cast_shadow
+    finally:
+        _stop_server(server)

@@ -11,7 +11,7 @@
   const wsBase = (location.protocol === "https:" ? "wss://" : "ws://") + location.host;
 
   const state = { session: null, info: null, ws: null, wsRetry: 500, lastFrame: null, imgBusy: false, imgWanted: null,
-                  framesSeen: 0, imagesShown: 0, seeking: false };
+                  imgLast: -1e9, imgTimer: null, paused: true, framesSeen: 0, imagesShown: 0, seeking: false };
   window.__panotrack = state; // read by the browser test
 
   async function api(path, opts = {}) {
@@ -111,6 +111,7 @@
   function showInfo(info) {
     if (!info || info.id !== state.session) return;
     state.info = info;
+    state.paused = !info.playing;
     const pill = $("state");
     pill.textContent = info.state;
     pill.className = "pill " + info.state;
@@ -184,10 +185,20 @@
     requestImage(m.frame);
   }
 
+  // The panorama is pulled, newest frame only, one image in flight and at most PANO_HZ a second:
+  // each image is a resize + overlay + JPEG encode on the robot's CPU (~2-5 ms), while the 3D
+  // view and /ws/tracks already carry every frame. Stepping or seeking while paused is not paced.
+  const PANO_HZ = 4;
   function requestImage(frame) {
     state.imgWanted = frame;
     if (state.imgBusy) return;
+    const wait = state.imgLast + 1000 / PANO_HZ - performance.now();
+    if (wait > 0 && !state.paused) {
+      if (!state.imgTimer) state.imgTimer = setTimeout(() => { state.imgTimer = null; if (state.imgWanted !== null) requestImage(state.imgWanted); }, wait);
+      return;
+    }
     state.imgBusy = true;
+    state.imgLast = performance.now();
     const width = Math.min(1920, Math.max(320, Math.round($("pano-wrap").clientWidth * (window.devicePixelRatio || 1))));
     $("pano").src = withToken(`/api/sessions/${state.session}/frame.jpg?index=${frame}&width=${width}`);
     state.imgWanted = null;

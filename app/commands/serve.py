@@ -66,7 +66,7 @@ def _threads_left(grace_s: float) -> list[str]:
 def _serve(args) -> int:
     import uvicorn
 
-    from app.server.main import create_app
+    from app.server.main import create_app, uvicorn_config
     from app.server.settings import Settings, is_loopback
     from app.server.source_open import open_source_spec
     from pipeline import model_store
@@ -97,9 +97,7 @@ def _serve(args) -> int:
     url = f"http://{shown_host}:{port}/" + (f"?token={settings.token}" if settings.token else "")
     logging.basicConfig(level=args.log_level.upper(), format="panotrack: %(message)s")
     app = create_app(settings)
-    config = uvicorn.Config(app, log_level=args.log_level, lifespan="on", timeout_graceful_shutdown=3,
-                            ws_ping_interval=20, ws_ping_timeout=20)
-    server = uvicorn.Server(config)
+    server = uvicorn.Server(uvicorn_config(app, args.log_level))
     if args.json:
         print_json({"url": url, "host": settings.host, "port": port, "source": opened.label})
         sys.stdout.flush()

@@ -4,16 +4,27 @@
     server     the same video as a server session (as fast as it can run), one headless Chromium
                on the page: 3D view through the proxied viser WebSocket, /ws/tracks, panorama JPEGs
 
-Per-frame time = wall time of the whole run / frames. Overhead = server / baseline - 1, in wall
-time and in this process's CPU time (the browser runs in its own processes, so the CPU figure is
-what the server itself adds, whatever else the machine is doing). The 3D
-update rate is counted in the browser: distinct `/status/frame` texts the viser client received
-(a zustand store subscription), against frames processed. Baselines run before and after the
-server run and are averaged, so drift on a shared machine shows up as their spread.
+Per-frame time = wall time of the whole run / frames; the server run's ends are the play request
+and the session's own "ended" event. Overhead = server / baseline - 1, in wall time and in this
+process's CPU time (the browser runs in its own processes, so the CPU figure is what the server
+itself adds). A short warm-up run comes first; baselines run before and after the server run
+and are averaged, so drift shows up as their spread, and the CPU other processes took meanwhile
+is reported beside them.
+
+In the browser: the 3D updates it drew (new `/status/frame` texts applied to the viser client's
+scene tree, seen by a store subscription; the client applies its queued messages once per frame
+it draws), its animation frames per second, /ws/tracks messages and panorama images shown.
+
+Cores (bench_cores.py): on a machine with two or more cores this process runs on the first one
+with one inference thread, and Chromium on the others, as a robot and a viewer's laptop would;
+baselines and the server run share that pinning and thread count, so their ratio is fair.
+`shared_cores=True` puts everything on every core (the worst case: browser and tracker compete).
 """
 from __future__ import annotations
 
+import contextlib
 import os
+import re
 import socket
 import tempfile
 import threading
@@ -24,21 +35,46 @@ import numpy as np
 
 from pipeline.errors import PanotrackError
 
+from . import bench_cores
+from .bench_cores import CorePlan
+
 CHROMIUM = "/usr/bin/chromium"
 CHROMIUM_ARGS = ["--no-sandbox", "--use-gl=swiftshader", "--enable-unsafe-swiftshader", "--disable-background-networking",
                  "--disable-component-update", "--disable-sync", "--no-first-run"]
 
+WARMUP_FRAMES = 10
+
 COUNT_3D_UPDATES = """() => {
   const frame = [...document.querySelectorAll('iframe')].find(f => f.src.includes('/viser/'));
   const w = frame.contentWindow;
-  if (!w.__viserSceneTree) return false;
+  // subscribe() covers the nodes that exist now: wait for the frame label
+  if (!w.__viserSceneTree || !w.__viserSceneTree.getState()['/status/frame']) return false;
   w.__benchTexts = new Set();
-  // sample the client's scene tree every 5 ms: a lower bound on the 3D updates it applied
-  w.setInterval(() => {
+  w.__benchFrames = [];
+  // every change the client applies to its scene tree: it drains its message queue once per
+  // frame it draws, so each new frame text seen here is a tracker frame the 3D view drew
+  w.__viserSceneTree.subscribe(() => {
     const n = w.__viserSceneTree.getState()['/status/frame'];
     if (n) w.__benchTexts.add(n.message.props.text);
-  }, 5);
+  });
+  // when the 3D view's page got an animation frame: how often its main thread was free to draw
+  const tick = () => { w.__benchFrames.push(Date.now()); w.requestAnimationFrame(tick); };
+  w.requestAnimationFrame(tick);
   return true;
+}"""
+
+# animation frames the 3D view's page got in the last second: high when it has nothing left to do
+RECENT_ANIMATION_FRAMES = """() => {
+  const w = [...document.querySelectorAll('iframe')].find(f => f.src.includes('/viser/')).contentWindow;
+  const now = Date.now();
+  return w.__benchFrames.filter(t => t > now - 1000).length;
+}"""
+SETTLED_FPS = 30  # a page drawing nothing gets ~60; one still compiling shaders, building maps: ~1
+
+BROWSER_COUNTS = """([t0, t1]) => {
+  const w = [...document.querySelectorAll('iframe')].find(f => f.src.includes('/viser/')).contentWindow;
+  return {texts: w.__benchTexts.size, animationFrames: w.__benchFrames.filter(t => t >= t0 && t <= t1).length,
+          images: window.__panotrack.imagesShown, stream: window.__panotrack.framesSeen};
 }"""
 
 
@@ -54,15 +90,15 @@ def make_video(out: Path, frames: int, size: tuple[int, int]) -> Path:
     return render_scene(scene, out).video
 
 
-def run_baseline(video: Path, strategy: str, model_path: str | None) -> dict:
+def run_baseline(video: Path, strategy: str, model_path: str | None, params: dict, limit: int | None = None) -> dict:
     from .frame_store import RecordedFrames
     from .processing import SessionPipeline
 
-    proc = SessionPipeline(strategy, {}, model_path)
+    proc = SessionPipeline(strategy, params, model_path)
     frames = RecordedFrames(video)
     n, per = 0, []
     t0, c0 = time.perf_counter(), time.process_time()
-    while True:
+    while limit is None or n < limit:
         item = frames.read_next()
         if item is None:
             break
@@ -77,10 +113,10 @@ def run_baseline(video: Path, strategy: str, model_path: str | None) -> dict:
             "process_ms_median": 1000 * float(np.median(per))}
 
 
-def run_server(video: Path, strategy: str, model_path: str | None, browser: bool) -> dict:
+def run_server(video: Path, strategy: str, model_path: str | None, browser: bool, plan: CorePlan) -> dict:
     import uvicorn
 
-    from .main import create_app
+    from .main import create_app, uvicorn_config
     from .settings import Settings
 
     settings = Settings(data_dirs=(video.parent,), annotations_dir=video.parent / "ann", open_default_session=False,
@@ -90,7 +126,7 @@ def run_server(video: Path, strategy: str, model_path: str | None, browser: bool
     sock.bind(("127.0.0.1", 0))
     sock.listen(64)
     port = sock.getsockname()[1]
-    server = uvicorn.Server(uvicorn.Config(app, log_level="warning"))
+    server = uvicorn.Server(uvicorn_config(app, "warning"))  # as `serve` runs it
     th = threading.Thread(target=server.run, kwargs={"sockets": [sock]}, name="bench-uvicorn", daemon=True)
     th.start()
     base = f"http://127.0.0.1:{port}"
@@ -99,7 +135,8 @@ def run_server(video: Path, strategy: str, model_path: str | None, browser: bool
     try:
         c = _Http(base)
         _wait(lambda: _ok(c, "/api/info"), 30, "server start")
-        sid = c.post("/api/sessions", {"source": video.name, "autoplay": False, "realtime": False})["id"]
+        sid = c.post("/api/sessions", {"source": video.name, "params": plan.params(), "autoplay": False,
+                                       "realtime": False})["id"]
         _wait(lambda: c.get(f"/api/sessions/{sid}")["state"] == "paused", 60, "session ready")
         page = None
         if browser:
@@ -107,8 +144,16 @@ def run_server(video: Path, strategy: str, model_path: str | None, browser: bool
 
             if not Path(CHROMIUM).exists():
                 raise PanotrackError("bench: Debian chromium is missing (apt-get install chromium), or pass --no-browser")
+            executable = CHROMIUM
+            if plan.pinned:
+                executable = str(bench_cores.chromium_wrapper(video.parent, CHROMIUM, plan.browser,
+                                                              bench_cores.find_taskset()))
             pw = sync_playwright().start()
-            chromium = pw.chromium.launch(executable_path=CHROMIUM, args=CHROMIUM_ARGS)
+            if plan.pinned:
+                # the Playwright driver is the viewer's side too (it relays the browser's events)
+                for pid, _ in bench_cores.descendants(os.getpid()):
+                    bench_cores.pin_process(pid, plan.browser)
+            chromium = pw.chromium.launch(executable_path=executable, args=CHROMIUM_ARGS)
             page = chromium.new_page(viewport={"width": 1400, "height": 800})
             page.goto(base + "/")
             page.wait_for_function("window.__panotrack && window.__panotrack.session", timeout=30_000)
@@ -117,11 +162,36 @@ def run_server(video: Path, strategy: str, model_path: str | None, browser: bool
                 if time.monotonic() > deadline:
                     raise PanotrackError("bench: the 3D view did not connect")
                 time.sleep(0.2)
-        t0, c0, th0 = time.perf_counter(), time.process_time(), thread_cpu()
+            if plan.pinned:
+                time.sleep(1.0)  # the WebGL context and its worker threads start with the first render
+                out["chromium_threads_repinned"] = bench_cores.repin_browser(plan)
+                bench_cores.check_pinning(plan, browser_expected=True)
+            # Software WebGL takes seconds to set the page up (environment map, shaders); a run
+            # started before that measured the browser's start-up, not its pace (0 to 39 of 40).
+            settle_t0 = time.monotonic()
+            _wait(lambda: page.evaluate(RECENT_ANIMATION_FRAMES) >= SETTLED_FPS, 120, "the browser to settle", step=0.5)
+            out["browser_settle_s"] = round(time.monotonic() - settle_t0, 1)
+        counts0 = page.evaluate(BROWSER_COUNTS, [0, 0]) if page is not None else None  # may wait seconds for the page
+        br0 = browser_cpu() if browser else {}
+        c0, th0 = time.process_time(), thread_cpu()
+        ct0 = bench_cores.core_times(Path("/proc/stat").read_text())
+        others = bench_cores.OthersMonitor()  # while the browser lives: its processes are ours
+        started = time.time()
         c.post(f"/api/sessions/{sid}/control", {"action": "play"})
         info = _wait(lambda: (lambda j: j if j["state"] == "ended" else None)(c.get(f"/api/sessions/{sid}")),
                      600, "end of video", step=0.5)
-        wall, cpu = time.perf_counter() - t0, time.process_time() - c0
+        cpu = time.process_time() - c0
+        # the end as the session saw it, not when this loop next looked (up to 0.5 s later)
+        wall = ended_at(info["events"]) - started
+        busy = bench_cores.core_busy_pct(ct0, bench_cores.core_times(Path("/proc/stat").read_text()))
+        out["other_processes_cpu_pct"] = others.pct()
+        if browser:
+            out["browser_cpu_ms_per_frame"] = {k: round(1000 * (v - br0.get(k, 0.0)) / max(info["processed"], 1), 1)
+                                               for k, v in sorted(browser_cpu().items())}
+        out["cores"] = bench_cores.check_pinning(plan, browser_expected=browser)
+        out["cores"]["chromium_threads_repinned"] = out.pop("chromium_threads_repinned", 0)
+        out["cores"]["busy_pct_during_server_run"] = busy  # every process on the machine
+        out["session_params"] = info["params"]
         n = info["processed"]
         out["cpu_by_thread_ms_per_frame"] = cpu_breakdown(th0, thread_cpu(), n)
         out.update(frames=n, wall_ms_per_frame=1000 * wall / n, cpu_ms_per_frame=1000 * cpu / n,
@@ -129,10 +199,11 @@ def run_server(video: Path, strategy: str, model_path: str | None, browser: bool
                    scene_updates=info["scene_updates"], scene_skipped=info["scene_skipped"])
         if page is not None:
             time.sleep(1.0)  # let the last updates arrive
-            out["frames_in_3d"] = page.evaluate(
-                "() => [...document.querySelectorAll('iframe')].find(f => f.src.includes('/viser/')).contentWindow.__benchTexts.size")
-            out["images_shown"] = page.evaluate("window.__panotrack.imagesShown")
-            out["stream_frames"] = page.evaluate("window.__panotrack.framesSeen")
+            counts = page.evaluate(BROWSER_COUNTS, [1000 * started, 1000 * (started + wall)])
+            out["frames_in_3d"] = counts["texts"] - counts0["texts"]
+            out["images_shown"] = counts["images"] - counts0["images"]
+            out["stream_frames"] = counts["stream"] - counts0["stream"]
+            out["browser_animation_fps"] = round(counts["animationFrames"] / wall, 1)
     finally:
         if chromium is not None:
             chromium.close()
@@ -142,6 +213,14 @@ def run_server(video: Path, strategy: str, model_path: str | None, browser: bool
         th.join(20)
         sock.close()
     return out
+
+
+def ended_at(events: list[dict]) -> float:
+    """Unix time of the session's last "ended" event (GET /api/sessions/{id} `events`)."""
+    ends = [e["t"] for e in events if e["state"] == "ended"]
+    if not ends:
+        raise PanotrackError("bench: the session reports no end of video")
+    return ends[-1]
 
 
 def thread_cpu() -> dict[int, tuple[str, float]]:
@@ -160,6 +239,25 @@ def thread_cpu() -> dict[int, tuple[str, float]]:
     return out
 
 
+def browser_cpu() -> dict[str, float]:
+    """CPU seconds of the Chromium processes below this one, by Chromium process type."""
+    tick = os.sysconf("SC_CLK_TCK")
+    out: dict[str, float] = {}
+    for pid, comm in bench_cores.descendants(os.getpid()):
+        if not bench_cores.is_chromium(comm):
+            continue
+        try:
+            stat = Path(f"/proc/{pid}/stat").read_text()
+            args = Path(f"/proc/{pid}/cmdline").read_bytes().decode(errors="replace")
+        except OSError:
+            continue
+        # Chromium rewrites its children's argv into one space-separated string
+        kind = m.group(1) if (m := re.search(r"--type=([\w-]+)", args)) else "browser"
+        fields = stat[stat.rindex(")") + 2 :].split()
+        out[kind] = out.get(kind, 0.0) + (int(fields[11]) + int(fields[12])) / tick
+    return out
+
+
 def cpu_breakdown(before: dict, after: dict, frames: int) -> dict[str, float]:
     """CPU ms per frame by thread role (threads that came and went during the run count from 0)."""
     roles: dict[str, float] = {}
@@ -173,7 +271,7 @@ def cpu_breakdown(before: dict, after: dict, frames: int) -> dict[str, float]:
             role = "session worker: decode + pipeline (Python side)"
         elif name == "bench-uvicorn":
             role = "uvicorn event loop: HTTP, /ws/tracks, viser proxy"
-        elif name.startswith("AnyIO worker") or name.startswith("asyncio_"):
+        elif name.startswith(("AnyIO worker", "asyncio_", "uvloop_")):  # asyncio's / uvloop's executor
             role = "thread pool: panorama JPEGs, sync routes"
         elif name.startswith(("Thread-", "ThreadPoolExecutor")) or "viser" in name.lower():
             role = "viser server thread and others"
@@ -227,27 +325,78 @@ def _wait(pred, timeout, what, step=0.1):
 
 
 def run(frames: int = 40, size: tuple[int, int] = (1920, 960), strategy: str = "tiles", model_path: str | None = None,
-        browser: bool = True, log=print) -> dict:
+        browser: bool = True, shared_cores: bool = False, repeats: int = 3, log=print) -> dict:
+    plan = bench_cores.plan_cores(os.sched_getaffinity(0), shared_cores)
+    if plan.pinned and browser:
+        bench_cores.find_taskset()  # before minutes of work, not after
+    # before the first inference session or thread pool: everything below inherits it
+    with bench_cores.pinned_self(plan.pipeline) if plan.pinned else contextlib.nullcontext():
+        return _run(frames, size, strategy, model_path, browser, plan, log, repeats)
+
+
+def paired_overheads(baselines: list[float], servers: list[float]) -> list[float]:
+    """Interleaved runs b0 s1 b1 s2 b2 ...: overhead of server run i against the mean of the
+    baselines either side of it, in %. Why: on a shared (virtual) machine the pipeline's own
+    speed drifts by up to ~20 % over a minute; a server run is only comparable with its neighbours."""
+    if len(baselines) != len(servers) + 1:
+        raise ValueError("need one baseline before and after every server run")
+    return [100.0 * (s / ((baselines[i] + baselines[i + 1]) / 2.0) - 1.0) for i, s in enumerate(servers)]
+
+
+def median_index(values: list[float]) -> int:
+    """Index of the median value (the lower one of the middle two for an even count)."""
+    order = sorted(range(len(values)), key=lambda k: values[k])
+    return order[(len(values) - 1) // 2]
+
+
+def _run(frames, size, strategy, model_path, browser, plan: CorePlan, log, repeats: int) -> dict:
     with tempfile.TemporaryDirectory(prefix="panotrack-bench-") as tmp:
         video = make_video(Path(tmp), frames, size)
-        log(f"bench: {frames} frames at {size[0]}x{size[1]}, strategy {strategy}")
-        b1 = run_baseline(video, strategy, model_path)
-        log(f"  baseline (before): {b1['wall_ms_per_frame']:.1f} ms/frame")
-        srv = run_server(video, strategy, model_path, browser)
-        log(f"  server{' + 1 browser' if browser else ''}: {srv['wall_ms_per_frame']:.1f} ms/frame")
-        b2 = run_baseline(video, strategy, model_path)
-        log(f"  baseline (after): {b2['wall_ms_per_frame']:.1f} ms/frame")
+        log(f"bench: {frames} frames at {size[0]}x{size[1]}, strategy {strategy}, {repeats} server runs between "
+            f"baselines; {plan.describe()}")
+        # the first session in a process runs slower (allocations, caches): not part of any figure
+        run_baseline(video, strategy, model_path, plan.params(), limit=WARMUP_FRAMES)
+        others, baselines, servers = [], [], []
+
+        def baseline():
+            mon = bench_cores.OthersMonitor()
+            b = run_baseline(video, strategy, model_path, plan.params())
+            others.append(mon.pct())
+            baselines.append(b)
+            log(f"  baseline: {b['wall_ms_per_frame']:.1f} ms/frame")
+
+        baseline()
+        for _ in range(repeats):
+            srv = run_server(video, strategy, model_path, browser, plan)
+            others.append(srv["other_processes_cpu_pct"])
+            servers.append(srv)
+            log(f"  server{' + 1 browser' if browser else ''}: {srv['wall_ms_per_frame']:.1f} ms/frame")
+            baseline()
+        if max(others) > 5:
+            log(f"  warning: other processes used up to {max(others)} % of the machine meanwhile: not a quiet run")
+    walls = paired_overheads([b["wall_ms_per_frame"] for b in baselines], [s["wall_ms_per_frame"] for s in servers])
+    cpus = paired_overheads([b["cpu_ms_per_frame"] for b in baselines], [s["cpu_ms_per_frame"] for s in servers])
+    k = median_index(walls)  # the run reported in detail
+    srv, b1, b2 = servers[k], baselines[k], baselines[k + 1]
     base = (b1["wall_ms_per_frame"] + b2["wall_ms_per_frame"]) / 2
     base_cpu = (b1["cpu_ms_per_frame"] + b2["cpu_ms_per_frame"]) / 2
     result = {
-        "frames": frames, "size": list(size), "strategy": strategy,
+        "frames": frames, "size": list(size), "strategy": strategy, "cores": srv["cores"],
+        "session_params": srv["session_params"], "repeats": repeats,
+        "other_processes_cpu_pct": others,  # of the whole machine, per run in order (baseline, server, baseline, ...)
+        "overhead_pct_runs": [round(v, 1) for v in walls],
+        "cpu_overhead_pct_runs": [round(v, 1) for v in cpus],
+        "baselines_ms_per_frame": [round(b["wall_ms_per_frame"], 2) for b in baselines],
+        "servers_ms_per_frame": [round(s["wall_ms_per_frame"], 2) for s in servers],
+        "median_run": k + 1,
         "baseline_ms_per_frame": round(base, 2),
+        "baseline_before_after_ms": [round(b1["wall_ms_per_frame"], 2), round(b2["wall_ms_per_frame"], 2)],
         "baseline_spread_ms": round(abs(b1["wall_ms_per_frame"] - b2["wall_ms_per_frame"]), 2),
         "server_ms_per_frame": round(srv["wall_ms_per_frame"], 2),
-        "overhead_pct": round(100 * (srv["wall_ms_per_frame"] / base - 1), 1),
+        "overhead_pct": round(walls[k], 1),
         "baseline_cpu_ms_per_frame": round(base_cpu, 2),
         "server_cpu_ms_per_frame": round(srv["cpu_ms_per_frame"], 2),
-        "cpu_overhead_pct": round(100 * (srv["cpu_ms_per_frame"] / base_cpu - 1), 1),
+        "cpu_overhead_pct": round(sorted(cpus)[(len(cpus) - 1) // 2], 1),
         "tracker_thread_publish_ms": srv["server_ms_ema"],
         "scene_update_ms": srv["scene_ms_ema"],
         "pipeline_ms_in_server": srv["process_ms_ema"],
@@ -256,5 +405,7 @@ def run(frames: int = 40, size: tuple[int, int] = (1920, 960), strategy: str = "
     }
     if browser:
         result.update(frames_in_3d=srv["frames_in_3d"], frames_processed=srv["frames"],
-                      stream_frames=srv["stream_frames"], panorama_images=srv["images_shown"])
+                      stream_frames=srv["stream_frames"], panorama_images=srv["images_shown"],
+                      browser_animation_fps=srv["browser_animation_fps"], browser_settle_s=srv["browser_settle_s"],
+                      browser_cpu_ms_per_frame=srv["browser_cpu_ms_per_frame"])
     return result

@@ -51,10 +51,11 @@ class LiveSession(Session):
         return None
 
     def image_at(self, index: int | None) -> tuple[int, np.ndarray] | None:
-        shown = self.shown  # a live session keeps only the image it shows now
-        if shown is None or shown.image is None or (index is not None and index != shown.index):
-            return None
-        return shown.index, shown.image
+        shown = self.shown  # a live session keeps only the images of the last frames it showed
+        if index is None:
+            return None if shown is None or shown.image is None else (shown.index, shown.image)
+        img = self.recent_image(int(index))
+        return None if img is None else (int(index), img)
 
     def results(self) -> list[FrameResult]:
         return list(self._results)

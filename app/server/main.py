@@ -1,4 +1,5 @@
-"""`create_app(settings) -> FastAPI`: the one app `panotrack serve` runs under uvicorn.
+"""`create_app(settings) -> FastAPI`: the one app `panotrack serve` runs under uvicorn
+(`uvicorn_config(app)`: how, for `serve` and its benchmark alike).
 
 Composition only (FastAPI "bigger applications"): routers per resource, shared state on
 `app.state` read through the dependencies in `deps.py`, settings from `settings.py`.
@@ -87,3 +88,13 @@ def create_app(settings: Settings | None = None, processor_factory=None) -> Fast
         # last: the static mount at "/" only answers what no router did
         app.mount("/", StaticFiles(directory=WEB_STATIC, html=True), name="web_static")
     return app
+
+
+def uvicorn_config(app: FastAPI, log_level: str = "info"):
+    """The uvicorn settings `serve` runs the app with (and `bench-server` measures)."""
+    import uvicorn
+
+    settings = getattr(app.state, "settings", None)
+    return uvicorn.Config(app, log_level=log_level, lifespan="on", timeout_graceful_shutdown=3,
+                          ws_ping_interval=20, ws_ping_timeout=20,
+                          ws_per_message_deflate=bool(getattr(settings, "ws_compression", False)))

@@ -43,13 +43,26 @@ def _box_parts(box, width: float):
     return [(u0w, v0, width, v1), (0.0, v0, u1w - width, v1)]
 
 
+def downscale(image: np.ndarray, width: int, height: int) -> np.ndarray:
+    """Shrink for display: halve with a box filter while that still leaves it larger, then linear
+    for the rest (< 2x).
+
+    OpenCV's INTER_AREA has a fast path for exact halving only; at 1920 -> 700 px in one step it
+    took 12 ms on one core, against about 1 ms this way, which looks the same on screen."""
+    while image.shape[1] >= 2 * width and image.shape[0] >= 2 * height:
+        image = cv2.resize(image, (image.shape[1] // 2, image.shape[0] // 2), interpolation=cv2.INTER_AREA)
+    if image.shape[1] != width or image.shape[0] != height:
+        image = cv2.resize(image, (width, height), interpolation=cv2.INTER_LINEAR)
+    return image
+
+
 def render_overlay(image: np.ndarray, result: FrameResult | None, width: int = 1280, *, quality: int = 80,
                    overlays: bool = True, tracker: TrackerConfig = TrackerConfig()) -> bytes:
     """BGR frame (+ its result) -> JPEG bytes at `width` px wide."""
     H, W = image.shape[:2]
     width = int(min(max(width, 64), W))
     s = width / W
-    img = cv2.resize(image, (width, int(round(H * s))), interpolation=cv2.INTER_AREA) if width != W else image.copy()
+    img = downscale(image, width, int(round(H * s))) if width != W else image.copy()
     if overlays and result is not None:
         for r in analysed_regions(result):
             for u0, v0, u1, v1 in _box_parts(r, W):

@@ -118,7 +118,9 @@ class RecordedSession(Session):
             return shown.index, shown.image
         if self._pos_of(int(index)) is None:
             return None
-        img = self.frames.image_at(int(index))
+        img = self.recent_image(int(index))
+        if img is None:  # shown longer ago (a seek back): read the file again
+            img = self.frames.image_at(int(index))
         return None if img is None else (int(index), img)
 
     def results(self) -> list[FrameResult]:

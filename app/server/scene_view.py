@@ -264,6 +264,10 @@ def _new_server(port: int = 0):
     with contextlib.redirect_stdout(io.StringIO()):
         server = viser.ViserServer(host="127.0.0.1", port=port, verbose=False)
     server.gui.configure_theme(show_share_button=False, show_logo=False)
+    # No shadow maps: with them each frame is drawn several more times (cascades, soft filtering).
+    # A GPU does not care, but a viewer without one (software WebGL on one core, as in
+    # `bench-server`) draws 0.9 frames/s instead of 8 and shows one tracker frame in ten.
+    server.scene.configure_default_lights(enabled=True, cast_shadow=False)
     # behind and above the robot, looking ahead: forward (+x) points into the screen
     server.initial_camera.position = (-5.0, 0.0, 4.5)
     server.initial_camera.look_at = (2.0, 0.0, 0.0)

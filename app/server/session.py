@@ -27,6 +27,11 @@ from .settings import STRATEGIES
 
 log = logging.getLogger("panotrack.server")
 
+# Images of the last frames shown stay in memory: a browser asks for the panorama of the frame
+# /ws/tracks told it about, and by then the tracker has usually moved on by a frame or two.
+# Without them that request decoded the frame from the file again (a seek, on the event loop).
+RECENT_IMAGES = 4
+
 
 class Processor(Protocol):
     """The per-frame work: pipeline.runner.TrackingPipeline has this shape."""
@@ -112,6 +117,7 @@ class Session:
         self._thread: threading.Thread | None = None
         self._publisher: threading.Thread | None = None
         self._shown_seq = 0
+        self._recent: deque[tuple[int, np.ndarray]] = deque(maxlen=RECENT_IMAGES)
         self.broadcaster = Broadcaster()
         self.events: deque[tuple[float, str, str]] = deque(maxlen=50)  # (unix time, state, message)
         self.annotations = None  # pipeline.annotations.AnnotationSet of the source, when it has one
@@ -188,6 +194,8 @@ class Session:
         """Publish a frame: hand it to the 3D-view thread and the stream (what the tracker's
         thread pays for this is `server_ms`; the 3D update runs beside it, `scene_ms`)."""
         t0 = time.perf_counter()
+        if shown.image is not None:
+            self._recent.append((shown.index, shown.image))
         self.shown = shown
         if self.broadcaster.has_subscribers:
             self.broadcaster.publish(("frame", shown.result))
@@ -259,6 +267,13 @@ class Session:
 
     def image_at(self, index: int | None) -> tuple[int, np.ndarray] | None:
         raise NotImplementedError
+
+    def recent_image(self, index: int) -> np.ndarray | None:
+        """The image of frame `index` if it was among the last RECENT_IMAGES shown (any thread)."""
+        for i, img in reversed(list(self._recent)):  # list(): a snapshot, the worker appends meanwhile
+            if i == index:
+                return img
+        return None
 
     def results(self) -> list[FrameResult]:
         raise NotImplementedError

@@ -173,13 +173,21 @@ def frame_result(index: int, detections: bool = True, s: Session = Depends(get_s
 async def frame_image(s: Session = Depends(get_session), index: int | None = None,
                       overlays: bool = True, width: int = Query(1280, ge=64, le=8192), quality: int = Query(80, ge=10, le=100)):
     """The panorama of a frame (default: the one shown now) with overlays, as JPEG."""
-    got = s.image_at(index)
+    # reading an older frame again (a seek in the file) and encoding take milliseconds: off the
+    # event loop, so streams, the 3D view's relay and other tabs do not stall
+    got = await asyncio.to_thread(_panorama_jpeg, s, index, width, quality, overlays)
     if got is None:
         raise HTTPException(404, "no image for that frame (not processed yet, or a live frame that is gone)")
-    i, img = got
-    # encoding takes a few ms: off the event loop so streams and other tabs do not stall
-    jpg = await asyncio.to_thread(render_overlay, img, s.result_at(i), width, quality=quality, overlays=overlays)
+    i, jpg = got
     return Response(jpg, media_type="image/jpeg", headers={"X-Frame-Index": str(i), "Cache-Control": "no-store"})
+
+
+def _panorama_jpeg(s: Session, index: int | None, width: int, quality: int, overlays: bool) -> tuple[int, bytes] | None:
+    got = s.image_at(index)
+    if got is None:
+        return None
+    i, img = got
+    return i, render_overlay(img, s.result_at(i), width, quality=quality, overlays=overlays)
 
 
 @router.get("/sessions/{session_id}/tracks.jsonl", response_class=Response)

@@ -45,6 +45,9 @@ class Settings:
     live_stall_s: float = 5.0  # a live stream silent this long is closed and reopened (with backoff)
     live_backoff_s: float = 0.5  # first reconnect delay; doubles up to 8 s
     max_annotation_bytes: int = 16 * 1024 * 1024  # annotation panel: PUT bodies above this get 413
+    # permessage-deflate on the WebSockets (3D relay, /ws/tracks): off, because zlib on every
+    # frame's messages costs the robot's CPU and a LAN has the bandwidth (on for slow links)
+    ws_compression: bool = False
 
     def __post_init__(self) -> None:
         if self.default_strategy not in STRATEGIES:

@@ -1,0 +1,178 @@
+"""`panotrack bench-server`'s own parts, without a model or a browser: how it splits the cores
+between the tracker and the browser, the pinned Chromium launcher, that a pinning which did not
+take is an error, the machine-load readings, and the command's flags."""
+from __future__ import annotations
+
+import os
+import subprocess
+import threading
+
+import pytest
+
+from app.cli import main
+from app.server import bench, bench_cores
+from app.server.bench_cores import CorePlan, plan_cores
+from pipeline.errors import PanotrackError
+
+ALLOWED = sorted(os.sched_getaffinity(0))
+two_cores = pytest.mark.skipif(len(ALLOWED) < 2, reason="needs a process allowed on two cores")
+
+
+def test_two_or_more_cores_give_the_pipeline_one_core_and_one_inference_thread():
+    plan = plan_cores({1, 0}, shared=False)
+    assert plan == CorePlan(pipeline=(0,), browser=(1,), threads=1) and plan.pinned
+    assert plan.params() == {"threads": 1}  # the same session parameter for baselines and server
+    assert plan_cores([3, 1, 2, 0], shared=False).browser == (1, 2, 3)
+    assert "core 0 with 1 inference thread, Chromium pinned to core 1" in plan.describe()
+
+
+def test_shared_cores_or_a_single_core_put_everything_everywhere_with_default_threads():
+    for plan in (plan_cores({0, 1}, shared=True), plan_cores({2}, shared=False)):
+        assert not plan.pinned and plan.pipeline == plan.browser and plan.threads == 0
+        assert plan.params() == {}  # DetectorConfig's default: every core the process may use
+        assert plan.describe().startswith("shared cores")
+    with pytest.raises(PanotrackError):
+        plan_cores(set(), shared=False)
+
+
+def test_cpu_lists_are_read_as_the_kernel_writes_them():
+    assert bench_cores.parse_cpus("0-2,5\n") == {0, 1, 2, 5}
+    assert bench_cores.parse_cpus("3") == {3}
+    status = "Name:\tchromium\nCpus_allowed:\t2\nCpus_allowed_list:\t1\nMems_allowed_list:\t0\n"
+    assert bench_cores.cpus_allowed(status) == {1}
+    with pytest.raises(ValueError):
+        bench_cores.cpus_allowed("Name:\tx\n")
+
+
+def test_the_chromium_wrapper_starts_the_browser_on_the_given_cores_with_its_arguments(tmp_path):
+    fake = tmp_path / "fake browser"  # a space in the path: the wrapper must quote it
+    fake.write_text('#!/bin/sh\ngrep Cpus_allowed_list /proc/self/status\nfor a in "$@"; do echo "arg:$a"; done\n')
+    fake.chmod(0o755)
+    core = ALLOWED[-1]
+    script = bench_cores.chromium_wrapper(tmp_path, str(fake), [core], bench_cores.find_taskset())
+    out = subprocess.run([str(script), "--headless", "two words"], capture_output=True, text=True, check=True).stdout
+    assert bench_cores.cpus_allowed(out) == {core}
+    assert out.splitlines()[1:] == ["arg:--headless", "arg:two words"]
+
+
+def test_a_missing_taskset_is_a_one_line_error_that_names_the_way_out(monkeypatch):
+    monkeypatch.setattr(bench_cores.shutil, "which", lambda name: None)
+    with pytest.raises(PanotrackError, match="util-linux.*--shared-cores"):
+        bench_cores.find_taskset()
+
+
+@two_cores
+def test_pinning_moves_threads_that_already_run_and_is_undone_afterwards():
+    stop = threading.Event()
+    th = threading.Thread(target=stop.wait, name="early-thread")
+    th.start()  # like OpenBLAS's pool, started at import time before the benchmark pins anything
+    try:
+        with bench_cores.pinned_self([ALLOWED[0]]):
+            assert os.sched_getaffinity(th.native_id) == {ALLOWED[0]}
+            assert bench_cores.process_cores(os.getpid()) == {ALLOWED[0]}
+            late = []
+            t2 = threading.Thread(target=lambda: late.append(os.sched_getaffinity(0)))
+            t2.start()
+            t2.join()
+            assert late == [{ALLOWED[0]}]  # new threads inherit it
+        assert os.sched_getaffinity(th.native_id) == set(ALLOWED)
+    finally:
+        stop.set()
+        th.join()
+
+
+@two_cores
+def test_a_pinning_that_did_not_take_is_an_error_not_a_number():
+    plan = CorePlan(pipeline=(ALLOWED[0],), browser=tuple(ALLOWED[1:]), threads=1)  # but nothing was pinned
+    with pytest.raises(PanotrackError, match="pinning did not take"):
+        bench_cores.check_pinning(plan, browser_expected=False)
+    with pytest.raises(PanotrackError, match="no Chromium process"):
+        bench_cores.check_pinning(plan_cores(ALLOWED, shared=True), browser_expected=True)
+    with bench_cores.pinned_self(plan.pipeline):
+        report = bench_cores.check_pinning(plan, browser_expected=False)
+    assert report["mode"] == "pinned" and report["server_process_cores_seen"] == [ALLOWED[0]]
+    assert report["inference_threads"] == 1 and report["chromium_processes"] == 0
+
+
+def test_core_busy_share_counts_everything_but_idle_and_iowait():
+    before = bench_cores.core_times("cpu  9 0 9 9 0 0 0 0 0 0\ncpu0 100 0 0 100 0 0 0 0 0 0\ncpu1 0 0 0 200 0 0 0 0 0 0\n")
+    after = bench_cores.core_times("cpu  9 0 9 9 0 0 0 0 0 0\ncpu0 150 0 25 125 0 0 0 0 0 0\ncpu1 10 0 0 280 10 0 0 0 0 0\n")
+    assert before == {0: (100, 200), 1: (0, 200)}  # the "cpu" total line is not a core
+    assert bench_cores.core_busy_pct(before, after) == {0: 75.0, 1: 10.0}
+
+
+def test_the_load_of_other_processes_is_the_machine_busy_time_less_the_benchmarks_own():
+    # (machine busy ticks, machine total ticks, ticks of this process and its children)
+    assert bench_cores.others_pct((1000, 4000, 300), (1150, 4200, 400)) == 25.0
+    assert bench_cores.others_pct((0, 0, 0), (100, 200, 100)) == 0.0  # the benchmark alone
+    assert bench_cores.others_pct((0, 0, 0), (50, 200, 60)) == 0.0  # tick rounding never reads negative
+    assert 0.0 <= bench_cores.OthersMonitor().pct() <= 100.0
+
+
+def test_the_wall_time_ends_when_the_session_ended_not_when_the_harness_looked():
+    events = [{"t": 10.0, "state": "paused"}, {"t": 11.0, "state": "ended"}, {"t": 12.0, "state": "playing"},
+              {"t": 15.5, "state": "ended"}]
+    assert bench.ended_at(events) == 15.5
+    with pytest.raises(PanotrackError, match="no end of video"):
+        bench.ended_at(events[:1])
+
+
+FAKE_RESULT = {
+    "cores": {"mode": "pinned", "server_process_cores_seen": [0], "chromium_processes": 8, "chromium_cores_seen": [1],
+              "inference_threads": 1, "busy_pct_during_server_run": {0: 99.5, 1: 100.0}},
+    "baseline_before_after_ms": [100.0, 102.0], "baseline_ms_per_frame": 101.0, "server_ms_per_frame": 105.0,
+    "overhead_pct": 4.0, "baseline_cpu_ms_per_frame": 100.0, "server_cpu_ms_per_frame": 104.0, "cpu_overhead_pct": 4.0,
+    "tracker_thread_publish_ms": 0.5, "scene_update_ms": 1.5, "cpu_by_thread_ms_per_frame": {"uvicorn": 3.0},
+    "scene_updates": 40, "scene_skipped": 0, "frames_in_3d": 40, "frames_processed": 40, "stream_frames": 40,
+    "panorama_images": 30, "browser_animation_fps": 9.0, "browser_cpu_ms_per_frame": {"gpu-process": 90.0},
+    "other_processes_cpu_pct": [0.5, 0.4, 0.3], "overhead_pct_runs": [6.0, 4.0, 2.0], "cpu_overhead_pct_runs": [5.0, 4.0, 3.0],
+    "median_run": 2,
+}
+
+
+@pytest.mark.parametrize("flags, shared", [([], False), (["--shared-cores"], True)])
+def test_bench_server_pins_by_default_and_shares_cores_on_request(monkeypatch, capsys, flags, shared):
+    calls = []
+    monkeypatch.setattr("pipeline.model_store.check_model", lambda path: None)
+    monkeypatch.setattr(bench, "run", lambda *a, **kw: calls.append(kw) or FAKE_RESULT)
+    assert main(["bench-server", "--frames", "10", *flags]) == 0
+    assert calls[0]["shared_cores"] is shared and calls[0]["browser"] is True and calls[0]["repeats"] == 3
+    out = capsys.readouterr().out
+    assert "cores (pinned): every thread of the server process on 0, 8 Chromium processes on 1" in out
+    assert "| overhead, wall time (median run) | 4.0 % |" in out and "40 of 40 processed frames" in out
+    assert "6.0 / 5.0 %, 4.0 / 4.0 %, 2.0 / 3.0 %; median 4.0 / 4.0 %" in out
+    assert "busy during the server run: core 0 99.5 %, core 1 100.0 %" in out
+
+
+def test_bench_server_refuses_bad_sizes_in_one_line(capsys):
+    assert main(["bench-server", "--size", "big"]) == 2
+    err = capsys.readouterr().err
+    assert "--size must be WxH" in err and "Traceback" not in err
+    assert main(["bench-server", "--repeat", "0"]) == 2
+    assert "--repeat must be 1..20" in capsys.readouterr().err
+
+
+def test_each_server_run_is_compared_with_the_baselines_either_side_of_it():
+    # the pipeline drifts from 100 to 120 ms/frame; the server runs add 5 % to their neighbours
+    baselines = [100.0, 110.0, 120.0]
+    servers = [105.0 * 1.05, 115.0 * 1.05]
+    assert bench.paired_overheads(baselines, servers) == pytest.approx([5.0, 5.0])
+    # against the first baseline alone the second run would read 20.8 %
+    assert 100 * (servers[1] / baselines[0] - 1) == pytest.approx(20.75)
+    with pytest.raises(ValueError):
+        bench.paired_overheads(baselines, servers[:1])
+
+
+def test_the_median_run_is_the_middle_one_or_the_lower_middle_one():
+    assert bench.median_index([9.0, 2.0, 5.0]) == 2
+    assert bench.median_index([9.0, 2.0, 5.0, 1.0]) == 1  # sorted 1, 2, 5, 9: the lower middle, 2.0
+
+
+
+def test_thread_roles_include_both_event_loops_executors():
+    before = {1: ("bench-uvicorn", 1.0), 2: ("uvloop_0", 0.0), 3: ("asyncio_1", 0.0), 4: ("session-ab", 5.0)}
+    after = {1: ("bench-uvicorn", 1.2), 2: ("uvloop_0", 0.1), 3: ("asyncio_1", 0.1), 4: ("session-ab", 9.0)}
+    roles = bench.cpu_breakdown(before, after, frames=100)
+    assert roles["thread pool: panorama JPEGs, sync routes"] == 2.0  # 0.2 s over 100 frames
+    assert roles["uvicorn event loop: HTTP, /ws/tracks, viser proxy"] == 2.0
+    assert roles["session worker: decode + pipeline (Python side)"] == 40.0
