@@ -103,7 +103,8 @@ def drop_cut_copies(
     touch_px of a crop's top or bottom edge, where that edge lies inside the frame, is cut there
     too. Why: the 192-px ROI crop cannot hold a person closer than ~2 m; the model then reports
     the part inside the crop with ankles on its bottom edge, a copy that eq. 1 keeps (its torso
-    box is the crop-high person box) and that the tracker took for a second person 0.2 m farther.
+    box is a sliver: only the hips are inside the crop) and that the tracker took for a second
+    person 0.2 m farther.
     It yields when CUT_INSIDE of its person box lies within an uncut copy's person box.
     """
     boxes = [torso_box(s, width, kp_threshold) for s in skeletons]
