@@ -176,3 +176,13 @@ def test_thread_roles_include_both_event_loops_executors():
     assert roles["thread pool: panorama JPEGs, sync routes"] == 2.0  # 0.2 s over 100 frames
     assert roles["uvicorn event loop: HTTP, /ws/tracks, viser proxy"] == 2.0
     assert roles["session worker: decode + pipeline (Python side)"] == 40.0
+
+
+def test_a_stat_line_splits_at_the_last_parenthesis_of_the_command_name(tmp_path):
+    from app.server import bench_cores
+
+    f = tmp_path / "stat"
+    f.write_text("4242 (Web Content) x) S 17 4242 4242 0 -1 4194560 100 0 0 0 250 30 0 0 20 0 1 0\n")
+    comm, fields = bench_cores.read_stat(f)
+    assert comm == "Web Content) x" and fields[1] == "17"  # the parent pid
+    assert bench_cores.cpu_ticks(fields) == 280  # user 250 + system 30

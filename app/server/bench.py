@@ -7,9 +7,10 @@
 Per-frame time = wall time of the whole run / frames; the server run's ends are the play request
 and the session's own "ended" event. Overhead = server / baseline - 1, in wall time and in this
 process's CPU time (the browser runs in its own processes, so the CPU figure is what the server
-itself adds). A short warm-up run comes first; baselines run before and after the server run
-and are averaged, so drift shows up as their spread, and the CPU other processes took meanwhile
-is reported beside them.
+itself adds). A short warm-up run comes first; then N server runs interleaved with N + 1
+baselines, each server run compared with the mean of the baselines either side of it
+(`paired_overheads`), the median reported; the CPU other processes took meanwhile is reported
+beside them.
 
 In the browser: the 3D updates it drew (new `/status/frame` texts applied to the viser client's
 scene tree, seen by a store subscription; the client applies its queued messages once per frame
@@ -230,12 +231,10 @@ def thread_cpu() -> dict[int, tuple[str, float]]:
     out = {}
     for tid in os.listdir("/proc/self/task"):
         try:
-            stat = Path(f"/proc/self/task/{tid}/stat").read_text()
+            comm, fields = bench_cores.read_stat(f"/proc/self/task/{tid}/stat")
         except OSError:
             continue
-        comm = stat[stat.index("(") + 1 : stat.rindex(")")]
-        fields = stat[stat.rindex(")") + 2 :].split()
-        out[int(tid)] = (names.get(int(tid), comm), (int(fields[11]) + int(fields[12])) / tick)
+        out[int(tid)] = (names.get(int(tid), comm), bench_cores.cpu_ticks(fields) / tick)
     return out
 
 
@@ -247,14 +246,13 @@ def browser_cpu() -> dict[str, float]:
         if not bench_cores.is_chromium(comm):
             continue
         try:
-            stat = Path(f"/proc/{pid}/stat").read_text()
+            _, fields = bench_cores.read_stat(f"/proc/{pid}/stat")
             args = Path(f"/proc/{pid}/cmdline").read_bytes().decode(errors="replace")
         except OSError:
             continue
         # Chromium rewrites its children's argv into one space-separated string
         kind = m.group(1) if (m := re.search(r"--type=([\w-]+)", args)) else "browser"
-        fields = stat[stat.rindex(")") + 2 :].split()
-        out[kind] = out.get(kind, 0.0) + (int(fields[11]) + int(fields[12])) / tick
+        out[kind] = out.get(kind, 0.0) + bench_cores.cpu_ticks(fields) / tick
     return out
 
 
@@ -396,7 +394,7 @@ def _run(frames, size, strategy, model_path, browser, plan: CorePlan, log, repea
         "overhead_pct": round(walls[k], 1),
         "baseline_cpu_ms_per_frame": round(base_cpu, 2),
         "server_cpu_ms_per_frame": round(srv["cpu_ms_per_frame"], 2),
-        "cpu_overhead_pct": round(sorted(cpus)[(len(cpus) - 1) // 2], 1),
+        "cpu_overhead_pct": round(cpus[median_index(cpus)], 1),
         "tracker_thread_publish_ms": srv["server_ms_ema"],
         "scene_update_ms": srv["scene_ms_ema"],
         "pipeline_ms_in_server": srv["process_ms_ema"],

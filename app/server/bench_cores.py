@@ -129,6 +129,20 @@ def process_cores(pid: int) -> set[int]:
     return out
 
 
+def read_stat(path: str | Path) -> tuple[str, list[str]]:
+    """A /proc/<pid>/stat or /proc/<pid>/task/<tid>/stat -> (command name, the fields after it).
+
+    The name is in parentheses and may itself hold spaces or ')': split at the last ')'.
+    fields[1] is the parent pid, fields[11] and fields[12] user and system clock ticks."""
+    stat = Path(path).read_text()
+    return stat[stat.index("(") + 1 : stat.rindex(")")], stat[stat.rindex(")") + 2 :].split()
+
+
+def cpu_ticks(fields: list[str]) -> int:
+    """User + system clock ticks from read_stat's fields."""
+    return int(fields[11]) + int(fields[12])
+
+
 def descendants(pid: int) -> list[tuple[int, str]]:
     """(pid, command name) of every process below `pid`, from /proc."""
     children: dict[int, list[tuple[int, str]]] = {}
@@ -136,12 +150,10 @@ def descendants(pid: int) -> list[tuple[int, str]]:
         if not entry.isdigit():
             continue
         try:
-            stat = Path(f"/proc/{entry}/stat").read_text()
+            comm, fields = read_stat(f"/proc/{entry}/stat")
         except OSError:
             continue
-        comm = stat[stat.index("(") + 1 : stat.rindex(")")]
-        ppid = int(stat[stat.rindex(")") + 2 :].split()[1])
-        children.setdefault(ppid, []).append((int(entry), comm))
+        children.setdefault(int(fields[1]), []).append((int(entry), comm))
     out, todo = [], [pid]
     while todo:
         for child in children.get(todo.pop(), []):
@@ -179,9 +191,7 @@ def tree_ticks(pid: int) -> int:
     total = 0
     for p in [pid] + [d for d, _ in descendants(pid)]:
         with contextlib.suppress(OSError, ValueError, IndexError):
-            stat = Path(f"/proc/{p}/stat").read_text()
-            fields = stat[stat.rindex(")") + 2 :].split()
-            total += int(fields[11]) + int(fields[12])
+            total += cpu_ticks(read_stat(f"/proc/{p}/stat")[1])
     return total
 
 

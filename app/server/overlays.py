@@ -82,7 +82,7 @@ def render_overlay(image: np.ndarray, result: FrameResult | None, width: int = 1
             if anchor is not None:
                 p = (int(anchor[0] * s), int(anchor[1] * s))
                 if t.confirmed:  # the association's pixel gate, given at pixel_ref_width columns
-                    gate = tracker.gate_px * W / float(getattr(tracker, "pixel_ref_width", 1920))
+                    gate = tracker.gate_px * W / float(tracker.pixel_ref_width)
                     cv2.circle(img, p, max(2, int(gate * s)), BGR["gate"], 1)
                 label = f"#{t.id}" + (" T" if t.is_target else "")
                 cv2.putText(img, label, (p[0] + 4, max(12, p[1] - 6)), cv2.FONT_HERSHEY_SIMPLEX, 0.5, (0, 0, 0), 3)
