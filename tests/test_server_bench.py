@@ -3,6 +3,7 @@ between the tracker and the browser, the pinned Chromium launcher, that a pinnin
 take is an error, the machine-load readings, and the command's flags."""
 from __future__ import annotations
 
+import contextlib
 import os
 import subprocess
 import threading
@@ -186,3 +187,76 @@ def test_a_stat_line_splits_at_the_last_parenthesis_of_the_command_name(tmp_path
     comm, fields = bench_cores.read_stat(f)
     assert comm == "Web Content) x" and fields[1] == "17"  # the parent pid
     assert bench_cores.cpu_ticks(fields) == 280  # user 250 + system 30
+
+
+def test_every_baseline_is_also_run_with_the_browser_drawing_a_recording_of_the_first(monkeypatch, tmp_path):
+    """The order is B C S B C S B C (B: pipeline alone, C: the same with the browser alone drawing
+    a recording, S: the server run); each S is compared with the B and the C either side of it."""
+    order, recorded = [], []
+    walls = iter([100.0, 104.0, 100.0, 104.0, 100.0, 104.0])  # B C B C B C: the browser alone costs 4 %
+    servers = iter([110.0, 109.2])
+
+    def fake_baseline(video, strategy, model_path, params, limit=None, keep_results=False):
+        if limit is not None:
+            order.append("warm-up")
+            return {}
+        order.append("C" if order and order[-1] == "B" else "B")
+        w = next(walls)
+        out = {"frames": 100, "wall_ms_per_frame": w, "cpu_ms_per_frame": w}
+        if keep_results:
+            out["results"] = ["frame results of the first baseline"]
+        return out
+
+    class FakeViewer:
+        def __init__(self, folder, plan, results, fps, panoramas):
+            recorded.append((results, fps, panoramas))
+
+        @contextlib.contextmanager
+        def playing(self):
+            drawn = {"box": [700, 732]}
+            yield drawn
+            drawn.update(updates=70, animation_fps=10.0, images=30)
+
+        def close(self):
+            order.append("closed")
+
+    def fake_server(video, strategy, model_path, browser, plan):
+        order.append("S")
+        w = next(servers)
+        return {"wall_ms_per_frame": w, "cpu_ms_per_frame": w, "other_processes_cpu_pct": 0.0, "cores": {},
+                "session_params": {}, "server_ms_ema": 0.1, "scene_ms_ema": 1.0, "process_ms_ema": 90.0,
+                "scene_updates": 100, "scene_skipped": 0, "cpu_by_thread_ms_per_frame": {}, "frames_in_3d": 80,
+                "frames": 100, "stream_frames": 100, "images_shown": 30, "browser_animation_fps": 10.0,
+                "browser_settle_s": 5.0, "browser_cpu_ms_per_frame": {}, "viewer_3d_box": [700, 732]}
+
+    monkeypatch.setattr(bench, "make_video", lambda out, frames, size: tmp_path / "bench.mp4")
+    monkeypatch.setattr(bench, "run_baseline", fake_baseline)
+    monkeypatch.setattr(bench, "run_server", fake_server)
+    monkeypatch.setattr(bench, "RecordingViewer", FakeViewer)
+    monkeypatch.setattr(bench, "viewer_panoramas", lambda video, results: [b"jpeg"])
+    r = bench._run(100, (1920, 960), "roi", None, True, CorePlan(pipeline=(0,), browser=(1,), threads=1),
+                   lambda s: None, repeats=2)
+    assert order == ["warm-up", "B", "C", "S", "B", "C", "S", "B", "C", "closed"]
+    assert recorded == [(["frame results of the first baseline"], bench.BENCH_FPS, [b"jpeg"])]  # made once
+    assert r["overhead_pct_runs"] == [10.0, 9.2]  # against the pipeline alone
+    assert r["overhead_vs_viewer_pct_runs"] == pytest.approx([5.8, 5.0], abs=0.05)  # 110 / 104, 109.2 / 104
+    assert r["viewer_alone_cost_pct_runs"] == [4.0, 4.0, 4.0]
+    assert r["viewer_alone_3d"][0] == {"updates": 70, "frames": 100, "animation_fps": 10.0, "images": 30}
+    assert r["viewer_alone_3d_box"] == r["viewer_3d_box"] == [700, 732]
+
+
+def test_bench_server_prints_what_the_server_adds_beside_what_the_browser_alone_costs(monkeypatch, capsys):
+    viewer_keys = {
+        "overhead_vs_viewer_pct_runs": [1.5, 2.5], "cpu_overhead_vs_viewer_pct_runs": [2.0, 3.0],
+        "overhead_vs_viewer_pct": 1.5, "cpu_overhead_vs_viewer_pct": 2.0,
+        "viewer_alone_cost_pct_runs": [4.0, 6.0, 5.0], "viewer_alone_cost_pct": 5.0,
+        "viewer_alone_3d_box": [700, 732], "viewer_3d_box": [700, 732],
+        "viewer_alone_3d": [{"updates": 70, "images": 30}, {"updates": 71, "images": 31}, {"updates": 72, "images": 29}],
+    }
+    monkeypatch.setattr("pipeline.model_store.check_model", lambda path: None)
+    monkeypatch.setattr(bench, "run", lambda *a, **kw: {**FAKE_RESULT, **viewer_keys})
+    assert main(["bench-server", "--frames", "10"]) == 0
+    out = capsys.readouterr().out
+    assert "(what the server itself adds; wall / CPU): 1.5 / 2.0 %, 2.5 / 3.0 %; median 1.5 / 2.0 %" in out
+    assert "slowed the pipeline by 4.0 %, 6.0 %, 5.0 %; median 5.0 %" in out
+    assert "recorded frames drawn: 70, 71, 72, panoramas shown: 30, 31, 29" in out

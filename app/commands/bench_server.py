@@ -50,6 +50,18 @@ def _run(args) -> int:
     print(f"\noverhead per server run against the baselines either side (wall / CPU): "
           + ", ".join(f"{w} / {c} %" for w, c in zip(r["overhead_pct_runs"], r["cpu_overhead_pct_runs"]))
           + f"; median {r['overhead_pct']} / {r['cpu_overhead_pct']} %. Details of the median run ({r['median_run']}):")
+    if "overhead_vs_viewer_pct" in r:
+        print("against the same baselines with the browser drawing a recording of the run, no server "
+              "(what the server itself adds; wall / CPU): "
+              + ", ".join(f"{w} / {c} %" for w, c in zip(r["overhead_vs_viewer_pct_runs"], r["cpu_overhead_vs_viewer_pct_runs"]))
+              + f"; median {r['overhead_vs_viewer_pct']} / {r['cpu_overhead_vs_viewer_pct']} %")
+        print(f"the browser alone, drawing the recording, slowed the pipeline by "
+              + ", ".join(f"{v} %" for v in r["viewer_alone_cost_pct_runs"]) + f"; median {r['viewer_alone_cost_pct']} %"
+              + f" (3D view {r['viewer_alone_3d_box'][0]}x{r['viewer_alone_3d_box'][1]} px there, "
+              + (f"{r['viewer_3d_box'][0]}x{r['viewer_3d_box'][1]} px" if r.get("viewer_3d_box") else "?")
+              + " in the viewer; per baseline, recorded frames drawn: "
+              + ", ".join(f"{d['updates']}" for d in r["viewer_alone_3d"]) + ", panoramas shown: "
+              + ", ".join(f"{d['images']}" for d in r["viewer_alone_3d"]) + ")")
     print(f"\n| per frame | ms |\n|---|---|")
     b1, b2 = r["baseline_before_after_ms"]
     print(f"| pipeline alone (mean of before {b1} / after {b2}) | {r['baseline_ms_per_frame']} |")
@@ -69,6 +81,7 @@ def _run(args) -> int:
               f"(its page got {r['browser_animation_fps']} animation frames/s); "
               f"/ws/tracks delivered {r['stream_frames']}; {r['panorama_images']} panorama images shown")
         print("Browser CPU, ms per frame: " + ", ".join(f"{k} {v}" for k, v in r["browser_cpu_ms_per_frame"].items()))
-    print(f"Other processes on the machine (baseline, server run, ... in order): "
+    order = "baseline, baseline with the browser alone, server run, ..." if "overhead_vs_viewer_pct" in r else "baseline, server run, ..."
+    print(f"Other processes on the machine ({order} in order): "
           f"{' / '.join(str(v) for v in r['other_processes_cpu_pct'])} % of its CPU")
     return 0

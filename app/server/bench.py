@@ -1,16 +1,19 @@
 """Server overhead benchmark: the pipeline alone vs. the same frames through `serve` with a browser.
 
     baseline   decode + TrackingPipeline.process in a plain loop           (no server)
+    control    the same baseline while the browser does the viewer's drawing with no server:
+               a recording of the first baseline's results and its panoramas (bench_viewer.py)
     server     the same video as a server session (as fast as it can run), one headless Chromium
                on the page: 3D view through the proxied viser WebSocket, /ws/tracks, panorama JPEGs
 
 Per-frame time = wall time of the whole run / frames; the server run's ends are the play request
-and the session's own "ended" event. Overhead = server / baseline - 1, in wall time and in this
-process's CPU time (the browser runs in its own processes, so the CPU figure is what the server
-itself adds). A short warm-up run comes first; then N server runs interleaved with N + 1
-baselines, each server run compared with the mean of the baselines either side of it
-(`paired_overheads`), the median reported; the CPU other processes took meanwhile is reported
-beside them.
+and the session's own "ended" event (watched in-process: the harness sends no requests meanwhile).
+Overhead = server / baseline - 1, in wall time and in this process's CPU time (the browser runs
+in its own processes, so the CPU figure is what the server itself adds). A short warm-up run
+comes first; then N server runs interleaved with N + 1 baselines and N + 1 controls, each server
+run compared with the mean of the baselines either side of it and with the mean of the controls
+either side of it (`paired_overheads`), the medians reported; the CPU other processes took
+meanwhile is reported beside them.
 
 In the browser: the 3D updates it drew (new `/status/frame` texts applied to the viser client's
 scene tree, seen by a store subscription; the client applies its queued messages once per frame
@@ -38,12 +41,11 @@ from pipeline.errors import PanotrackError
 
 from . import bench_cores
 from .bench_cores import CorePlan
-
-CHROMIUM = "/usr/bin/chromium"
-CHROMIUM_ARGS = ["--no-sandbox", "--use-gl=swiftshader", "--enable-unsafe-swiftshader", "--disable-background-networking",
-                 "--disable-component-update", "--disable-sync", "--no-first-run"]
+from .bench_viewer import VIEWER_FRAME_BOX, VIEWPORT, RecordingViewer, launch_chromium
+from .bench_viewer import wait_for as _wait
 
 WARMUP_FRAMES = 10
+BENCH_FPS = 10.0  # the test video's frame rate (and the recording's)
 
 COUNT_3D_UPDATES = """() => {
   const frame = [...document.querySelectorAll('iframe')].find(f => f.src.includes('/viser/'));
@@ -80,24 +82,25 @@ BROWSER_COUNTS = """([t0, t1]) => {
 
 
 def make_video(out: Path, frames: int, size: tuple[int, int]) -> Path:
-    """The default demo scene (scene engineer's renderer), cut to `frames` frames at 10 fps."""
+    """The default demo scene (scene engineer's renderer), cut to `frames` frames at BENCH_FPS."""
     import dataclasses
 
     from pipeline.scenes.suite import DEFAULT_SCENE, get_scene
     from pipeline.scenes.video import render_scene
 
-    scene = dataclasses.replace(get_scene(DEFAULT_SCENE), duration_s=frames / 10.0, fps=10.0,
+    scene = dataclasses.replace(get_scene(DEFAULT_SCENE), duration_s=frames / BENCH_FPS, fps=BENCH_FPS,
                                 width=size[0], height=size[1], name="bench")
     return render_scene(scene, out).video
 
 
-def run_baseline(video: Path, strategy: str, model_path: str | None, params: dict, limit: int | None = None) -> dict:
+def run_baseline(video: Path, strategy: str, model_path: str | None, params: dict, limit: int | None = None,
+                 keep_results: bool = False) -> dict:
     from .frame_store import RecordedFrames
     from .processing import SessionPipeline
 
     proc = SessionPipeline(strategy, params, model_path)
     frames = RecordedFrames(video)
-    n, per = 0, []
+    n, per, results = 0, [], []
     t0, c0 = time.perf_counter(), time.process_time()
     while limit is None or n < limit:
         item = frames.read_next()
@@ -105,13 +108,18 @@ def run_baseline(video: Path, strategy: str, model_path: str | None, params: dic
             break
         i, t, img = item
         a = time.perf_counter()
-        proc.process(img, i, t)
+        r = proc.process(img, i, t)
         per.append(time.perf_counter() - a)
+        if keep_results:
+            results.append(r)
         n += 1
     wall, cpu = time.perf_counter() - t0, time.process_time() - c0
     frames.close()
-    return {"frames": n, "wall_ms_per_frame": 1000 * wall / n, "cpu_ms_per_frame": 1000 * cpu / n,
-            "process_ms_median": 1000 * float(np.median(per))}
+    out = {"frames": n, "wall_ms_per_frame": 1000 * wall / n, "cpu_ms_per_frame": 1000 * cpu / n,
+           "process_ms_median": 1000 * float(np.median(per))}
+    if keep_results:
+        out["results"] = results
+    return out
 
 
 def run_server(video: Path, strategy: str, model_path: str | None, browser: bool, plan: CorePlan) -> dict:
@@ -141,21 +149,8 @@ def run_server(video: Path, strategy: str, model_path: str | None, browser: bool
         _wait(lambda: c.get(f"/api/sessions/{sid}")["state"] == "paused", 60, "session ready")
         page = None
         if browser:
-            from playwright.sync_api import sync_playwright
-
-            if not Path(CHROMIUM).exists():
-                raise PanotrackError("bench: Debian chromium is missing (apt-get install chromium), or pass --no-browser")
-            executable = CHROMIUM
-            if plan.pinned:
-                executable = str(bench_cores.chromium_wrapper(video.parent, CHROMIUM, plan.browser,
-                                                              bench_cores.find_taskset()))
-            pw = sync_playwright().start()
-            if plan.pinned:
-                # the Playwright driver is the viewer's side too (it relays the browser's events)
-                for pid, _ in bench_cores.descendants(os.getpid()):
-                    bench_cores.pin_process(pid, plan.browser)
-            chromium = pw.chromium.launch(executable_path=executable, args=CHROMIUM_ARGS)
-            page = chromium.new_page(viewport={"width": 1400, "height": 800})
+            pw, chromium = launch_chromium(video.parent, plan)
+            page = chromium.new_page(viewport=VIEWPORT)
             page.goto(base + "/")
             page.wait_for_function("window.__panotrack && window.__panotrack.session", timeout=30_000)
             deadline = time.monotonic() + 30
@@ -172,17 +167,24 @@ def run_server(video: Path, strategy: str, model_path: str | None, browser: bool
             settle_t0 = time.monotonic()
             _wait(lambda: page.evaluate(RECENT_ANIMATION_FRAMES) >= SETTLED_FPS, 120, "the browser to settle", step=0.5)
             out["browser_settle_s"] = round(time.monotonic() - settle_t0, 1)
+            out["viewer_3d_box"] = page.evaluate(VIEWER_FRAME_BOX)
         counts0 = page.evaluate(BROWSER_COUNTS, [0, 0]) if page is not None else None  # may wait seconds for the page
         br0 = browser_cpu() if browser else {}
-        c0, th0 = time.process_time(), thread_cpu()
-        ct0 = bench_cores.core_times(Path("/proc/stat").read_text())
+        # the readings that walk /proc come first: their own CPU is the harness's, not the server's
         others = bench_cores.OthersMonitor()  # while the browser lives: its processes are ours
+        ct0 = bench_cores.core_times(Path("/proc/stat").read_text())
+        session = app.state.sessions.get(sid)
+        c0, th0 = time.process_time(), thread_cpu()
         started = time.time()
         c.post(f"/api/sessions/{sid}/control", {"action": "play"})
-        info = _wait(lambda: (lambda j: j if j["state"] == "ended" else None)(c.get(f"/api/sessions/{sid}")),
-                     600, "end of video", step=0.5)
+        # watched in-process, not over HTTP: the harness's own requests are not the server's work
+        _wait(lambda: session.state in ("ended", "error"), 600, "end of video", step=0.25)
         cpu = time.process_time() - c0
-        # the end as the session saw it, not when this loop next looked (up to 0.5 s later)
+        th1 = thread_cpu()
+        info = session.info()
+        if info["state"] == "error":
+            raise PanotrackError(f"bench: the session failed: {info['message']}")
+        # the end as the session saw it, not when this loop next looked (up to 0.25 s later)
         wall = ended_at(info["events"]) - started
         busy = bench_cores.core_busy_pct(ct0, bench_cores.core_times(Path("/proc/stat").read_text()))
         out["other_processes_cpu_pct"] = others.pct()
@@ -194,7 +196,7 @@ def run_server(video: Path, strategy: str, model_path: str | None, browser: bool
         out["cores"]["busy_pct_during_server_run"] = busy  # every process on the machine
         out["session_params"] = info["params"]
         n = info["processed"]
-        out["cpu_by_thread_ms_per_frame"] = cpu_breakdown(th0, thread_cpu(), n)
+        out["cpu_by_thread_ms_per_frame"] = cpu_breakdown(th0, th1, n)
         out.update(frames=n, wall_ms_per_frame=1000 * wall / n, cpu_ms_per_frame=1000 * cpu / n,
                    process_ms_ema=info["process_ms"], server_ms_ema=info["server_ms"], scene_ms_ema=info["scene_ms"],
                    scene_updates=info["scene_updates"], scene_skipped=info["scene_skipped"])
@@ -312,16 +314,6 @@ def _ok(c, path) -> bool:
         return False
 
 
-def _wait(pred, timeout, what, step=0.1):
-    end = time.monotonic() + timeout
-    while time.monotonic() < end:
-        v = pred()
-        if v:
-            return v
-        time.sleep(step)
-    raise PanotrackError(f"bench: timed out waiting for {what}")
-
-
 def run(frames: int = 40, size: tuple[int, int] = (1920, 960), strategy: str = "tiles", model_path: str | None = None,
         browser: bool = True, shared_cores: bool = False, repeats: int = 3, log=print) -> dict:
     plan = bench_cores.plan_cores(os.sched_getaffinity(0), shared_cores)
@@ -330,6 +322,20 @@ def run(frames: int = 40, size: tuple[int, int] = (1920, 960), strategy: str = "
     # before the first inference session or thread pool: everything below inherits it
     with bench_cores.pinned_self(plan.pipeline) if plan.pinned else contextlib.nullcontext():
         return _run(frames, size, strategy, model_path, browser, plan, log, repeats)
+
+
+def viewer_panoramas(video: Path, results: list, count: int = 10) -> list[bytes]:
+    """JPEGs of the first frames with their overlays, at the width the viewer's side panel asks for."""
+    from .frame_store import RecordedFrames
+    from .overlays import render_overlay
+
+    frames, out = RecordedFrames(video), []
+    try:
+        while len(out) < min(count, len(results)) and (item := frames.read_next()) is not None:
+            out.append(render_overlay(item[2], results[item[0]], VIEWPORT["width"] // 2))
+    finally:
+        frames.close()
+    return out
 
 
 def paired_overheads(baselines: list[float], servers: list[float]) -> list[float]:
@@ -354,22 +360,40 @@ def _run(frames, size, strategy, model_path, browser, plan: CorePlan, log, repea
             f"baselines; {plan.describe()}")
         # the first session in a process runs slower (allocations, caches): not part of any figure
         run_baseline(video, strategy, model_path, plan.params(), limit=WARMUP_FRAMES)
-        others, baselines, servers = [], [], []
+        others, baselines, alone, servers = [], [], [], []
+        viewer: RecordingViewer | None = None
 
-        def baseline():
+        def baselines_now():
+            nonlocal viewer
             mon = bench_cores.OthersMonitor()
-            b = run_baseline(video, strategy, model_path, plan.params())
+            b = run_baseline(video, strategy, model_path, plan.params(), keep_results=browser and viewer is None)
             others.append(mon.pct())
             baselines.append(b)
             log(f"  baseline: {b['wall_ms_per_frame']:.1f} ms/frame")
+            if not browser:
+                return
+            if viewer is None:  # the recording and the panoramas: the first baseline's own results
+                results = b.pop("results")
+                viewer = RecordingViewer(Path(tmp), plan, results, BENCH_FPS, viewer_panoramas(video, results))
+            with viewer.playing() as drawn:
+                mon = bench_cores.OthersMonitor()
+                v = run_baseline(video, strategy, model_path, plan.params())
+                others.append(mon.pct())
+            v["drawn"] = drawn
+            alone.append(v)
+            log(f"  baseline, browser drawing a recording of it: {v['wall_ms_per_frame']:.1f} ms/frame")
 
-        baseline()
-        for _ in range(repeats):
-            srv = run_server(video, strategy, model_path, browser, plan)
-            others.append(srv["other_processes_cpu_pct"])
-            servers.append(srv)
-            log(f"  server{' + 1 browser' if browser else ''}: {srv['wall_ms_per_frame']:.1f} ms/frame")
-            baseline()
+        try:
+            baselines_now()
+            for _ in range(repeats):
+                srv = run_server(video, strategy, model_path, browser, plan)
+                others.append(srv["other_processes_cpu_pct"])
+                servers.append(srv)
+                log(f"  server{' + 1 browser' if browser else ''}: {srv['wall_ms_per_frame']:.1f} ms/frame")
+                baselines_now()
+        finally:
+            if viewer is not None:
+                viewer.close()
         if max(others) > 5:
             log(f"  warning: other processes used up to {max(others)} % of the machine meanwhile: not a quiet run")
     walls = paired_overheads([b["wall_ms_per_frame"] for b in baselines], [s["wall_ms_per_frame"] for s in servers])
@@ -402,6 +426,22 @@ def _run(frames, size, strategy, model_path, browser, plan: CorePlan, log, repea
         "cpu_by_thread_ms_per_frame": srv["cpu_by_thread_ms_per_frame"],
     }
     if browser:
+        v_walls = paired_overheads([a["wall_ms_per_frame"] for a in alone], [s["wall_ms_per_frame"] for s in servers])
+        v_cpus = paired_overheads([a["cpu_ms_per_frame"] for a in alone], [s["cpu_ms_per_frame"] for s in servers])
+        browser_cost = [100.0 * (a["wall_ms_per_frame"] / b["wall_ms_per_frame"] - 1.0) for a, b in zip(alone, baselines)]
+        result.update(
+            viewer_alone_ms_per_frame=[round(a["wall_ms_per_frame"], 2) for a in alone],
+            viewer_alone_cost_pct_runs=[round(v, 1) for v in browser_cost],
+            viewer_alone_cost_pct=round(browser_cost[median_index(browser_cost)], 1),
+            viewer_alone_3d=[{"updates": a["drawn"].get("updates"), "frames": a["frames"],
+                              "animation_fps": a["drawn"].get("animation_fps"), "images": a["drawn"].get("images")}
+                             for a in alone],
+            viewer_alone_3d_box=alone[0]["drawn"].get("box"), viewer_3d_box=srv.get("viewer_3d_box"),
+            overhead_vs_viewer_pct_runs=[round(v, 1) for v in v_walls],
+            cpu_overhead_vs_viewer_pct_runs=[round(v, 1) for v in v_cpus],
+            overhead_vs_viewer_pct=round(v_walls[median_index(v_walls)], 1),
+            cpu_overhead_vs_viewer_pct=round(v_cpus[median_index(v_cpus)], 1),
+        )
         result.update(frames_in_3d=srv["frames_in_3d"], frames_processed=srv["frames"],
                       stream_frames=srv["stream_frames"], panorama_images=srv["images_shown"],
                       browser_animation_fps=srv["browser_animation_fps"], browser_settle_s=srv["browser_settle_s"],
