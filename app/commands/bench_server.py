@@ -51,8 +51,8 @@ def _run(args) -> int:
           + ", ".join(f"{w} / {c} %" for w, c in zip(r["overhead_pct_runs"], r["cpu_overhead_pct_runs"]))
           + f"; median {r['overhead_pct']} / {r['cpu_overhead_pct']} %. Details of the median run ({r['median_run']}):")
     if "overhead_vs_viewer_pct" in r:
-        print("against the same baselines with the browser drawing a recording of the run, no server "
-              "(what the server itself adds; wall / CPU): "
+        print("against the controls either side, the pipeline alone while the browser does the viewer's drawing "
+              "from a recording, no server (what the server itself adds; wall / CPU): "
               + ", ".join(f"{w} / {c} %" for w, c in zip(r["overhead_vs_viewer_pct_runs"], r["cpu_overhead_vs_viewer_pct_runs"]))
               + f"; median {r['overhead_vs_viewer_pct']} / {r['cpu_overhead_vs_viewer_pct']} %")
         print(f"the browser alone, drawing the recording, slowed the pipeline by "
