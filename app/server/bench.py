@@ -41,7 +41,7 @@ from pipeline.errors import PanotrackError
 
 from . import bench_cores
 from .bench_cores import CorePlan
-from .bench_viewer import VIEWER_FRAME_BOX, VIEWPORT, RecordingViewer, launch_chromium
+from .bench_viewer import VIEWER_FRAME_BOX, VIEWPORT, RecordingViewer, launch_chromium, pin_rendering_threads
 from .bench_viewer import wait_for as _wait
 
 WARMUP_FRAMES = 10
@@ -153,15 +153,8 @@ def run_server(video: Path, strategy: str, model_path: str | None, browser: bool
             page = chromium.new_page(viewport=VIEWPORT)
             page.goto(base + "/")
             page.wait_for_function("window.__panotrack && window.__panotrack.session", timeout=30_000)
-            deadline = time.monotonic() + 30
-            while not page.evaluate(COUNT_3D_UPDATES):
-                if time.monotonic() > deadline:
-                    raise PanotrackError("bench: the 3D view did not connect")
-                time.sleep(0.2)
-            if plan.pinned:
-                time.sleep(1.0)  # the WebGL context and its worker threads start with the first render
-                out["chromium_threads_repinned"] = bench_cores.repin_browser(plan)
-                bench_cores.check_pinning(plan, browser_expected=True)
+            _wait(lambda: page.evaluate(COUNT_3D_UPDATES), 30, "the 3D view to connect")
+            out["chromium_threads_repinned"] = pin_rendering_threads(plan)
             # Software WebGL takes seconds to set the page up (environment map, shaders); a run
             # started before that measured the browser's start-up, not its pace (0 to 39 of 40).
             settle_t0 = time.monotonic()

@@ -116,6 +116,18 @@ def launch_chromium(folder: Path, plan: CorePlan):
         raise
 
 
+def pin_rendering_threads(plan: CorePlan) -> int:
+    """Once a page has drawn its first 3D frame: move SwiftShader's worker threads (which start
+    with the WebGL context, on cores of their own choosing) back to the browser's cores, and check
+    the kernel's view of every process. How many threads were moved; 0 when nothing is pinned."""
+    if not plan.pinned:
+        return 0
+    time.sleep(1.0)  # the WebGL context and its worker threads start with the first render
+    moved = bench_cores.repin_browser(plan)
+    bench_cores.check_pinning(plan, browser_expected=True)
+    return moved
+
+
 def recording_copies(frames: int, fps: float, min_seconds: float = RECORDING_MIN_S) -> int:
     """How many times the results are played back to back so the recording lasts min_seconds."""
     if frames <= 0 or fps <= 0:
@@ -167,10 +179,7 @@ class RecordingViewer:
             page = chromium.new_page(viewport=VIEWPORT)
             page.goto(self.url)
             wait_for(lambda: page.evaluate(COUNT_DRAWN), 60, "the recording to load")
-            if self.plan.pinned:
-                time.sleep(1.0)  # the WebGL context and its worker threads start with the first render
-                bench_cores.repin_browser(self.plan)
-                bench_cores.check_pinning(self.plan, browser_expected=True)
+            pin_rendering_threads(self.plan)
             # software WebGL stalls for seconds a little after the first frames (environment map,
             # shaders): steady means DRAWING_FPS or more in each of the last STEADY_CHECKS seconds
             steady = []
