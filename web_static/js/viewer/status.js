@@ -1,0 +1,47 @@
+// The live view's status: the banner, the session's figures and the per-stage timings.
+
+export const $ = (id) => document.getElementById(id);
+
+export function banner(msg) {
+  const b = $("banner");
+  b.hidden = !msg;
+  b.textContent = msg || "";
+}
+
+/** Show a session's info (GET /api/sessions/{id}, or a status message on /ws/tracks); ignores
+ *  the info of a session that is no longer the one shown. */
+export function showInfo(state, info) {
+  if (!info || info.id !== state.session) return;
+  state.info = info;
+  state.paused = !info.playing;
+  const pill = $("state");
+  pill.textContent = info.state;
+  pill.className = "pill " + info.state;
+  $("message").textContent = info.message || "";
+  $("fps").textContent = `${info.fps.toFixed(1)} fps`;
+  $("process-ms").textContent = `${info.process_ms.toFixed(1)} ms`;
+  $("server-ms").textContent = `${info.server_ms.toFixed(2)} ms`;
+  $("dropped").textContent = info.kind === "live" ? `${info.dropped} (reconnects ${info.reconnects})` : "–";
+  $("btn-play").textContent = info.playing ? "❚❚" : "▶";
+  $("scene").textContent = `${info.scene_updates} (${info.scene_skipped} skipped, ${info.scene_ms.toFixed(1)} ms each)`;
+  $("params").textContent = Object.entries(info.params).map(([k, v]) => `${k}=${v}`).join(", ") || "defaults";
+  const recorded = info.kind === "recorded"; // a live source cannot step, seek or change speed
+  for (const id of ["btn-back", "btn-step", "seek", "speed"]) $(id).disabled = !recorded;
+  if (recorded) {
+    const max = info.frame_count ? info.frame_count - 1 : Math.max(info.cached - 1, 0);
+    $("seek").max = String(max);
+    if (!state.seeking && info.frame !== null) $("seek").value = String(info.frame);
+  }
+  if (document.activeElement !== $("strategy")) $("strategy").value = info.strategy;
+}
+
+export function showTimings(timing) {
+  const body = $("timings").querySelector("tbody");
+  body.innerHTML = "";
+  for (const [k, v] of Object.entries(timing || {})) {
+    const tr = document.createElement("tr");
+    tr.innerHTML = `<td></td><td>${Number(v).toFixed(1)}</td>`;
+    tr.firstChild.textContent = k; // a stage name is text, never markup
+    body.appendChild(tr);
+  }
+}
