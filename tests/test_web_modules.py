@@ -47,6 +47,22 @@ def test_every_module_imports_existing_files_by_relative_path():
             assert (m.parent / spec).is_file(), f"{m.relative_to(ROOT)} imports a missing {spec}"
 
 
+def test_the_modules_import_each_other_without_cycles():
+    graph = {m: [(m.parent / spec).resolve() for spec in IMPORT.findall(m.read_text())] for m in JS.rglob("*.js")}
+    done: set[Path] = set()
+
+    def visit(m: Path, path: tuple[Path, ...]) -> None:
+        assert m not in path, "import cycle: " + " -> ".join(p.relative_to(JS).as_posix() for p in (*path, m))
+        if m in done:
+            return
+        for dep in graph[m]:
+            visit(dep, (*path, m))
+        done.add(m)
+
+    for m in graph:
+        visit(m, ())
+
+
 @pytest.mark.parametrize("name", PURE)
 def test_pure_modules_use_no_browser_globals_and_import_only_pure_modules(name):
     path = JS / name

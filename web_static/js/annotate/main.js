@@ -7,7 +7,8 @@
 //   cylinder.js     the view transform on the 360° cylinder     │ (tests/js)
 //   keymap.js       keys → actions                              │
 //   save-queue.js   PUT queue with 409 replay                   │
-//   api.js          the REST client                             ┘
+//   api.js          the REST client                             │
+//   palette.js      people's colours                            ┘
 //   viewport.js, canvas-view.js, timeline.js, side-panel.js, score-panel.js, status.js: the view
 //   editing.js, navigation.js, tracker-tools.js: the actions; input.js, toolbar.js: their wiring
 // `app` is the context the actions get: the state, the server, the save queue, the canvas and

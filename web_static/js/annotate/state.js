@@ -13,7 +13,7 @@ export function createState() {
     view: { scale: 1, ox: 0, oy: 0 }, // cylinder.js
     img: null, imgFrame: -1,
     proposals: null, propIndex: 0,
-    score: null, pointer: null, hover: null,
+    score: null, pointer: null,
     renderQueued: false, hintTimer: null,
   };
 }
