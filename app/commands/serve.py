@@ -29,6 +29,9 @@ def register(sub) -> None:
                    help="folder whose files the API may open (repeatable; default: the current folder)")
     p.add_argument("--annotations", default="annotations", metavar="DIR", help="ground-truth folder (default ./annotations)")
     p.add_argument("--strategy", default="tiles", choices=("full", "tiles", "roi"), help="detection strategy (default tiles)")
+    p.add_argument("--play", action="store_true",
+                   help="play a recorded SOURCE at once (default: wait on its first frame until the page, or a "
+                        "client's play request, starts it)")
     p.add_argument("--viser-port", type=int, default=0, help="internal port of the 3D view on 127.0.0.1 (default: any free)")
     p.add_argument("--log-level", default="warning", choices=("debug", "info", "warning", "error"))
     add_model_flag(p)
@@ -75,7 +78,7 @@ def _serve(args) -> int:
         host=args.host, port=args.port, token=args.token,
         data_dirs=tuple(args.data_dir) if args.data_dir else None,
         annotations_dir=args.annotations, model_path=args.model, default_strategy=args.strategy,
-        source=args.source, viser_port=args.viser_port,
+        source=args.source, viser_port=args.viser_port, autoplay=args.play,
     )
     say = (lambda s: None) if args.json else (lambda s: print(s, flush=True))
     # cheap checks first, each a one-line error: the SOURCE, the port, the model; then the scene

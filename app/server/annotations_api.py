@@ -8,6 +8,8 @@
                                                   stale -> 409 with the current document
     POST /api/annotations/{name}/interpolate      a document with keyframe gaps filled (not saved)
     GET  /api/annotations/{name}/prefill/{i}      proposals from the tracker's output for frame i
+    GET  /api/annotations/{name}/prefill-track/{id}?start=&end=&every=
+                                                  one tracker track's proposals over a range
     GET  /api/annotations/{name}/export/coco      COCO-keypoints JSON
     GET  /api/annotations/{name}/export/csv       the paper-style CSV (?target_only=true)
     POST /api/annotations/{name}/score            the scorer on the saved file vs the tracker's output
@@ -53,6 +55,7 @@ class PanelState:
     """Per-app state of the panel's routes (kept on app.state.panel, never a module global)."""
 
     store: AnnotationStore
+    sessions: object = None  # the app's SessionManager: the videos its sessions play are annotatable too
     frames: VideoFrames = field(default_factory=VideoFrames)
     tracks_cache: dict = field(default_factory=dict)  # path -> (mtime, {frame: line dict})
     tracks_lock: threading.Lock = field(default_factory=threading.Lock)
@@ -77,7 +80,7 @@ def get_panel(conn: HTTPConnection, settings: Settings = Depends(get_settings)) 
         with _create_lock:
             st = getattr(conn.app.state, "panel", None)
             if st is None:
-                st = PanelState(AnnotationStore(settings.annotations_dir))
+                st = PanelState(AnnotationStore(settings.annotations_dir), getattr(conn.app.state, "sessions", None))
                 conn.app.state.panel = st
     return st
 
@@ -92,7 +95,20 @@ class Video:
     stem: str
 
 
-def _video(name: str, settings: Settings) -> Video:
+def _watched(panel: PanelState) -> dict[str, object]:
+    """file name -> the recorded session playing that video file (the first one, by creation)."""
+    out: dict[str, object] = {}
+    for sess in panel.sessions.list() if panel.sessions is not None else []:
+        name = getattr(sess, "video", None)
+        if name and name not in out:
+            out[name] = sess
+    return out
+
+
+def _video(name: str, settings: Settings, panel: PanelState) -> Video:
+    """A video of the data folders by file name, else one a session of the server is playing
+    (the default scene lives in the cache, a file given to `serve` anywhere): what is watched
+    can always be annotated."""
     if "/" in name or "\\" in name or ".." in name or name.startswith("."):
         raise HTTPException(400, f"video name {name!r}: a plain file name in a data folder is expected (no '/', '\\', '..' or leading '.')")
     try:
@@ -100,7 +116,10 @@ def _video(name: str, settings: Settings) -> Video:
     except PathNotAllowed as exc:
         raise HTTPException(400, str(exc)) from None
     except InputError as exc:
-        raise HTTPException(404, str(exc)) from None
+        sess = _watched(panel).get(name)
+        if sess is None:
+            raise HTTPException(404, str(exc)) from None
+        path = sess.frames.path
     if not path.is_file():
         raise HTTPException(404, f"video: {name!r} is not a file")
     return Video(name, path, Path(name).stem)
@@ -167,18 +186,30 @@ def list_videos(settings: Settings = Depends(get_settings), panel: PanelState = 
             if p.name in seen or p.name.startswith(".") or not p.is_file() or p.suffix.lower() not in VIDEO_SUFFIXES:
                 continue
             v = Video(p.name, p, p.stem)
-            seen[p.name] = {
-                "name": p.name,
-                "bytes": p.stat().st_size,
-                "annotated": panel.store.exists(v.stem),
-                "tracks": _tracks_path(v, settings) is not None,
-            }
-    return {"videos": list(seen.values())}
+            seen[p.name] = _listing(v, settings, panel)
+    active = panel.sessions.active() if panel.sessions is not None else None
+    for name, sess in _watched(panel).items():
+        if name not in seen:
+            seen[name] = _listing(Video(name, sess.frames.path, Path(name).stem), settings, panel)
+        seen[name]["session"] = sess.id
+    for name, entry in seen.items():
+        entry["active"] = active is not None and getattr(active, "video", None) == name
+    return {"videos": list(seen.values()), "data_dirs": [str(d) for d in settings.data_dirs]}
+
+
+def _listing(v: Video, settings: Settings, panel: PanelState) -> dict:
+    return {
+        "name": v.name,
+        "bytes": v.path.stat().st_size,
+        "annotated": panel.store.exists(v.stem),
+        "tracks": _tracks_path(v, settings) is not None,
+        "session": None,  # a server session playing it (the live view can show it)
+    }
 
 
 @router.get("/videos/{name}")
 def video_info(name: str, request: Request, settings: Settings = Depends(get_settings), panel: PanelState = Depends(get_panel)):
-    v = _video(name, settings)
+    v = _video(name, settings, panel)
     info = _info(panel, v)
     tracks = _tracks_path(v, settings)
     session = _session_for(request, v)
@@ -197,7 +228,7 @@ def video_info(name: str, request: Request, settings: Settings = Depends(get_set
 
 @router.get("/videos/{name}/frames/{index}.jpg", response_class=Response)
 def video_frame(name: str, index: int, settings: Settings = Depends(get_settings), panel: PanelState = Depends(get_panel)):
-    v = _video(name, settings)
+    v = _video(name, settings, panel)
     info = _info(panel, v)
     if not 0 <= index < info.frames:
         raise HTTPException(404, f"frame {index}: the video has frames 0..{info.frames - 1}")
@@ -212,7 +243,7 @@ def video_frame(name: str, index: int, settings: Settings = Depends(get_settings
 
 @router.get("/annotations/{name}")
 def get_annotations(name: str, settings: Settings = Depends(get_settings), panel: PanelState = Depends(get_panel)):
-    v = _video(name, settings)
+    v = _video(name, settings, panel)
     return _json(_load(panel, v).to_json())
 
 
@@ -220,7 +251,7 @@ def get_annotations(name: str, settings: Settings = Depends(get_settings), panel
 async def put_annotations(
     name: str, request: Request, settings: Settings = Depends(get_settings), panel: PanelState = Depends(get_panel)
 ):
-    v = _video(name, settings)
+    v = _video(name, settings, panel)
     raw = await _read_json(request, settings.max_annotation_bytes)
     if not isinstance(raw, dict) or "version" not in raw:
         raise HTTPException(422, "body: field 'version' (the version this edit is based on) is required")
@@ -245,7 +276,7 @@ async def interpolate(
     settings: Settings = Depends(get_settings),
     panel: PanelState = Depends(get_panel),
 ):
-    v = _video(name, settings)
+    v = _video(name, settings, panel)
     raw = await _read_json(request, settings.max_annotation_bytes)
     info = await run_in_threadpool(_info, panel, v)
     doc = _validate(raw, v, info)
@@ -253,34 +284,77 @@ async def interpolate(
     return _json(out.to_json())
 
 
+def _tracker_output(request: Request, v: Video, settings: Settings, panel: PanelState):
+    """(frame -> tracks JSONL line or None, where it comes from): the tracks file, else a
+    server session playing this video (the frames it has processed so far)."""
+    path = _tracks_path(v, settings)
+    if path is not None:
+        lines = _tracks_frames(panel, path)
+        return lines.get, path.name
+    session = _session_for(request, v)
+    if session is None:
+        raise HTTPException(
+            404,
+            f"no tracker output for {v.name}: press Track, or run `panotrack track {v.name} --out "
+            f"{settings.annotations_dir.name}/{v.stem}{TRACKS_SUFFIX}`",
+        )
+
+    def line(index: int):
+        result = session.result_at(index)
+        return None if result is None else result.to_json()
+
+    return line, f"session {session.id}"
+
+
 @router.get("/annotations/{name}/prefill/{index}")
 def prefill(name: str, index: int, request: Request, settings: Settings = Depends(get_settings), panel: PanelState = Depends(get_panel)):
     """The tracker's people in frame `index`: from the tracks file, else from a server session
     playing this video (frames it has processed so far)."""
-    v = _video(name, settings)
+    v = _video(name, settings, panel)
     info = _info(panel, v)
     if not 0 <= index < info.frames:
         raise HTTPException(404, f"frame {index}: the video has frames 0..{info.frames - 1}")
-    path = _tracks_path(v, settings)
-    if path is not None:
-        line, source = _tracks_frames(panel, path).get(index), path.name
-    else:
-        session = _session_for(request, v)
-        if session is None:
-            raise HTTPException(
-                404,
-                f"no tracker output for {v.name}: press Track, or run `panotrack track {v.name} --out "
-                f"{settings.annotations_dir.name}/{v.stem}{TRACKS_SUFFIX}`",
-            )
-        result = session.result_at(index)
-        line, source = (None if result is None else result.to_json()), f"session {session.id}"
+    line_at, source = _tracker_output(request, v, settings, panel)
+    line = line_at(index)
     people = [] if line is None else [a.to_json() for a in prefill_from_frame_result(line)]
     return {"frame": index, "tracks_file": source, "in_tracks": line is not None, "people": people}
 
 
+@router.get("/annotations/{name}/prefill-track/{tracker_id}")
+def prefill_track(
+    name: str,
+    tracker_id: int,
+    request: Request,
+    start: int = Query(..., ge=0, description="first frame"),
+    end: int | None = Query(None, ge=0, description="last frame (default: the video's last)"),
+    every: int = Query(1, ge=1, le=1000, description="one proposal every this many frames"),
+    settings: Settings = Depends(get_settings),
+    panel: PanelState = Depends(get_panel),
+):
+    """One tracker track's proposals over a range of frames (start, start + every, ... <= end),
+    for accepting a whole stretch at once. Sampled frames where the track is missing are left out;
+    `last_frame` is the last frame of the range in which the tracker still had the track."""
+    v = _video(name, settings, panel)
+    info = _info(panel, v)
+    stop = info.frames - 1 if end is None else min(end, info.frames - 1)
+    if start > stop:
+        raise HTTPException(422, f"start: frame {start} is after the range's end ({stop})")
+    line_at, source = _tracker_output(request, v, settings, panel)
+    people, last = [], None
+    for f in range(start, stop + 1):
+        line = line_at(f)
+        mine = [a for a in prefill_from_frame_result(line) if a.track_id == tracker_id] if line is not None else []
+        if mine:
+            last = f
+            if (f - start) % every == 0:
+                people.append(mine[0].to_json())
+    return {"tracker_id": tracker_id, "tracks_file": source, "start": start, "end": stop, "every": every,
+            "last_frame": last, "people": people}
+
+
 @router.get("/annotations/{name}/export/coco")
 def export_coco(name: str, settings: Settings = Depends(get_settings), panel: PanelState = Depends(get_panel)):
-    v = _video(name, settings)
+    v = _video(name, settings, panel)
     body = json.dumps(to_coco(_load(panel, v)), indent=1)
     return Response(body, media_type="application/json", headers=_attachment(f"{v.stem}.coco.json"))
 
@@ -289,7 +363,7 @@ def export_coco(name: str, settings: Settings = Depends(get_settings), panel: Pa
 def export_csv(
     name: str, target_only: bool = False, settings: Settings = Depends(get_settings), panel: PanelState = Depends(get_panel)
 ):
-    v = _video(name, settings)
+    v = _video(name, settings, panel)
     return Response(to_csv(_load(panel, v), target_only), media_type="text/csv", headers=_attachment(f"{v.stem}.csv"))
 
 
@@ -297,7 +371,7 @@ def export_csv(
 def score(name: str, settings: Settings = Depends(get_settings), panel: PanelState = Depends(get_panel)):
     from pipeline.scoring.evaluate import evaluate_files
 
-    v = _video(name, settings)
+    v = _video(name, settings, panel)
     tracks = _tracks_path(v, settings)
     if tracks is None:
         raise HTTPException(404, f"no tracker output for {v.name} to score against ({v.stem}{TRACKS_SUFFIX})")
@@ -323,7 +397,7 @@ def start_tracking(
     settings: Settings = Depends(get_settings),
     panel: PanelState = Depends(get_panel),
 ):
-    v = _video(name, settings)
+    v = _video(name, settings, panel)
     if strategy not in STRATEGIES:
         raise HTTPException(422, f"strategy must be one of {', '.join(STRATEGIES)}, not {strategy!r}")
     _info(panel, v)
@@ -345,7 +419,7 @@ def start_tracking(
 
 @router.get("/videos/{name}/track")
 def tracking_status(name: str, settings: Settings = Depends(get_settings), panel: PanelState = Depends(get_panel)):
-    v = _video(name, settings)
+    v = _video(name, settings, panel)
     with panel.jobs_lock:
         job = panel.jobs.get(v.stem)
     return {"state": "idle"} if job is None else job.info()
@@ -353,7 +427,7 @@ def tracking_status(name: str, settings: Settings = Depends(get_settings), panel
 
 @router.delete("/videos/{name}/track")
 def cancel_tracking(name: str, settings: Settings = Depends(get_settings), panel: PanelState = Depends(get_panel)):
-    v = _video(name, settings)
+    v = _video(name, settings, panel)
     with panel.jobs_lock:
         job = panel.jobs.get(v.stem)
     if job is None:

@@ -8,7 +8,7 @@ Composition only (FastAPI "bigger applications"): routers per resource, shared s
     /api/...          sessions REST API (sessions_api), annotations (annotations_api, panel's)
     /ws/tracks        JSON WebSocket of frame results (stream_api)
     /viser/           the viser client, its WebSocket proxied at /viser/ws (same origin)
-    /docs             OpenAPI docs
+    /docs             OpenAPI docs (Swagger UI from the fastapi-offline package: nothing from the internet)
 """
 from __future__ import annotations
 
@@ -19,6 +19,7 @@ from pathlib import Path
 from fastapi import FastAPI, Request
 from fastapi.responses import JSONResponse
 from fastapi.staticfiles import StaticFiles
+from fastapi_offline import FastAPIOffline
 
 from pipeline.errors import PanotrackError
 
@@ -58,7 +59,9 @@ def create_app(settings: Settings | None = None, processor_factory=None) -> Fast
             if scene is not None:
                 scene.stop()
 
-    app = FastAPI(
+    # FastAPI's own /docs page loads Swagger UI from a CDN, blank on a robot's network; these
+    # assets ship in the package
+    app = FastAPIOffline(
         title="panotrack server",
         version="0.1.0",
         description="Runs the people tracker on recorded or live 360° video; REST API for sessions, "

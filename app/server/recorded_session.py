@@ -1,6 +1,11 @@
 """Recorded sessions (a video file, a folder of frames): every frame processed exactly once and in
 order (the tracker has state); results are kept, so showing an earlier frame again costs nothing.
-Seeking past the last processed frame processes the frames in between first (without pacing)."""
+Seeking past the last processed frame processes the frames in between first (without pacing).
+
+A session made with autoplay=False waits on its first frame (processed and shown, so the 3D view
+and the panorama are not empty) until someone asks it to play: `serve` opens its start-up video
+that way, and the page starts it, so nobody arrives in the middle of the video. `played` says
+whether it was ever asked; `loop` plays it again from the start (from the cache) at the end."""
 from __future__ import annotations
 
 import bisect
@@ -11,6 +16,7 @@ import numpy as np
 from pipeline.errors import InputError
 from pipeline.types import FrameResult
 
+from .frame_store import VIDEO_EXT
 from .session import ProcessorFactory, Session, Shown
 
 MAX_SPEED = 16.0
@@ -35,14 +41,27 @@ class RecordedSession(Session):
         self._index: list[int] = []  # source frame index of each cached result (increasing)
         self._pos = -1  # position in the cache of the frame shown
         self.playing = autoplay
+        self.played = autoplay  # ever asked to play (the page starts a session nobody has)
+        self.loop = False
         self.speed = float(speed)
         self.realtime = realtime  # False: as fast as processing allows (benchmarks)
         self._target: int | None = None  # source frame to go to (seek/step), applied by the worker
         self._ended = False
+        if not autoplay:
+            self._target = 0  # show the first frame, then wait
+
+    @property
+    def video(self) -> str | None:
+        """The file name of a video source (what the annotation panel calls it), else None."""
+        path = getattr(self.frames, "path", None)
+        return path.name if path is not None and path.suffix.lower() in VIDEO_EXT else None
 
     def info(self) -> dict:
         d = super().info()
         d.update({
+            "video": self.video,
+            "played": self.played,
+            "loop": self.loop,
             "playing": self.playing,
             "speed": self.speed,
             "fps_source": round(float(self.frames.fps), 3),
@@ -57,7 +76,12 @@ class RecordedSession(Session):
         with self._cond:
             if self._ended and self._pos >= len(self._results) - 1:
                 self._target = self._index[0] if self._index else 0  # again from the start (cached)
-            self.playing = True
+            self.playing = self.played = True
+            self._cond.notify_all()
+
+    def set_loop(self, on: bool) -> None:
+        with self._cond:
+            self.loop = bool(on)
             self._cond.notify_all()
 
     def pause(self) -> None:
@@ -147,7 +171,7 @@ class RecordedSession(Session):
     def _end(self) -> None:
         self._ended = True
         with self._cond:
-            self.playing = False
+            self.playing = self.playing and self.loop and bool(self._results)
         n = len(self._results)
         early = getattr(self.frames, "ended_early", None)
         if n == 0:
@@ -203,9 +227,13 @@ class RecordedSession(Session):
             if nxt < len(self._results):  # replay from the cache
                 self._show_pos(nxt, None, None)
             elif self._ended:
-                with self._cond:
-                    self.playing = False
-                continue
+                if self.loop and self._results:
+                    self._show_pos(0, None, None)
+                    self._set_state("playing", "looping: again from the start")
+                else:
+                    with self._cond:
+                        self.playing = False
+                    continue
             else:
                 got = self._next_new()
                 if got is None:

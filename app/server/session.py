@@ -293,3 +293,6 @@ class Session:
 
     def set_speed(self, speed: float) -> None:
         raise InputError(f"session {self.id} is {self.kind}: speed is only for recorded sources")
+
+    def set_loop(self, on: bool) -> None:
+        raise InputError(f"session {self.id} is {self.kind}: loop is only for recorded sources")

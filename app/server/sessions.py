@@ -45,7 +45,8 @@ class SessionManager:
         from .source_open import open_source_spec
 
         try:
-            return self.create(open_source_spec(self.settings.source, self.settings, trusted=True))
+            return self.create(open_source_spec(self.settings.source, self.settings, trusted=True),
+                               autoplay=self.settings.autoplay)
         except PanotrackError as exc:
             self.startup_error = str(exc)
             log.error("panotrack: %s", exc)

@@ -19,7 +19,9 @@ from . import recording
 from .deps import get_sessions, get_settings
 from .frame_store import IMAGE_EXT, VIDEO_EXT
 from .overlays import render_overlay
-from .processing import apply_params, tunable_params
+from .param_catalogue import param_catalogue
+from .processing import apply_params
+from .session_views import timeline, track_history
 from .sessions import Session, SessionManager, result_jsonl
 from .settings import STRATEGIES, Settings
 
@@ -38,8 +40,9 @@ class SessionCreate(BaseModel):
 
 
 class SessionControl(BaseModel):
-    action: Literal["play", "pause", "step", "seek", "speed", "activate"]
-    value: float | None = Field(None, description="step: frames (default 1, may be negative); seek: frame index; speed: factor")
+    action: Literal["play", "pause", "step", "seek", "speed", "loop", "activate"]
+    value: float | None = Field(None, description="step: frames (default 1, may be negative); seek: frame index; speed: factor; "
+                                                  "loop: 1 on, 0 off")
 
 
 class SessionConfig(BaseModel):
@@ -62,12 +65,13 @@ def _info(s: Session, sessions: SessionManager) -> dict:
 
 @router.get("/info")
 def server_info(settings: Settings = Depends(get_settings), sessions: SessionManager = Depends(get_sessions)) -> dict:
-    """What the page needs to start: the active session, strategies, tunable parameters."""
+    """What the page needs to start: the active session, strategies, and the tunable parameters
+    with their defaults and descriptions (from pipeline/config.py)."""
     return {
         "active_session": sessions.active_id,
         "startup_error": sessions.startup_error,
         "strategies": list(STRATEGIES),
-        "params": sorted(tunable_params()),
+        "params": list(param_catalogue()),
         "viser": sessions.scene is not None,
         "token_required": settings.token_required,
     }
@@ -145,6 +149,8 @@ def control_session(body: SessionControl, s: Session = Depends(get_session),
         if v is None:
             raise InputError("speed: value (factor) is required")
         s.set_speed(float(v))
+    elif a == "loop":
+        s.set_loop(bool(v) if v is not None else True)
     elif a == "activate":
         sessions.activate(s.id)
     return _info(s, sessions)
@@ -166,6 +172,20 @@ def frame_result(index: int, detections: bool = True, s: Session = Depends(get_s
     if r is None:
         raise HTTPException(404, f"frame {index} of session {s.id} is not processed (yet)")
     return r.to_json(with_detections=detections)
+
+
+@router.get("/sessions/{session_id}/timeline")
+def session_timeline(s: Session = Depends(get_session)) -> dict:
+    """The target over the processed frames (runs of its id), the events the seek bar marks
+    (target lost, ID changes, hand-overs) and the annotated keyframes."""
+    frames = getattr(s, "frames", None)
+    return timeline(s.results(), s.annotations, getattr(frames, "frame_count", None), getattr(frames, "fps", None))
+
+
+@router.get("/sessions/{session_id}/tracks/{track_id}/history")
+def track_history_route(track_id: int, s: Session = Depends(get_session)) -> dict:
+    """One person over the processed frames: range and bearing per frame, and when they were the target."""
+    return track_history(s.results(), track_id)
 
 
 @router.get("/sessions/{session_id}/frame.jpg", response_class=Response,

@@ -38,6 +38,9 @@ class Settings:
     default_strategy: str = "tiles"
     source: str | None = None  # the session opened at start-up (None = the default scene)
     open_default_session: bool = True  # False in API tests that make their own sessions
+    # the start-up session (a recorded one) waits on its first frame until a page or a client
+    # asks it to play (`serve --play`: at once), so nobody arrives in the middle of the video
+    autoplay: bool = False
     viser_port: int = 0  # internal viser port on 127.0.0.1 (0 = pick a free one)
     enable_viser: bool = True
     trail_length: int = 30  # frames of trail per track in the 3D view

@@ -33,6 +33,7 @@ export function createApi(token, fetchFn = (...args) => fetch(...args)) {
     saveAnnotations: (name, body) => request(doc(name), "PUT", body),
     interpolate: (name, body, track) => request(`${doc(name)}/interpolate${track == null ? "" : `?track_id=${track}`}`, "POST", body),
     prefill: (name, frame) => getJSON(`${doc(name)}/prefill/${frame}`),
+    prefillTrack: (name, tracker, start, end, every) => getJSON(`${doc(name)}/prefill-track/${tracker}?start=${start}&end=${end}&every=${every}`),
     score: (name) => request(`${doc(name)}/score`, "POST"),
     exportUrl: (name, format) => url(`${doc(name)}/export/${format}`),
   };

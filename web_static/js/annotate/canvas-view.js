@@ -1,8 +1,11 @@
 // Drawing the frame canvas: the image tiled around the cylinder with its seam, the people of this
-// frame, the tracker's proposals and, after Score, where the scorer put the target.
+// frame, the current person's ghost between keyframes, the tracker's proposals and, after Score,
+// where the scorer put the target. Names are placed last, so that none covers another.
 
 import { tileRange, unwrapAround } from "./cylinder.js";
 import { JOINT_LABEL, visibility } from "./document.js";
+import { ghostAt } from "./interp.js";
+import { placeLabels } from "./labels.js";
 import { PROPOSAL_COLOR, colorOf } from "./palette.js";
 import { fmt } from "./score-panel.js";
 import { canvasSize, screenAt } from "./viewport.js";
@@ -36,19 +39,25 @@ export function drawFrame(S, canvas) {
     ctx.restore();
   }
   if (!S.doc) return;
-  if (S.proposals) S.proposals.forEach((p, i) => drawPerson(S, ctx, p, { proposal: true, highlighted: i === S.propIndex }, k0, k1));
-  for (const a of S.doc.annotations) if (a.image_id === S.frame) drawPerson(S, ctx, a, { current: a.track_id === S.track }, k0, k1);
+  const labels = [];
+  S.ghost = ghostAt(S.doc, S.track, S.frame, W);
+  if (S.ghost) drawPerson(S, ctx, S.ghost, { ghost: true }, k0, k1, labels);
+  if (S.proposals) S.proposals.forEach((p, i) => drawPerson(S, ctx, p, { proposal: true, highlighted: i === S.propIndex }, k0, k1, labels));
+  for (const a of S.doc.annotations) if (a.image_id === S.frame) drawPerson(S, ctx, a, { current: a.track_id === S.track }, k0, k1, labels);
+  drawLabels(S, ctx, labels, w);
   if (S.score && S.score.sequence) {
     const m = S.score.sequence.find((x) => x.frame === S.frame);
     if (m) drawScoreBadge(ctx, m, w);
   }
 }
 
-function drawPerson(S, ctx, a, opt, k0, k1) {
+const GHOST_COLOR = "#cfd6ff";
+
+function drawPerson(S, ctx, a, opt, k0, k1, labels) {
   const pts = [0, 1, 2].map((j) => (visibility(a, j) > 0 ? { u: a.keypoints[j * 3], v: a.keypoints[j * 3 + 1], vis: visibility(a, j) } : null));
   if (!pts.some((p) => p)) return;
   const un = unwrapAround(pts, S.meta.width);
-  const color = opt.proposal ? PROPOSAL_COLOR : colorOf(S.doc, a.track_id);
+  const color = opt.proposal ? PROPOSAL_COLOR : opt.ghost ? GHOST_COLOR : colorOf(S.doc, a.track_id);
   const interp = !opt.proposal && a.keyframe === false;
   // one tile beyond each side: a person unwrapped past the seam shows from the neighbouring copy
   for (let k = k0 - 1; k <= k1 + 1; k++) {
@@ -56,8 +65,9 @@ function drawPerson(S, ctx, a, opt, k0, k1) {
     ctx.save();
     ctx.lineWidth = opt.current ? 2.5 : 1.5;
     ctx.strokeStyle = color;
-    ctx.globalAlpha = opt.proposal && !opt.highlighted ? 0.45 : 1;
-    if (interp || opt.proposal) ctx.setLineDash([6, 4]);
+    ctx.globalAlpha = (opt.proposal && !opt.highlighted) || opt.ghost ? 0.6 : 1;
+    if (opt.ghost) ctx.setLineDash([2, 4]);
+    else if (interp || opt.proposal) ctx.setLineDash([6, 4]);
     if (s[0]) for (const j of [1, 2]) if (s[j]) { ctx.beginPath(); ctx.moveTo(s[0].x, s[0].y); ctx.lineTo(s[j].x, s[j].y); ctx.stroke(); }
     ctx.setLineDash([]);
     s.forEach((p, j) => {
@@ -68,7 +78,7 @@ function drawPerson(S, ctx, a, opt, k0, k1) {
       if (j === 0) ctx.arc(p.x, p.y, r, 0, 2 * Math.PI);
       else ctx.rect(p.x - r, p.y - r, 2 * r, 2 * r);
       ctx.fillStyle = interp ? "rgba(154,167,255,.25)" : pts[j].vis === 1 ? "rgba(0,0,0,.4)" : color;
-      if (!opt.proposal) ctx.fill();
+      if (!opt.proposal && !opt.ghost) ctx.fill();
       ctx.strokeStyle = sel ? "#fff" : interp ? "#9aa7ff" : color;
       ctx.stroke();
       if (pts[j].vis === 1) { // occluded: a cross
@@ -82,12 +92,25 @@ function drawPerson(S, ctx, a, opt, k0, k1) {
       ctx.fillText(JOINT_LABEL[j], p.x + r + 2, p.y - r);
     });
     const top = s[0] || s.find((p) => p);
-    ctx.font = "bold 12px system-ui";
-    ctx.fillStyle = color;
-    const label = opt.proposal ? `tracker #${a.track_id}${a.is_target ? " (target)" : ""}` : `#${a.track_id}${interp ? " interp." : ""}`;
-    ctx.fillText(label, top.x - 12, top.y - 12);
+    const text = opt.proposal ? `tracker #${a.track_id}${a.is_target ? " (target)" : ""}`
+      : opt.ghost ? `#${a.track_id} ghost: Enter keeps it` : `#${a.track_id}${interp ? " interp." : ""}`;
+    labels.push({ text, color, x: top.x - 12, y: top.y - 12, rank: opt.proposal ? 1 : opt.ghost ? 2 : 0 });
     ctx.restore();
   }
+}
+
+// every label at its spot, moved up where it would cover one placed before it (people's names
+// first, then proposals, then the ghost); the placed rectangles stay in S.labelRects (the
+// browser test reads them)
+function drawLabels(S, ctx, labels, w) {
+  ctx.save();
+  ctx.font = "bold 12px system-ui";
+  const visible = labels.map((l) => ({ ...l, w: ctx.measureText(l.text).width, h: 12 }))
+    .filter((l) => l.x < w && l.x + l.w > 0).sort((a, b) => a.rank - b.rank);
+  const placed = placeLabels(visible);
+  placed.forEach((r) => { ctx.fillStyle = r.color; ctx.fillText(r.text, r.x, r.y); });
+  ctx.restore();
+  S.labelRects = placed.map(({ text, x, y, w: lw, h }) => ({ text, x, y, w: lw, h }));
 }
 
 function drawScoreBadge(ctx, m, w) {

@@ -98,3 +98,28 @@ export function difference(now, next) {
   }
   return { items };
 }
+
+/** The person's annotation in `frame` copied to the next `n` frames (up to `last`), each a
+ *  keyframe (CVAT's propagate); null when there is nothing to copy. */
+export function propagation(doc, frame, track, n, last) {
+  const src = findAnn(doc, frame, track);
+  if (!src || n < 1) return null;
+  const items = [];
+  for (let f = frame + 1; f <= Math.min(frame + n, last); f++) {
+    const before = findAnn(doc, f, track);
+    items.push({ frame: f, track, before: clone(before),
+      after: { keypoints: src.keypoints.slice(), keyframe: true, out_of_view: !!src.out_of_view, id: before ? before.id : 0 } });
+  }
+  return items.length ? { items } : null;
+}
+
+/** Tracker proposals of several frames ([{image_id, keypoints}]) accepted at once as this
+ *  person's keyframes: one op, one undo. */
+export function rangeAcceptance(doc, track, proposals) {
+  const items = proposals.map((p) => {
+    const before = findAnn(doc, p.image_id, track);
+    return { frame: p.image_id, track, before: clone(before),
+      after: { keypoints: p.keypoints.slice(), keyframe: true, out_of_view: false, id: before ? before.id : 0 } };
+  });
+  return items.length ? { items } : null;
+}

@@ -10,7 +10,9 @@ import { panned, tileRange } from "./cylinder.js";
 import { shortcut } from "./keymap.js";
 import { goFrame, jumpKeyframe } from "./navigation.js";
 import { $, hint } from "./status.js";
-import { acceptProposal, interpolate, nextProposal, runScore, showProposals } from "./tracker-tools.js";
+import { stop, togglePlay } from "./review.js";
+import { toggleLegend } from "./side-panel.js";
+import { acceptProposal, acceptRange, interpolate, nextProposal, propagate, runScore, showProposals } from "./tracker-tools.js";
 import { canvasSize, fitView, imageAt, screenAt, zoomAt } from "./viewport.js";
 
 const HIT_PX = 9; // grab radius of a joint handle
@@ -44,6 +46,7 @@ export function bindPointer(app) {
 
   canvas.addEventListener("pointerdown", (e) => {
     if (!S.meta) return;
+    stop(S); // a click while reviewing means "this one needs work"
     canvas.focus();
     canvas.setPointerCapture(e.pointerId);
     const p = pos(e);
@@ -61,7 +64,7 @@ export function bindPointer(app) {
     if (!S.meta) return;
     const p = pos(e);
     const ip = imageAt(S, p.x, p.y);
-    $("cursor-pos").textContent = ip.v >= 0 && ip.v <= S.meta.height ? `u ${ip.u.toFixed(1)}  v ${ip.v.toFixed(1)}  ·  zoom ${S.view.scale.toFixed(2)}×` : "";
+    S.cursor = ip.v >= 0 && ip.v <= S.meta.height ? ip : null;
     const ptr = S.pointer;
     if (!ptr) {
       canvas.classList.toggle("over-joint", !!jointAt(S, canvas, p.x, p.y));
@@ -111,6 +114,7 @@ export function bindPointer(app) {
     const p = pos(e);
     const dy = e.deltaMode === 1 ? e.deltaY * 33 : e.deltaY; // lines to pixels
     zoomAt(app, p.x, p.y, Math.pow(2, Math.max(-1, Math.min(1, -dy / 300))));
+    S.cursor = imageAt(S, p.x, p.y); // the point under the cursor stays; the readout shows the new zoom
   }, { passive: false });
 
   canvas.addEventListener("contextmenu", (e) => e.preventDefault());
@@ -138,6 +142,10 @@ export function bindKeyboard(app) {
     showProposals: () => showProposals(app),
     nextProposal: () => nextProposal(app),
     acceptProposal: () => acceptProposal(app),
+    acceptRange: () => acceptRange(app),
+    propagate: () => propagate(app),
+    play: () => togglePlay(app),
+    legend: () => toggleLegend(),
     interpolate: (all) => interpolate(app, all),
     score: () => runScore(app),
     fit: () => fitView(app),

@@ -7,6 +7,7 @@ export function shortcut(e) {
   const k = e.key, ctrl = e.ctrlKey || e.metaKey, shift = e.shiftKey;
   if (ctrl && (k === "z" || k === "Z") && !shift) return ["undo"];
   if (ctrl && (k === "y" || k === "Y" || ((k === "z" || k === "Z") && shift))) return ["redo"];
+  if (ctrl && (k === "b" || k === "B")) return ["propagate"];
   if (ctrl) return null;
   if (k === "1" || k === "2" || k === "3") return ["pickJoint", Number(k) - 1];
   if (k === "o" || k === "O") return ["toggleOccluded"];
@@ -27,7 +28,9 @@ export function shortcut(e) {
   if (k === "t" || k === "T") return ["makeTarget"];
   if (k === "p" || k === "P") return ["showProposals"];
   if (k === "g" || k === "G") return ["nextProposal"];
-  if (k === "Enter") return ["acceptProposal"];
+  if (k === "Enter") return shift ? ["acceptRange"] : ["acceptProposal"];
+  if (k === " ") return ["play"];
+  if (k === "l" || k === "L") return ["legend"];
   if (k === "i" || k === "I") return ["interpolate", shift];
   if (k === "s" || k === "S") return ["score"];
   if (k === "0") return ["fit"];

@@ -26,7 +26,8 @@ import { STEP_KEY, bindToolbar } from "./toolbar.js";
 import { imageAt, screenAt } from "./viewport.js";
 
 const S = createState();
-const api = createApi(new URLSearchParams(location.search).get("token"));
+const TOKEN = new URLSearchParams(location.search).get("token");
+const api = createApi(TOKEN);
 
 // one redraw per animation frame, however many changes asked for it
 function render() {
@@ -36,7 +37,7 @@ function render() {
 }
 
 const app = Object.freeze({
-  S, api, render,
+  S, api, render, token: TOKEN,
   canvas: $("canvas"),
   save: createSaveQueue(S, api, { status: setStatus, render }),
 });
@@ -58,16 +59,24 @@ window.panel = {
 (async function start() {
   const saved = Number(localStorage.getItem(STEP_KEY));
   if (saved > 0) { S.step = saved; $("step-input").value = saved; }
-  let videos = [];
+  let listing;
   try {
-    videos = await loadVideoList(app);
+    listing = await loadVideoList(app);
   } catch (e) {
     setStatus(`cannot list videos: ${e.message}`, "error");
     return;
   }
+  const { videos, data_dirs: dirs } = listing;
   const q = new URLSearchParams(location.search);
-  const name = q.get("video") || (videos[0] && videos[0].name);
-  if (!name) { setStatus("no video in the server's data folders", "error"); return; }
+  // the video asked for, else the one the live view is showing, else the first
+  const name = q.get("video") || ((videos.find((v) => v.active) || videos[0] || {}).name);
+  if (!name) {
+    $("empty-dirs").textContent = (dirs || []).join(", ") || "the data folders";
+    $("empty").hidden = false;
+    setStatus("no video yet: see the note on the left", "");
+    window.panel.ready = true;
+    return;
+  }
   await openVideo(app, name, Number(q.get("frame") || 0));
   window.panel.ready = true;
 })();

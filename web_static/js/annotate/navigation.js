@@ -7,18 +7,20 @@ import { $, hint, setStatus } from "./status.js";
 import { enableTrackerTools, showProposals } from "./tracker-tools.js";
 import { fitView } from "./viewport.js";
 
-/** Fill the video drop-down (✓ = annotated already); returns the server's list. */
+/** Fill the video drop-down (✓ = annotated already, ▶ = playing in the live view); returns the
+ *  server's answer {videos, data_dirs}. */
 export async function loadVideoList(app) {
-  const { videos } = await app.api.listVideos();
+  const listing = await app.api.listVideos();
+  const { videos } = listing;
   const sel = $("video-select");
   sel.innerHTML = "";
   for (const v of videos) {
     const o = document.createElement("option");
     o.value = v.name;
-    o.textContent = v.name + (v.annotated ? "  ✓" : "");
+    o.textContent = v.name + (v.annotated ? "  ✓" : "") + (v.session ? "  ▶" : "");
     sel.appendChild(o);
   }
-  return videos;
+  return listing;
 }
 
 export async function openVideo(app, name, frame = 0) {
@@ -39,6 +41,8 @@ export async function openVideo(app, name, frame = 0) {
   $("frame-slider").max = S.meta.frames - 1;
   $("frame-input").max = S.meta.frames - 1;
   $("frame-count").textContent = `/ ${S.meta.frames - 1}`;
+  // the live view of this very video (its session, or a new one), not whatever it shows now
+  $("link-3d").href = `/?video=${encodeURIComponent(name)}` + (app.token ? `&token=${encodeURIComponent(app.token)}` : "");
   $("export-coco").href = api.exportUrl(name, "coco");
   $("export-csv").href = api.exportUrl(name, "csv");
   $("score-panel").hidden = true;

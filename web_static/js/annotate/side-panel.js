@@ -8,9 +8,24 @@ import { colorOf } from "./palette.js";
 import { $ } from "./status.js";
 import { drawTimeline } from "./timeline.js";
 
+const LEGEND_KEY = "panotrack.panel.legend";
+
+export function toggleLegend(show) {
+  const el = $("legend");
+  el.hidden = show === undefined ? !el.hidden : !show;
+  $("btn-legend").setAttribute("aria-pressed", String(!el.hidden));
+  localStorage.setItem(LEGEND_KEY, el.hidden ? "off" : "on");
+}
+
+/** The legend as the user left it; shown on a first visit. */
+export const initLegend = () => toggleLegend(localStorage.getItem(LEGEND_KEY) !== "off");
+
 export function updateSide(app) {
   const { S } = app;
   drawTimeline(S);
+  // the readout follows every change of view (a wheel zoom, 0, + / -), not only pointer moves
+  $("cursor-pos").textContent = (S.cursor ? `u ${S.cursor.u.toFixed(1)}  v ${S.cursor.v.toFixed(1)}  ·  ` : "") +
+    (S.meta ? `zoom ${S.view.scale.toFixed(2)}×` : "");
   if (!S.doc) return;
   showPeople(app);
   showJoints(app);

@@ -13,7 +13,9 @@ export function createState() {
     view: { scale: 1, ox: 0, oy: 0 }, // cylinder.js
     img: null, imgFrame: -1,
     proposals: null, propIndex: 0,
-    score: null, pointer: null,
+    score: null, pointer: null, cursor: null,
+    ghost: null, labelRects: [], // canvas-view.js: the current person's interpolated ghost, placed labels
+    playing: false, // review.js
     renderQueued: false, hintTimer: null,
   };
 }

@@ -3,8 +3,10 @@
 import { deleteSelected, newPerson, redo, toggleOccluded, toggleOutOfView, undo } from "./editing.js";
 import { goFrame, openVideo } from "./navigation.js";
 import { $ } from "./status.js";
+import { togglePlay } from "./review.js";
+import { initLegend, toggleLegend } from "./side-panel.js";
 import { frameAtClick } from "./timeline.js";
-import { acceptProposal, interpolate, runScore, runTracker, showProposals } from "./tracker-tools.js";
+import { acceptProposal, acceptRange, interpolate, propagate, runScore, runTracker, showProposals } from "./tracker-tools.js";
 
 export const STEP_KEY = "panotrack.step"; // localStorage: the step box is remembered
 
@@ -24,6 +26,11 @@ export function bindToolbar(app) {
   $("btn-next-step").onclick = () => goFrame(app, S.frame + S.step);
   $("btn-prefill").onclick = () => showProposals(app);
   $("btn-accept").onclick = () => acceptProposal(app);
+  $("btn-accept-range").onclick = () => acceptRange(app);
+  $("btn-propagate").onclick = () => propagate(app);
+  $("btn-play").onclick = () => togglePlay(app);
+  $("btn-legend").onclick = () => toggleLegend();
+  initLegend();
   $("btn-interp").onclick = (e) => interpolate(app, e.shiftKey);
   $("btn-score").onclick = () => runScore(app);
   $("btn-track").onclick = () => runTracker(app);

@@ -1,9 +1,9 @@
 // The tracker's help with annotating: run it over the video, show its people in this frame as
 // proposals to accept, interpolate between keyframes (on the server), and score against it.
 
-import { clone } from "./document.js";
+import { clone, neighbourKeyframe } from "./document.js";
 import { commit } from "./editing.js";
-import { acceptance, difference } from "./edits.js";
+import { acceptance, difference, propagation, rangeAcceptance } from "./edits.js";
 import { showScore } from "./score-panel.js";
 import { $, hint, setStatus } from "./status.js";
 
@@ -39,13 +39,54 @@ export function nextProposal(app) {
   app.render();
 }
 
+/** Enter: the highlighted proposal becomes the current person's keyframe; with no proposal
+ *  shown, the ghost (the interpolated position) does. */
 export function acceptProposal(app) {
   const { S } = app;
+  if ((!S.proposals || !S.proposals.length) && S.ghost) {
+    commit(app, acceptance(S.doc, S.frame, S.track, S.ghost));
+    S.joint = -1;
+    return hint(S, `frame ${S.frame}: the interpolated position is a keyframe now`);
+  }
   if (!S.proposals || !S.proposals.length) return hint(S, "no proposal (press P first)");
   commit(app, acceptance(S.doc, S.frame, S.track, S.proposals[S.propIndex]));
   S.proposals = null;
   S.joint = -1;
   app.render();
+}
+
+/** Shift+Enter: the highlighted proposal's tracker track, every `step` frames from this frame to
+ *  the current person's next keyframe (or, with none, to the end of the tracker's track), all
+ *  accepted as the current person's keyframes in one undoable edit. */
+export async function acceptRange(app) {
+  const { S } = app;
+  if (!S.proposals || !S.proposals.length) return hint(S, "no proposal (press P first)");
+  const tracker = S.proposals[S.propIndex].track_id;
+  const next = neighbourKeyframe(S.doc, S.track, S.frame, 1);
+  const end = next == null ? S.meta.frames - 1 : next - 1;
+  let got;
+  try {
+    got = await app.api.prefillTrack(S.video, tracker, S.frame, end, S.step);
+  } catch (e) {
+    return hint(S, e.message);
+  }
+  const op = rangeAcceptance(S.doc, S.track, got.people);
+  if (!op) return hint(S, `the tracker has no track #${tracker} from frame ${S.frame} on`);
+  commit(app, op);
+  S.proposals = null;
+  S.joint = -1;
+  const until = next == null ? `the end of tracker track #${tracker} (frame ${got.last_frame})` : `the next keyframe (${next})`;
+  hint(S, `${op.items.length} keyframes accepted, every ${S.step} frames up to ${until}: review them with space, then I`);
+}
+
+/** Ctrl+B: the current person's points copied to the next `step` frames (CVAT's propagate). */
+export function propagate(app) {
+  const { S } = app;
+  if (!S.doc) return;
+  const op = propagation(S.doc, S.frame, S.track, S.step, S.meta.frames - 1);
+  if (!op) return hint(S, `person #${S.track} has no points in this frame to propagate`);
+  commit(app, op);
+  hint(S, `person #${S.track} copied to frames ${S.frame + 1}..${op.items[op.items.length - 1].frame}`);
 }
 
 /** Interpolate the current person (or everyone) between keyframes. The server interpolates the
