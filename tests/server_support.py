@@ -1,6 +1,7 @@
 """Helpers for the server tests: a synthetic video, a deterministic processor, thread checks."""
 from __future__ import annotations
 
+import contextlib
 import threading
 import time
 from pathlib import Path
@@ -98,3 +99,24 @@ def extra_threads(before: set) -> list[str]:
             return []
         time.sleep(0.05)
     return [t.name for t in left]
+
+
+@contextlib.contextmanager
+def serve_in_thread(app):
+    """uvicorn on 127.0.0.1 (any free port) in a thread: yields the base URL; stops and joins it."""
+    import uvicorn
+
+    srv = uvicorn.Server(uvicorn.Config(app, host="127.0.0.1", port=0, log_level="warning", lifespan="on"))
+    th = threading.Thread(target=srv.run, daemon=True)
+    th.start()
+    deadline = time.time() + 20
+    while not srv.started and time.time() < deadline and th.is_alive():
+        time.sleep(0.05)
+    assert srv.started, "uvicorn did not start"
+    port = srv.servers[0].sockets[0].getsockname()[1]
+    try:
+        yield f"http://127.0.0.1:{port}"
+    finally:
+        srv.should_exit = True
+        th.join(10)
+        assert not th.is_alive(), "uvicorn did not stop"

@@ -13,7 +13,6 @@ from __future__ import annotations
 
 import json
 import shutil
-import threading
 import time
 from pathlib import Path
 
@@ -22,7 +21,8 @@ import pytest
 from pipeline.annotations import load_annotations
 from pipeline.scoring.evaluate import evaluate_files
 
-from panel_fixtures import FRAMES, H, W, make_video, settings_for, target_pixels, write_tracks
+from panel_fixtures import FRAMES, H, W, make_video, settings_for, target_pixels, track_line, write_tracks
+from server_support import FakeFactory, serve_in_thread
 
 pytestmark = pytest.mark.browser
 
@@ -31,30 +31,25 @@ ARGS = ["--no-sandbox", "--disable-background-networking", "--disable-component-
 
 
 @pytest.fixture(scope="module")
-def server(tmp_path_factory):
-    import uvicorn
-
+def served(tmp_path_factory):
+    """(base URL, settings, app): the panel's server, sessions run by a stand-in processor."""
     from app.server.main import create_app
 
     tmp = tmp_path_factory.mktemp("panel")
     settings = settings_for(tmp)
     src = make_video(settings.data_dirs[0] / "clip.mp4")
-    for name in ("prefill.mp4", "conflict.mp4"):
+    for name in ("prefill.mp4", "conflict.mp4", "assist.mp4", "seam.mp4"):
         shutil.copy(src, settings.data_dirs[0] / name)
-    write_tracks(settings.annotations_dir / "prefill.tracks.jsonl", range(FRAMES), lost={15})
-    config = uvicorn.Config(create_app(settings), host="127.0.0.1", port=0, log_level="warning", lifespan="on")
-    srv = uvicorn.Server(config)
-    th = threading.Thread(target=srv.run, daemon=True)
-    th.start()
-    deadline = time.time() + 20
-    while not srv.started and time.time() < deadline:
-        time.sleep(0.05)
-    assert srv.started, "uvicorn did not start"
-    port = srv.servers[0].sockets[0].getsockname()[1]
-    yield f"http://127.0.0.1:{port}", settings
-    srv.should_exit = True
-    th.join(10)
-    assert not th.is_alive()
+    for name in ("prefill", "assist"):
+        write_tracks(settings.annotations_dir / f"{name}.tracks.jsonl", range(FRAMES), lost={15})
+    app = create_app(settings, processor_factory=FakeFactory())
+    with serve_in_thread(app) as base:
+        yield base, settings, app
+
+
+@pytest.fixture(scope="module")
+def server(served):
+    return served[:2]
 
 
 @pytest.fixture(scope="module")
@@ -293,3 +288,170 @@ def test_a_stale_tab_reloads_and_keeps_the_users_click(server, page):
     assert kp1[0][:2] == pytest.approx(view.image(600, 250), abs=0.5 / view.scale + 0.01)
     assert kp1[1][:2] == pytest.approx(view.image(590, 520), abs=0.5 / view.scale + 0.01)
     assert joints_of(doc, 0, 5)[0].tolist() == [100, 100, 2]
+
+
+def kp_list(a):
+    return [round(float(x), 2) for x in a.keypoints.ravel()]
+
+
+def test_accept_a_tracker_track_over_a_range_the_ghost_and_propagate(server, page):
+    """The throughput tools (CVAT-like): a whole stretch of the tracker's track accepted with two
+    keys, the interpolated ghost kept with Enter, a person copied to the next frames."""
+    base, settings = server
+    open_panel(page, base, "assist.mp4", frame=0)
+    idle = lambda: page.evaluate("window.panel.idle()")
+    # P, Shift+Enter: tracker track #7 every 10 frames (the step box) to the end of its track
+    page.keyboard.press("p")
+    page.wait_for_function("window.panel.state.proposals && window.panel.state.proposals.length === 1")
+    page.keyboard.press("Shift+Enter")
+    page.wait_for_function("window.panel.state.doc.annotations.length === 3")
+    idle()
+    doc = saved(settings, "assist")
+    assert sorted(a.image_id for a in doc.annotations) == [0, 10, 20] and all(a.keyframe for a in doc.annotations)
+    for a in doc.annotations:
+        (nu, nv), (au, av) = target_pixels(a.image_id)
+        assert kp_list(a) == pytest.approx([nu, nv, 2, au + 4, av, 2, au - 4, av, 2], abs=0.01)
+    # one edit: one undo takes all three back, redo brings them again
+    page.keyboard.press("Control+z")
+    page.wait_for_function("window.panel.state.doc.annotations.length === 0")
+    page.keyboard.press("Control+y")
+    page.wait_for_function("window.panel.state.doc.annotations.length === 3")
+    idle()
+
+    # frame 5: the ghost halfway between keyframes 0 and 10, drawn before any I; Enter keeps it
+    page.evaluate("window.panel.goFrame(5)")
+    page.wait_for_function("window.panel.state.imgFrame === 5 && window.panel.state.ghost")
+    k0, k10 = (next(a for a in doc.annotations if a.image_id == f).keypoints for f in (0, 10))
+    ghost = page.evaluate("window.panel.state.ghost.keypoints")
+    assert ghost[0::3] == pytest.approx(list((k0[:, 0] + k10[:, 0]) / 2), abs=1e-6)
+    assert ghost[1::3] == pytest.approx(list((k0[:, 1] + k10[:, 1]) / 2), abs=1e-6)
+    assert any("ghost" in r["text"] for r in page.evaluate("window.panel.state.labelRects"))
+    page.keyboard.press("Enter")
+    idle()
+    at5 = next(a for a in saved(settings, "assist").annotations if a.image_id == 5)
+    assert at5.keyframe and kp_list(at5) == pytest.approx([round(x, 2) for x in ghost], abs=0.01)
+
+    # Ctrl+B at frame 20: copies to 21..29 (the step, cut at the last frame)
+    page.evaluate("window.panel.goFrame(20)")
+    page.wait_for_function("window.panel.state.imgFrame === 20")
+    page.keyboard.press("Control+b")
+    idle()
+    doc = saved(settings, "assist")
+    k20 = kp_list(next(a for a in doc.annotations if a.image_id == 20))
+    copies = sorted((a for a in doc.annotations if a.image_id > 20), key=lambda a: a.image_id)
+    assert [a.image_id for a in copies] == list(range(21, 30))
+    assert all(a.keyframe and kp_list(a) == k20 for a in copies)
+
+    # a range ends before the person's next keyframe: from 11, the next is 20, so only 11
+    page.evaluate("window.panel.goFrame(11)")
+    page.wait_for_function("window.panel.state.imgFrame === 11")
+    page.keyboard.press("p")
+    page.wait_for_function("window.panel.state.proposals && window.panel.state.proposals.length === 1")
+    page.keyboard.press("Shift+Enter")
+    page.wait_for_function("window.panel.state.doc.annotations.some(a => a.image_id === 11)")
+    idle()
+    frames = sorted(a.image_id for a in saved(settings, "assist").annotations)
+    assert frames == [0, 5, 10, 11, *range(20, 30)]
+
+
+def test_review_playback_legend_and_the_zoom_readout(server, page):
+    base, settings = server
+    box, view = open_panel(page, base, "clip.mp4", frame=20)
+    # space plays to the last frame (at 4x: 0.25 s of video per 10 frames) and stops there
+    page.select_option("#play-speed", "4")
+    page.locator("#canvas").focus()
+    page.keyboard.press(" ")
+    page.wait_for_function("window.panel.state.playing")
+    page.wait_for_function("!window.panel.state.playing && window.panel.state.frame === %d" % (FRAMES - 1), timeout=15000)
+    assert page.locator("#frame-input").input_value() == str(FRAMES - 1)
+    # a click on the canvas stops a review at once
+    page.keyboard.press("Home")
+    page.wait_for_function("window.panel.state.imgFrame === 0")
+    page.keyboard.press(" ")
+    page.wait_for_function("window.panel.state.playing")
+    page.mouse.down(); page.mouse.up()
+    page.wait_for_function("!window.panel.state.playing")
+    # the legend: in the side panel, L toggles it, and the choice is remembered
+    shown = page.locator("#legend").is_visible()
+    page.keyboard.press("l")
+    assert page.locator("#legend").is_visible() != shown
+    page.reload()
+    page.wait_for_function("window.panel && window.panel.ready")
+    assert page.locator("#legend").is_visible() != shown
+    if not page.locator("#legend").is_visible():
+        page.keyboard.press("L")
+    assert "the tracker's proposals" in page.locator("#legend").inner_text()
+    # the zoom readout shows the zoom the wheel just set, before the pointer moves again
+    page.mouse.move(box["x"] + 400, box["y"] + 300)
+    page.mouse.wheel(0, -300)
+    page.wait_for_function("window.panel.state.view.scale > %f" % (view.scale * 1.5))
+    scale = page.evaluate("window.panel.state.view.scale")
+    page.wait_for_function(f"document.getElementById('cursor-pos').textContent.includes('zoom {scale:.2f}×')")
+    page.keyboard.press("0")
+    page.wait_for_function(f"document.getElementById('cursor-pos').textContent.includes('zoom {view.scale:.2f}×')")
+
+
+def test_proposal_labels_never_overlap_at_the_seam(server, page):
+    base, settings = server
+    # two tracker people beside each other across the seam: necks at u = W - 6 and u = 8
+    line = track_line(0)
+    a = line["tracks"][0]
+    b = json.loads(json.dumps(a))
+    b["id"], b["is_target"] = 8, False
+    for t, neck_u in ((a, W - 6), (b, 8)):
+        du = neck_u - t["neck"][0]
+        t["neck"][0] = neck_u
+        t["ankle"][0] = (t["ankle"][0] + du) % W
+        for kp in t["keypoints"]:
+            if kp[2] > 0:
+                kp[0] = (kp[0] + du) % W
+    (settings.annotations_dir / "seam.tracks.jsonl").write_text(json.dumps({**line, "tracks": [a, b]}) + "\n")
+    open_panel(page, base, "seam.mp4", frame=0)
+    page.keyboard.press("p")
+    page.wait_for_function("window.panel.state.proposals && window.panel.state.proposals.length === 2")
+    page.wait_for_function("window.panel.state.labelRects.length >= 2")
+    rects = page.evaluate("window.panel.state.labelRects")
+    texts = [r["text"] for r in rects]
+    assert any(t.startswith("tracker #7") for t in texts) and any(t.startswith("tracker #8") for t in texts)
+    for i, p in enumerate(rects):
+        for q in rects[i + 1:]:
+            apart = p["x"] + p["w"] <= q["x"] or q["x"] + q["w"] <= p["x"] or p["y"] <= q["y"] - q["h"] or q["y"] <= p["y"] - p["h"]
+            assert apart, (p, q)
+
+
+def test_the_video_being_watched_opens_first_and_3d_view_shows_it(served, page, tmp_path):
+    from app.server.source_open import open_source_spec
+
+    base, settings, app = served
+    outside = make_video(tmp_path / "elsewhere" / "watched.mp4")  # not in a data folder, like the demo scene
+    s = app.state.sessions.create(open_source_spec(str(outside), settings, trusted=True), autoplay=False)
+    try:
+        page.goto(f"{base}/annotate.html")
+        page.wait_for_function("window.panel && window.panel.ready && window.panel.state.imgFrame === 0", timeout=15000)
+        assert page.evaluate("window.panel.state.video") == "watched.mp4"
+        assert "watched.mp4" in page.locator("#video-select").inner_text()
+        assert page.locator("#link-3d").get_attribute("href") == "/?video=watched.mp4"
+        # annotatable like any other: a click is saved under the annotations folder
+        box = page.locator("#canvas").bounding_box()
+        click(page, box, 400, 300)
+        page.evaluate("window.panel.idle()")
+        assert saved(settings, "watched").version == 1
+    finally:
+        app.state.sessions.delete(s.id)
+
+
+def test_no_video_says_how_to_give_one_in_the_page(browser, tmp_path):
+    from app.server.main import create_app
+
+    settings = settings_for(tmp_path)
+    with serve_in_thread(create_app(settings, processor_factory=FakeFactory())) as base:
+        ctx = browser.new_context(viewport={"width": 1280, "height": 800})
+        page = ctx.new_page()
+        page.goto(f"{base}/annotate.html")
+        page.wait_for_function("window.panel && window.panel.ready")
+        note = page.locator("#empty")
+        assert note.is_visible()
+        text = note.inner_text()
+        assert "--data-dir" in text and str(settings.data_dirs[0]) in text
+        assert "error" not in (page.locator("#save-status").get_attribute("class") or "")
+        ctx.close()

@@ -12,7 +12,6 @@ page before it plays, and the API docs with the network off.
 from __future__ import annotations
 
 import math
-import threading
 import time
 from pathlib import Path
 
@@ -22,7 +21,7 @@ import pytest
 from pipeline.camera import EquirectCamera
 from pipeline.types import FrameResult, TrackOutput
 
-from server_support import person_keypoints, write_video
+from server_support import person_keypoints, serve_in_thread, write_video
 
 pytestmark = pytest.mark.browser
 
@@ -67,8 +66,6 @@ class TwoPeople:
 
 @pytest.fixture(scope="module")
 def server(tmp_path_factory):
-    import uvicorn
-
     from app.server.main import create_app
     from app.server.settings import Settings
 
@@ -79,18 +76,8 @@ def server(tmp_path_factory):
     settings = Settings(data_dirs=(data,), annotations_dir=tmp / "annotations", enable_viser=False,
                         source=str(data / "walk.avi"))
     app = create_app(settings, processor_factory=TwoPeople)
-    srv = uvicorn.Server(uvicorn.Config(app, host="127.0.0.1", port=0, log_level="warning", lifespan="on"))
-    th = threading.Thread(target=srv.run, daemon=True)
-    th.start()
-    deadline = time.time() + 20
-    while not srv.started and time.time() < deadline:
-        time.sleep(0.05)
-    assert srv.started, "uvicorn did not start"
-    port = srv.servers[0].sockets[0].getsockname()[1]
-    yield f"http://127.0.0.1:{port}", app
-    srv.should_exit = True
-    th.join(10)
-    assert not th.is_alive()
+    with serve_in_thread(app) as base:
+        yield base, app
 
 
 @pytest.fixture(scope="module")

@@ -23,8 +23,9 @@ NODE_TESTS = sorted((ROOT / "tests" / "js").glob("*.test.mjs"))
 # need a DOM either
 PURE = [
     "annotate/api.js", "annotate/cylinder.js", "annotate/document.js", "annotate/edits.js",
-    "annotate/history.js", "annotate/keymap.js", "annotate/palette.js", "annotate/save-queue.js",
-    "annotate/state.js", "viewer/api.js", "viewer/pacing.js",
+    "annotate/history.js", "annotate/interp.js", "annotate/keymap.js", "annotate/labels.js", "annotate/palette.js",
+    "annotate/save-queue.js", "annotate/state.js", "viewer/api.js", "viewer/keys.js", "viewer/pacing.js",
+    "viewer/timeline.js", "viewer/tracks.js", "viewer/words.js",
 ]
 # a browser global used as such: not a property (`body.document`) and not inside a string
 BROWSER_GLOBALS = re.compile(r"(?<![.\w$])(document|window|location|localStorage|history|requestAnimationFrame|Image|WebSocket)\b")

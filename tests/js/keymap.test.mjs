@@ -42,5 +42,5 @@ test("joints, people, the tracker and the view", () => {
   assert.deepEqual(key("Backspace", { shiftKey: true }), ["deleteSelected", true]);
   assert.deepEqual(key("Tab", { shiftKey: true }), ["nextPerson", -1]);
   assert.deepEqual(key("I", { shiftKey: true }), ["interpolate", true]);
-  for (const k of ["4", "a", "q", "ArrowUp", " "]) assert.equal(key(k), null, k);
+  for (const k of ["4", "a", "q", "ArrowUp"]) assert.equal(key(k), null, k);
 });
