@@ -122,10 +122,11 @@ def test_step_pause_play_and_seek_forward_process_in_order(data):
     factory = FakeFactory()
     with make_client(data, factory) as c:
         sid = create(c, autoplay=False)["id"]
-        wait_state(c, sid, lambda j: j["state"] == "paused", "paused")
+        info = wait_state(c, sid, lambda j: j["state"] == "paused" and j["frame"] == 0, "paused on the first frame")
+        assert info["played"] is False and factory.made[0].calls == [0]  # shown, and waiting to be asked
         for _ in range(3):
             c.post(f"/api/sessions/{sid}/control", json={"action": "step"})
-        wait_state(c, sid, lambda j: j["frame"] == 2, "three steps")
+        wait_state(c, sid, lambda j: j["frame"] == 3, "three steps")
         c.post(f"/api/sessions/{sid}/control", json={"action": "seek", "value": 8})
         info = wait_state(c, sid, lambda j: j["frame"] == 8, "seek forward")
         assert factory.made[0].calls == list(range(9))  # 3..8 processed on the way, in order
@@ -144,8 +145,7 @@ def test_strategy_and_params_change_at_run_time_keeping_the_processor(data):
     factory = FakeFactory()
     with make_client(data, factory) as c:
         sid = create(c, autoplay=False, strategy="full")["id"]
-        c.post(f"/api/sessions/{sid}/control", json={"action": "step"})
-        wait_state(c, sid, lambda j: j["frame"] == 0, "first frame")
+        wait_state(c, sid, lambda j: j["frame"] == 0, "first frame")  # a paused session shows its first frame
         r = c.patch(f"/api/sessions/{sid}/config", json={"strategy": "roi", "params": {"score_threshold": 0.4}})
         assert r.status_code == 200 and r.json()["strategy"] == "roi"
         c.post(f"/api/sessions/{sid}/control", json={"action": "step"})
@@ -210,13 +210,22 @@ def test_list_delete_and_unknown_session(data):
         assert c.get(f"/api/sessions/{a}").status_code == 404
         assert c.delete(f"/api/sessions/{a}").status_code == 404
         (data / "frames").mkdir()
-        cv2.imwrite(str(data / "frames" / "0000.jpg"), np.zeros((64, 128, 3), np.uint8))
+        for i in range(10):
+            cv2.imwrite(str(data / "frames" / f"{i:04d}.jpg"), np.zeros((64, 128, 3), np.uint8))
         (data / ".hidden").mkdir()
         write_video(data / ".hidden" / "secret.avi", n=2)
+        # not sources: a docs folder with two screenshots and its notes, a folder of a few images
+        (data / "docs").mkdir()
+        for name in ("a.png", "b.png"):
+            cv2.imwrite(str(data / "docs" / name), np.zeros((8, 8, 3), np.uint8))
+        (data / "docs" / "notes.md").write_text("notes")
+        (data / "thumbs").mkdir()
+        for i in range(3):
+            cv2.imwrite(str(data / "thumbs" / f"{i}.jpg"), np.zeros((8, 8, 3), np.uint8))
         listed = {f["name"]: f["kind"] for f in c.get("/api/files").json()["files"]}
         assert listed == {"walk.avi": "video", "frames": "frames"}
         sid = create(c, "frames", autoplay=False)["id"]  # a folder of frames is a source too
-        assert c.get(f"/api/sessions/{sid}").json()["frame_count"] == 1
+        assert c.get(f"/api/sessions/{sid}").json()["frame_count"] == 10
         assert "/api/sessions" in c.get("/openapi.json").json()["paths"]
 
 

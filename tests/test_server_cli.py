@@ -21,7 +21,22 @@ def test_serve_without_source_runs_the_default_scene(tmp_path):
     proc, started = start_serve([], cwd=tmp_path)  # the scene is rendered into the cache on first use
     try:
         assert started["url"].startswith("http://127.0.0.1:") and "default scene" in started["source"]
+        # the video waits on its first frame until a page (or a client, as here) asks it to play
         deadline = time.monotonic() + 60
+        while True:
+            with urllib.request.urlopen(started["url"] + "api/sessions", timeout=10) as r:
+                sessions = json.loads(r.read())
+            if sessions and sessions[0]["frame"] == 0:
+                break
+            assert time.monotonic() < deadline, sessions
+            time.sleep(0.3)
+        time.sleep(0.5)
+        with urllib.request.urlopen(started["url"] + "api/sessions", timeout=10) as r:
+            waiting = json.loads(r.read())[0]
+        assert waiting["played"] is False and waiting["state"] == "paused" and waiting["processed"] == 1, waiting
+        play = urllib.request.Request(started["url"] + f"api/sessions/{waiting['id']}/control", method="POST",
+                                      data=json.dumps({"action": "play"}).encode(), headers={"Content-Type": "application/json"})
+        urllib.request.urlopen(play, timeout=10).close()
         while True:
             with urllib.request.urlopen(started["url"] + "api/sessions", timeout=10) as r:
                 sessions = json.loads(r.read())

@@ -28,6 +28,17 @@ from .settings import STRATEGIES, Settings
 router = APIRouter(tags=["sessions"])
 MAX_LISTED = 500
 FILES_DEPTH = 3
+# a folder is offered as a frame source only when it looks like one: this many images at least,
+# and (nearly) nothing else in it -- not a docs folder with two screenshots and its notes
+MIN_FOLDER_FRAMES = 10
+MIN_IMAGE_SHARE = 0.9
+
+
+def looks_like_frames(files: list[str]) -> bool:
+    """True for the file names of a folder of video frames (see MIN_FOLDER_FRAMES)."""
+    shown = [f for f in files if not f.startswith(".")]
+    images = sum(Path(f).suffix.lower() in IMAGE_EXT for f in shown)
+    return images >= MIN_FOLDER_FRAMES and images >= MIN_IMAGE_SHARE * len(shown)
 
 
 class SessionCreate(BaseModel):
@@ -86,7 +97,7 @@ def list_files(settings: Settings = Depends(get_settings)) -> dict:
         for here, dirs, files in os.walk(root):
             rel = Path(here).relative_to(root)
             dirs[:] = sorted(d for d in dirs if not d.startswith(".")) if len(rel.parts) < FILES_DEPTH else []
-            if rel.parts and any(Path(f).suffix.lower() in IMAGE_EXT for f in files):
+            if rel.parts and looks_like_frames(files):
                 out.append({"name": rel.as_posix(), "kind": "frames"})
             out += [{"name": (rel / f).as_posix(), "kind": "video"} for f in sorted(files)
                     if Path(f).suffix.lower() in VIDEO_EXT and not f.startswith(".")]
