@@ -119,3 +119,52 @@ def test_cli_bad_input_is_one_line(tmp_path, ann, capsys):
     assert err.startswith("panotrack: error:") and "nope.jsonl: tracks file not found" in err and "\n" not in err
     assert main(["score", str(ann)]) == 2
     assert "pairs" in capsys.readouterr().err
+
+
+def test_cli_says_when_the_two_files_are_swapped(tmp_path, ann, capsys):
+    t = _tracks(tmp_path, [frame_line(f, [track(4, 2.1, 0.0, target=True)]) for f in range(3)])
+    assert main(["score", str(ann), str(t)]) == 2
+    err = capsys.readouterr().err.strip()
+    assert err.startswith("panotrack: error: the files look swapped:") and "\n" not in err
+    assert f"{ann} looks like an annotation file and {t} like a tracks JSONL" in err
+    assert f"panotrack score {t} {ann}" in err  # the command the user meant
+    assert main(["score", str(t), str(t)]) == 2
+    assert "looks like a tracks JSONL, but an annotation file goes second" in capsys.readouterr().err
+
+
+def test_tracks_of_another_video_warn_instead_of_a_silent_zero(tmp_path, capsys):
+    from pipeline.annotations import load_annotations, save_annotations
+
+    path = write_annotations(tmp_path / "walk.json", [person(f, 1, 2.0, 0.0, target=True) for f in range(0, 40, 10)], range(0, 40, 10))
+    doc = load_annotations(path)
+    doc.video = "walk.mp4"
+    save_annotations(path, doc)
+    # another video's tracker output: somebody far from the annotated target, and only 25 frames
+    other = _tracks(tmp_path, [frame_line(f, [track(2, -3.0, 2.0, target=True)]) for f in range(25)], name="corridor.tracks.jsonl")
+    assert main(["score", str(other), str(path)]) == 0
+    captured = capsys.readouterr()
+    warnings = [ln for ln in captured.err.splitlines() if ln.startswith("panotrack: warning:")]
+    assert any("the annotations are of walk.mp4 but the tracks file is corridor.tracks.jsonl" in w for w in warnings), warnings
+    assert any("1 of 4 annotated frames are past the tracks' last frame (24)" in w for w in warnings), warnings
+    assert any("never one near the annotated target" in w for w in warnings), warnings
+    assert " 0.000 " in captured.out  # the score is still printed, now with the reasons to doubt it
+    assert main(["score", str(other), str(path), "--json"]) == 0
+    assert len(json.loads(capsys.readouterr().out)["videos"][0]["warnings"]) == 3
+    # the right pair says nothing
+    mine = _tracks(tmp_path, [frame_line(f, [track(4, 2.05, 0.0, target=True)]) for f in range(40)], name="walk.tracks.jsonl")
+    assert main(["score", str(mine), str(path)]) == 0
+    assert "warning" not in capsys.readouterr().err
+
+
+def test_json_into_a_closed_pipe_ends_quietly(tmp_path, ann):
+    import subprocess
+    import sys
+
+    t = _tracks(tmp_path, [frame_line(f, [track(4, 2.1, 0.0, target=True)]) for f in range(3)])
+    # like `panotrack score ... --json | head -1`: the reader is gone before the output is written
+    proc = subprocess.Popen([sys.executable, "-m", "app.cli", "score", str(t), str(ann), "--json", "--sequence"],
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE)
+    proc.stdout.close()
+    err = proc.stderr.read().decode()
+    assert proc.wait(timeout=60) == 141
+    assert "Traceback" not in err and "BrokenPipe" not in err and err == ""

@@ -6,6 +6,7 @@ M1, M2, M3 (eq. 7-9) per video and averaged, error by distance, detection range,
 from __future__ import annotations
 
 import dataclasses
+import sys
 
 from pipeline.config import ScorerConfig
 from pipeline.errors import InputError
@@ -47,6 +48,9 @@ def _run(args) -> int:
                                  gate_range_rel=args.gate_range_rel)
     pairs = list(zip(args.files[0::2], args.files[1::2]))
     evals = [evaluate_files(t, a, args.gt_source, config, strict=args.strict) for t, a in pairs]
+    for (t, _), e in zip(pairs, evals):
+        for w in e.warnings:
+            print(f"panotrack: warning: {t}: {w}", file=sys.stderr)
     if args.json:
         print_json({
             "videos": [e.to_json(with_sequence=args.sequence) | {"tracks": t, "annotations": a} for e, (t, a) in zip(evals, pairs)],

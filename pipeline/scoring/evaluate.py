@@ -2,7 +2,7 @@
 several people are annotated. Reads both files, writes neither."""
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 
 from ..annotations import load_annotations
@@ -12,6 +12,7 @@ from .ground_truth import GroundTruth, build_ground_truth
 from .matching import Gate
 from .mot import mot_metrics
 from .paper_metrics import VideoScore, score_video
+from .sanity import pair_problem, suspicions
 from .tracks_io import TrackLog, check_same_video, load_tracks
 
 
@@ -21,9 +22,11 @@ class Evaluation:
     mot: dict | None  # None when fewer than two people are annotated
     gt: GroundTruth
     strategy: str
+    warnings: list[str] = field(default_factory=list)  # sanity.suspicions: another video's tracks?
 
     def to_json(self, with_sequence: bool = True) -> dict:
         d = self.score.to_json(with_sequence)
+        d["warnings"] = list(self.warnings)
         d["strategy"] = self.strategy
         d["gt_source"] = self.gt.source
         d["gt_unusable_annotations"] = self.gt.unusable
@@ -56,6 +59,9 @@ def evaluate_files(
     only_frames: score only these frames (a run over part of a video: its first N frames, or
     every k-th); annotated frames outside it are neither tracked nor lost.
     """
+    problem = pair_problem(tracks_path, annotations_path)
+    if problem:
+        raise InputError(problem)
     ann = load_annotations(annotations_path)
     log = load_tracks(tracks_path)
     where = str(annotations_path)
@@ -77,4 +83,6 @@ def evaluate_files(
         )
     if strict and missing:
         raise InputError(f"{tracks_path}: {len(missing)} annotated frames are not in the tracks file (field 'frame'), first {missing[0]}")
-    return evaluate(log, gt, config, name or Path(tracks_path).stem)
+    ev = evaluate(log, gt, config, name or Path(tracks_path).stem)
+    ev.warnings = suspicions(tracks_path, ann.video, frames, sorted(log.frames), ev.score.lost_reasons, ev.score.tracked_frames)
+    return ev
