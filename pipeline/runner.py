@@ -20,7 +20,7 @@ from .camera import EquirectCamera
 from .config import CameraConfig, PanotrackConfig
 from .errors import InputError
 from .tracking.egomotion import VisualYawEstimator
-from .tracking.frames import IDENTITY, Pose2D
+from .tracking.ground_frame import IDENTITY, Pose2D
 from .tracking.odometry import OdometrySource
 from .tracking.target import TargetManager, TargetStatus
 from .tracking.tracker import Tracker, TrackState
@@ -46,8 +46,8 @@ class TrackingPipeline:
         strategy = strategy if strategy is not None else strategy_name
         self.bootstrap = None
         if isinstance(strategy, str):
-            from .pose import PoseEstimator
-            from .strategies import make_strategy
+            from .detection.pose import PoseEstimator
+            from .detection.strategies import make_strategy
 
             if estimator is None:
                 estimator = PoseEstimator(model_path, self.config.detector)

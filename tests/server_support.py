@@ -1,6 +1,12 @@
-"""Helpers for the server tests: a synthetic video, a deterministic processor, thread checks."""
+"""Helpers for the server tests: a synthetic video, a deterministic processor, thread checks, and
+`panotrack serve` started and stopped as a real process."""
 from __future__ import annotations
 
+import json
+import os
+import signal
+import subprocess
+import sys
 import threading
 import time
 from pathlib import Path
@@ -98,3 +104,32 @@ def extra_threads(before: set) -> list[str]:
             return []
         time.sleep(0.05)
     return [t.name for t in left]
+
+
+def start_serve(args: list[str], cwd: Path) -> tuple[subprocess.Popen, dict]:
+    cmd = [sys.executable, "-m", "app.cli", "serve", *args, "--port", "0", "--json"]
+    env = dict(os.environ, PYTHONUNBUFFERED="1")
+    proc = subprocess.Popen(cmd, cwd=cwd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=env)
+    buf = ""
+    deadline = time.monotonic() + 60
+    while time.monotonic() < deadline:
+        line = proc.stdout.readline()
+        if not line:
+            break
+        buf += line
+        try:
+            return proc, json.loads(buf)
+        except json.JSONDecodeError:
+            continue
+    proc.kill()
+    raise AssertionError(f"serve printed no URL: {buf!r} {proc.stderr.read()!r}")
+
+
+def stop_serve(proc: subprocess.Popen) -> tuple[int, str]:
+    proc.send_signal(signal.SIGINT)
+    try:
+        _, err = proc.communicate(timeout=20)
+    except subprocess.TimeoutExpired:
+        proc.kill()
+        raise AssertionError("serve did not stop within 20 s of SIGINT")
+    return proc.returncode, err

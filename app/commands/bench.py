@@ -2,20 +2,15 @@
 Table 1 (M1, M2, M3 per video and average, frames per second), Markdown + JSON + PNG plots."""
 from __future__ import annotations
 
-import json
 import time
 from pathlib import Path
 
-from pipeline.atomic import atomic_write_json, atomic_write_text
 from pipeline.config import ScorerConfig
 from pipeline.errors import InputError
-from pipeline.scoring import plots
-from pipeline.scoring.evaluate import evaluate_files
-from pipeline.scoring.tracks_io import load_tracks
 from pipeline.scoring.ground_truth import GT_SOURCES
-from pipeline.scoring.report import mot_markdown, ordering_markdown, paper_ordering, table1_markdown
+from pipeline.scoring.report import ordering_markdown, table1_markdown
 
-from ..benchmark import BenchVideo, RunResult, machine, run_bench, summarise
+from ..bench.paper_comparison import BenchVideo, machine, rescore, run_bench, write_report
 from ._common import add_json_flag, add_model_flag, print_json
 
 STRATEGIES = ("full", "tiles", "roi", "mplt")
@@ -78,7 +73,7 @@ def _videos(args, log) -> list[BenchVideo]:
 def _processor_factory(model):
     """strategy -> a fresh per-video processor; one pose model session per strategy (same model)."""
     from pipeline.baselines.mplt import MPLTBaseline
-    from pipeline.pose import PoseEstimator
+    from pipeline.detection.pose import PoseEstimator
 
     sessions: dict[str, PoseEstimator] = {}
 
@@ -102,7 +97,7 @@ def _processor_factory(model):
 def _run(args) -> int:
     log = (lambda s: None) if args.json else (lambda s: print(s, flush=True))
     if args.rescore:
-        return _rescore(args, log)
+        return _report(*rescore(Path(args.rescore), args.gt_source, log), args.json)
     if args.max_frames is not None and args.max_frames < 1:
         raise InputError("--max-frames must be >= 1")
     if args.stride < 1:
@@ -118,70 +113,8 @@ def _run(args) -> int:
     return _report(out, videos, strategies, runs, meta, args.json)
 
 
-def _rescore(args, log) -> int:
-    """Score the tracks files of an earlier run again (new scorer or gate), keeping its timings."""
-    out = Path(args.rescore)
-    try:
-        old = json.loads((out / "bench.json").read_text())
-        videos = [BenchVideo(v["name"], Path(v["video"]), Path(v["annotations"])) for v in old["videos"]]
-        strategies = list(old["strategies"])
-        meta = {k: old.get(k) for k in ("max_frames", "stride", "machine", "wall_s")}
-        old_runs = [(r["video"], r["strategy"], Path(r["tracks"]), float(r["fps"])) for r in old["runs"]]
-    except FileNotFoundError:
-        raise InputError(f"--rescore: {out / 'bench.json'} not found") from None
-    except (ValueError, KeyError, TypeError) as exc:
-        raise InputError(f"--rescore: {out / 'bench.json'} is not a bench result ({exc})") from None
-    meta["gt_source"] = args.gt_source
-    by_name = {v.name: v for v in videos}
-    runs = []
-    for name, strategy, tracks, fps in old_runs:
-        frames = sorted(load_tracks(tracks).frames)
-        ev = evaluate_files(tracks, by_name[name].annotations, args.gt_source, ScorerConfig(), name=name, only_frames=frames)
-        runs.append(RunResult(name, strategy, tracks, len(frames), len(frames) / fps if fps > 0 else 0.0, ev))
-        log(f"{name}: {strategy}: rescored")
-    return _report(out, videos, strategies, runs, meta, args.json)
-
-
-def _round(x):
-    return None if x is None else round(float(x), 1)
-
-
 def _report(out: Path, videos, strategies, runs, meta: dict, as_json: bool) -> int:
-    config = ScorerConfig()
-    results = summarise(runs, strategies)
-    claims = paper_ordering(results)
-    doc = {
-        "strategies": strategies,
-        "videos": [{"name": v.name, "video": str(v.video), "annotations": str(v.annotations)} for v in videos],
-        **meta,
-        "results": results,
-        "paper_ordering": claims,
-        "runs": [r.to_json() for r in runs],
-    }
-    by_strategy = {s: [m for r in runs if r.strategy == s for m in r.evaluation.score.sequence] for s in strategies}
-    by_video = {v.name: {r.strategy: r.evaluation.score.sequence for r in runs if r.video == v.name} for v in videos}
-    plots.error_vs_distance(by_strategy, out / "error_vs_distance.png", config.distance_bin_m)
-    plots.tracked_bars(by_video, out / "tracked_bars.png")
-    m = meta.get("machine") or {}
-    mf, stride = meta.get("max_frames"), meta.get("stride") or 1
-    md = [
-        "# panotrack bench\n",
-        f"{len(videos)} videos × {len(strategies)} systems, "
-        f"{'all frames' if mf is None else f'first {mf} frames of each'}"
-        f"{'' if stride == 1 else f', one frame in {stride} processed'}, "
-        f"ground truth from {meta.get('gt_source')}. Machine: {m.get('cores')} cores ({m.get('cpu')}), load {_round(m.get('load_1min'))}; "
-        "FPS is per-frame processing time on this CPU (no GPU), video decoding excluded.\n",
-        table1_markdown(results, strategies),
-        "**The paper's ordering**\n",
-        ordering_markdown(claims),
-    ]
-    mot = mot_markdown(results, strategies)
-    if mot:
-        md += ["**Multi-person videos: every annotated person (eq. 7-9 with N_v = people) and MOT metrics, "
-               "ground-plane matching**\n", mot]
-    md += ["![error vs distance](error_vs_distance.png)\n", "![tracked / lost](tracked_bars.png)\n"]
-    atomic_write_text(out / "bench.md", "\n".join(md))
-    atomic_write_json(out / "bench.json", doc)
+    doc, results, claims = write_report(out, videos, strategies, runs, meta)
     if as_json:
         print_json({k: v for k, v in doc.items() if k != "runs"} | {"out": str(out)})
     else:

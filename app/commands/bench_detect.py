@@ -5,21 +5,16 @@ from __future__ import annotations
 import time
 from dataclasses import replace
 
-import cv2
-import numpy as np
-
-from pipeline.atomic import atomic_write_text
+from app.bench.detection_timing import BENCH_SIZE, bench_frames, machine, markdown, recall_study, scene_recall_study, time_strategy
 from pipeline.config import DetectorConfig
-from pipeline.detection_bench import STAGES, machine, recall_study, scene_recall_study, time_strategy
+from pipeline.detection.pose import PoseEstimator
+from pipeline.detection.strategies import DEFAULT_TILE_INPUT, STRATEGY_NAMES
 from pipeline.errors import InputError
-from pipeline.pose import PoseEstimator
-from pipeline.sources import open_source
-from pipeline.strategies import DEFAULT_TILE_INPUT, STRATEGY_NAMES
+from pipeline.io.atomic import atomic_write_text
 
 from ._common import add_json_flag, add_model_flag, print_json
 from .detect import parse_size
 
-BENCH_SIZE = (1920, 960)
 DEFAULT_TILE_SIZES = "480x320,512x320,544x352,576x352,640x384,640x416,480x416,640x544"
 
 
@@ -42,27 +37,6 @@ def register(sub) -> None:
     add_model_flag(p)
     add_json_flag(p)
     p.set_defaults(func=run)
-
-
-def bench_frames(path: str | None, limit: int) -> tuple[list[np.ndarray], str]:
-    if path is None:
-        from pipeline.detection_recall import recall_panoramas
-        from pipeline.panorama_sample import default_sample
-
-        frames = [default_sample(*BENCH_SIZE).image] + [p.image for p in recall_panoramas(*BENCH_SIZE, hfovs=(20.0, 40.0), offsets=(0.0,), copies=3)]
-        return frames, "sample panoramas (bus.jpg / zidane.jpg reprojected)"
-    frames = []
-    with open_source(path) as src:
-        for f in src:
-            img = f.image
-            if (img.shape[1], img.shape[0]) != BENCH_SIZE:
-                img = cv2.resize(img, BENCH_SIZE, interpolation=cv2.INTER_AREA)
-            frames.append(img)
-            if len(frames) >= limit:
-                break
-    if not frames:
-        raise InputError(f"{path}: no readable frame")
-    return frames, str(path)
 
 
 def run(args) -> int:
@@ -112,56 +86,3 @@ def run(args) -> int:
         if args.md:
             print(f"tables written to {args.md}")
     return 0
-
-
-def markdown(doc: dict) -> str:
-    m0, m1 = doc["machine_before"], doc["machine_after"]
-    lines = [
-        f"Frames: {doc['input']}, {doc['frame_size'][0]}x{doc['frame_size'][1]} ({doc['distinct_frames']} distinct); "
-        f"TILES input {doc['tile_input']} per tile; onnxruntime thread spinning {'on' if doc['thread_spinning'] else 'off'}; "
-        f"{m0['cores']} cores, load average (1/5/15 min) "
-        f"{m0['load_avg_1_5_15']} before, {m1['load_avg_1_5_15']} after.",
-        "",
-        "| strategy | " + " | ".join(f"{s} ms" for s in STAGES) + " | frames/s | model share | non-model share | best frame ms (model ms) | frames/s at best | people/frame |",
-        "|---|" + "---:|" * (len(STAGES) + 6),
-    ]
-    for t in doc["strategies"]:
-        lines.append(
-            f"| {t['strategy'].upper()} | " + " | ".join(f"{t['ms'][s]:.1f}" for s in STAGES)
-            + f" | {t['fps']:.1f} | {100 * t['model_share']:.1f} % | {100 * t['non_model_share']:.1f} % "
-            + f"| {t['ms']['total_best']:.1f} ({t['ms']['inference_best']:.1f}) | {t['fps_best_frame']:.1f} | {t['detections_per_frame']:.1f} |"
-        )
-    if "tile_sizes" in doc:
-        ctx = doc["recall_context"]
-        hf = list(doc["tile_sizes"][0]["recall_by_hfov_deg"])
-        lines += [
-            "",
-            f"Recall on {ctx['panoramas']} panoramas, {ctx['references']} reference people (bus.jpg at photo fields of view "
-            f"{', '.join(hf)} deg: smaller = smaller people):",
-            "",
-            "| detector | recall | " + " | ".join(f"recall @{h}°" for h in hf) + " | ms/frame | frames/s |",
-            "|---|---:|" + "---:|" * (len(hf) + 2),
-        ]
-        for r in doc["tile_sizes"]:
-            lines.append(
-                f"| TILES {r['size']} | {100 * r['recall']:.1f} % | " + " | ".join(f"{100 * r['recall_by_hfov_deg'][h]:.0f} %" for h in hf)
-                + f" | {r['ms']:.1f} | {r['fps']:.1f} |"
-            )
-        f = ctx["full"]
-        lines.append(f"| FULL 640x320 | {100 * f['recall']:.1f} % | " + " | ".join(f"{100 * f['recall_by_hfov_deg'][h]:.0f} %" for h in hf) + f" | {f['ms']:.1f} | {1000 / f['ms']:.1f} |")
-        r = ctx["roi"]
-        lines.append(f"| ROI, target only | {100 * r['target_recall']:.1f} % | " + " | ".join(f"{100 * r['recall_by_hfov_deg'][h]:.0f} %" for h in hf) + " | | |")
-    if "scene_recall" in doc:
-        sc = doc["scene_recall"]
-        lines += [
-            "",
-            f"Recall on rendered scenes with exact ground truth ({sc['frames_per_band']} frames x 4 people per distance band, "
-            f"{sc['people']} people):",
-            "",
-            "| detector | recall | " + " | ".join(f"{b} m" for b in sc["bands_m"]) + " | unmatched detections |",
-            "|---|---:|" + "---:|" * (len(sc["bands_m"]) + 1),
-        ]
-        for r in sc["results"]:
-            lines.append(f"| {r['detector']} | {100 * r['recall']:.1f} % | "
-                         + " | ".join(f"{100 * r['recall_by_band'][b]:.0f} %" for b in sc["bands_m"]) + f" | {r['unmatched_detections']} |")
-    return "\n".join(lines) + "\n"

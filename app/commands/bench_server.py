@@ -23,9 +23,9 @@ def register(sub) -> None:
 
 
 def _run(args) -> int:
-    from app.server import bench
-    from app.server.bench_cores import format_cpus
-    from pipeline import model_store
+    from app.bench import server_overhead as bench
+    from app.bench.cores import format_cpus
+    from pipeline.detection import model_store
 
     try:
         w, h = (int(v) for v in args.size.lower().split("x"))

@@ -8,14 +8,14 @@ from pathlib import Path
 
 import cv2
 
-from pipeline.atomic import atomic_write_bytes, atomic_write_json
 from pipeline.camera import EquirectCamera
 from pipeline.config import CameraConfig, DetectorConfig
+from pipeline.detection.draw import draw_detections
+from pipeline.detection.pose import PoseEstimator
+from pipeline.detection.strategies import STRATEGY_NAMES, make_strategy
 from pipeline.errors import InputError
-from pipeline.overlay import draw_detections
-from pipeline.pose import PoseEstimator
-from pipeline.sources import Frame, open_source
-from pipeline.strategies import STRATEGY_NAMES, make_strategy
+from pipeline.io.atomic import atomic_write_bytes, atomic_write_json
+from pipeline.io.sources import Frame, open_source
 from pipeline.types import DetectionResult
 
 from ._common import add_json_flag, add_model_flag, print_json
@@ -54,7 +54,7 @@ def parse_size(text: str, what: str) -> tuple[int, int]:
 def frames_of(args):
     """-> (frame iterator, description, source or None)."""
     if args.input is None:
-        from pipeline.panorama_sample import default_sample
+        from pipeline.scenes.photo_panoramas import default_sample
 
         return iter([Frame(0, 0.0, default_sample().image)]), SAMPLE_NAME, None
     src = open_source(args.input)

@@ -3,7 +3,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from pipeline import model_store
+from pipeline.detection import model_store
 
 from ._common import add_json_flag, add_model_flag, print_json
 

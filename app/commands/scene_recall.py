@@ -31,7 +31,7 @@ def _int(text: str, what: str, lo: int) -> int:
 
 
 def _run(args) -> int:
-    from pipeline.scenes.recall import run_recall
+    from app.bench.scene_recall import run_recall
 
     frames = _int(args.frames, "--frames", 1)
     seed = _int(args.seed, "--seed", 0)

@@ -69,7 +69,7 @@ def _serve(args) -> int:
     from app.server.main import create_app, uvicorn_config
     from app.server.settings import Settings, is_loopback
     from app.server.source_open import open_source_spec
-    from pipeline import model_store
+    from pipeline.detection import model_store
 
     settings = Settings.from_env(
         host=args.host, port=args.port, token=args.token,

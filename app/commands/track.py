@@ -10,11 +10,11 @@ from pathlib import Path
 
 import numpy as np
 
-from pipeline.atomic import AtomicOutput
 from pipeline.config import PanotrackConfig
+from pipeline.detection.strategies import STRATEGY_NAMES
 from pipeline.errors import InputError
-from pipeline.sources import open_source
-from pipeline.strategies import STRATEGY_NAMES
+from pipeline.io.atomic import AtomicOutput
+from pipeline.io.sources import open_source
 
 from ._common import add_json_flag, add_model_flag, print_json
 
@@ -50,7 +50,7 @@ def _progress(done: int, total: int | None, t0: float) -> None:
 
 
 def run(args) -> int:
-    from pipeline.pose import PoseEstimator
+    from pipeline.detection.pose import PoseEstimator
     from pipeline.runner import TrackingPipeline
     from pipeline.tracking.odometry import CsvOdometry
 

@@ -31,16 +31,16 @@ from fastapi.responses import JSONResponse, Response
 from starlette.concurrency import run_in_threadpool
 from starlette.requests import HTTPConnection
 
-from pipeline.annotation_tools import interpolate_annotations, prefill_from_frame_result, to_coco, to_csv
-from pipeline.annotations import AnnotationSet, parse_annotations
 from pipeline.errors import InputError
+from pipeline.io.annotation_tools import interpolate_annotations, prefill_from_frame_result, to_coco, to_csv
+from pipeline.io.annotations import AnnotationSet, parse_annotations
 
 from .annotation_store import AnnotationStore, VersionConflict
 from .deps import get_settings
+from .frame_jpegs import VideoFrames, VideoInfo
 from .paths import PathNotAllowed, resolve_data_path
 from .settings import STRATEGIES, Settings
 from .track_job import TrackJob
-from .video_frames import VideoFrames, VideoInfo
 
 router = APIRouter(tags=["annotations"])
 

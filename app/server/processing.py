@@ -89,8 +89,8 @@ class SessionPipeline:
         strat.detect = detect
 
     def configure(self, strategy: str | None = None, **params) -> None:
-        from pipeline.pose import PoseEstimator
-        from pipeline.strategies import make_strategy
+        from pipeline.detection.pose import PoseEstimator
+        from pipeline.detection.strategies import make_strategy
 
         p = self.pipeline
         new = apply_params(self.config, params)

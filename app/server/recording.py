@@ -10,7 +10,7 @@ import base64
 import html as html_lib
 from pathlib import Path
 
-from pipeline.atomic import atomic_write_bytes, atomic_write_text
+from pipeline.io.atomic import atomic_write_bytes, atomic_write_text
 
 from .scene_view import export_recording
 from .sessions import Session, result_jsonl

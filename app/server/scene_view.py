@@ -21,9 +21,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from pipeline.annotations import AnnotationSet, ground_truth_person
 from pipeline.camera import EquirectCamera
 from pipeline.config import CameraConfig
+from pipeline.io.annotations import AnnotationSet, ground_truth_person
 from pipeline.types import COCO_SKELETON, FrameResult
 
 from .lift import lift_keypoints, limb_segments

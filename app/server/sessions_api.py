@@ -17,9 +17,9 @@ from pipeline.errors import InputError
 
 from . import recording
 from .deps import get_sessions, get_settings
-from .frame_store import IMAGE_EXT, VIDEO_EXT
-from .overlays import render_overlay
+from .panorama_jpeg import render_overlay
 from .processing import apply_params, tunable_params
+from .recorded_frames import IMAGE_EXT, VIDEO_EXT
 from .sessions import Session, SessionManager, result_jsonl
 from .settings import STRATEGIES, Settings
 

@@ -14,12 +14,12 @@ import logging
 from dataclasses import dataclass
 from pathlib import Path
 
-from pipeline.annotations import AnnotationSet, load_annotations
 from pipeline.errors import InputError, PanotrackError
-from pipeline.live_sources import LiveSource, describe, is_live_spec
+from pipeline.io.annotations import AnnotationSet, load_annotations
+from pipeline.io.live_sources import LiveSource, describe, is_live_spec
 
-from .frame_store import RecordedFrames
 from .paths import resolve_data_path
+from .recorded_frames import RecordedFrames
 from .settings import Settings
 
 log = logging.getLogger("panotrack.server")

@@ -14,8 +14,8 @@ import time
 from pathlib import Path
 from typing import Callable
 
-from pipeline.atomic import AtomicOutput
 from pipeline.errors import PanotrackError
+from pipeline.io.atomic import AtomicOutput
 
 
 class TrackJob:
@@ -51,7 +51,7 @@ class TrackJob:
                 setattr(self, k, v)
 
     def _run(self) -> None:
-        from pipeline.sources import open_source
+        from pipeline.io.sources import open_source
 
         try:
             src = open_source(self.video)

@@ -24,8 +24,8 @@ import numpy as np
 
 from ..camera import EquirectCamera
 from ..config import CameraConfig, DetectorConfig, MPLTConfig
-from ..pose import PoseEstimator, check_image
-from ..types import FrameResult, KP, TrackOutput
+from ..detection.pose import PoseEstimator, check_image
+from ..types import KP, FrameResult, TrackOutput
 from ..wrap import circular_mean_u, du_wrap
 from .kalman_tracker import GroundDetection, KalmanTracker, appearance_histogram, bhattacharyya
 from .perspective import PanoramaSplitter, person_from_box

@@ -14,8 +14,8 @@ import hashlib
 import json
 from pathlib import Path
 
-from .. import model_store
-from ..atomic import atomic_write_json
+from ..detection import model_store
+from ..io.atomic import atomic_write_json
 from .suite import get_scene
 from .video import RENDER_VERSION, render_scene
 

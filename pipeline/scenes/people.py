@@ -18,9 +18,9 @@ from pathlib import Path
 import cv2
 import numpy as np
 
-from .. import model_store
-from ..atomic import atomic_write_bytes, atomic_write_json
+from ..detection import model_store
 from ..errors import PanotrackError
+from ..io.atomic import atomic_write_bytes, atomic_write_json
 from ..types import KP
 
 PHOTO = "bus.jpg"
@@ -160,7 +160,7 @@ def cut_person(photo: np.ndarray, keypoints: np.ndarray, box) -> tuple[np.ndarra
 
 def build_cutouts(cache: Path | None = None, model_path=None) -> list[CutOut]:
     """Locate the whole people in the photo with the pose model, cut them out, cache them."""
-    from ..pose import PoseEstimator
+    from ..detection.pose import PoseEstimator
 
     path = photo_path(cache)
     photo = cv2.imread(str(path), cv2.IMREAD_COLOR)

@@ -18,10 +18,10 @@ from typing import Callable
 import cv2
 import numpy as np
 
-from ..annotations import OCCLUDED, VISIBLE, AnnotationSet, ImageInfo, PersonAnnotation, save_annotations
-from ..atomic import AtomicOutput, atomic_write_text
 from ..config import CameraConfig
 from ..errors import InputError, PanotrackError
+from ..io.annotations import OCCLUDED, VISIBLE, AnnotationSet, ImageInfo, PersonAnnotation, save_annotations
+from ..io.atomic import AtomicOutput, atomic_write_text
 from .script import PersonTruth, Scene
 
 FOURCC = "mp4v"

@@ -5,14 +5,14 @@ from __future__ import annotations
 from dataclasses import dataclass
 from pathlib import Path
 
-from ..annotations import load_annotations
 from ..config import ScorerConfig
 from ..errors import InputError
+from ..io.annotations import load_annotations
+from ..io.tracks_jsonl import TrackLog, check_same_video, load_tracks
 from .ground_truth import GroundTruth, build_ground_truth
 from .matching import Gate
 from .mot import mot_metrics
 from .paper_metrics import VideoScore, score_video
-from .tracks_io import TrackLog, check_same_video, load_tracks
 
 
 @dataclass

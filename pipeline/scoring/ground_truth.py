@@ -10,8 +10,8 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, field
 
-from ..annotations import AnnotationSet, ground_truth_person
 from ..errors import InputError
+from ..io.annotations import AnnotationSet, ground_truth_person
 
 GT_SOURCES = ("keypoints", "exact")
 

@@ -25,9 +25,9 @@ import math
 
 import numpy as np
 
+from ..io.tracks_jsonl import TrackLog
 from .ground_truth import GroundTruth
 from .matching import Gate
-from .tracks_io import TrackLog
 
 MOT_METRICS = ["mota", "motp", "idf1", "idp", "idr", "num_switches", "num_false_positives", "num_misses",
                "num_objects", "num_matches", "num_fragmentations", "mostly_tracked", "mostly_lost"]

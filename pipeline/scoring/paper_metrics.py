@@ -22,9 +22,9 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from ..io.tracks_jsonl import TrackLog
 from .ground_truth import GroundTruth
 from .matching import MISSING_FRAME, Gate, TargetMatch, match_target
-from .tracks_io import TrackLog
 
 
 @dataclass(frozen=True)

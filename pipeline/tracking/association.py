@@ -18,7 +18,7 @@ from typing import Callable
 import numpy as np
 from scipy.optimize import linear_sum_assignment
 
-from .ukf import _IS_U, MeasurementPrediction, wrap_residual
+from .ukf import IS_U, MeasurementPrediction, wrap_residual
 
 # Cost of a forbidden pair: larger than any gated cost, finite so the solver stays well posed.
 FORBIDDEN = 1e9
@@ -60,7 +60,7 @@ def mahalanobis2(pred: MeasurementPrediction, obs: Observations, period: float |
             continue
         idx = list(dims)
         Sinv = np.linalg.inv(pred.S[:, idx][:, :, idx])  # (N, d, d)
-        y = wrap_residual(obs.z[cols][:, idx][None, :, :], pred.z[:, idx][:, None, :], _IS_U[idx], period)
+        y = wrap_residual(obs.z[cols][:, idx][None, :, :], pred.z[:, idx][:, None, :], IS_U[idx], period)
         out[:, cols] = np.einsum("nmi,nij,nmj->nm", y, Sinv, y)
     return out
 

@@ -22,7 +22,7 @@ import numpy as np
 
 from ..config import EgomotionConfig
 from ..types import Box
-from .frames import Pose2D
+from .ground_frame import Pose2D
 
 
 @dataclass

@@ -17,7 +17,7 @@ from typing import Protocol
 import numpy as np
 
 from ..errors import InputError
-from .frames import Pose2D
+from .ground_frame import Pose2D
 
 COLUMNS = ("t", "x", "y", "yaw")
 

@@ -33,7 +33,7 @@ import numpy as np
 
 from ..camera import EquirectCamera
 from ..config import TargetConfig
-from .frames import IDENTITY, Pose2D
+from .ground_frame import IDENTITY, Pose2D
 from .reid import AppearanceModel, appearance_features, body_crop
 from .tracker import TrackState
 

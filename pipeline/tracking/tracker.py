@@ -22,7 +22,7 @@ from ..camera import EquirectCamera
 from ..config import TrackerConfig
 from ..types import Detection
 from .association import ASSIGNERS, Observations, dims_of, gated_costs
-from .frames import IDENTITY, Pose2D, robot_to_world, rotate_to_robot, world_to_robot
+from .ground_frame import IDENTITY, Pose2D, robot_to_world, rotate_to_robot, world_to_robot
 from .ukf import BatchUKF, FilterpyPersonUKF, MeasurementPrediction, observe_states, pixel_scale
 
 

@@ -28,7 +28,7 @@ from filterpy.kalman.unscented_transform import unscented_transform
 
 from ..camera import EquirectCamera
 from ..config import TrackerConfig
-from .frames import Pose2D
+from .ground_frame import Pose2D
 
 DIM_X = 5
 DIM_Z = 4
@@ -36,7 +36,7 @@ NECK = (0, 1)
 ANKLE = (2, 3)
 FULL = (0, 1, 2, 3)
 # Which measurement entries are columns (u), for each entry of the full measurement vector.
-_IS_U = np.array([True, False, True, False])
+IS_U = np.array([True, False, True, False])
 
 
 def pixel_scale(camera: EquirectCamera, config: TrackerConfig) -> float:
@@ -158,8 +158,8 @@ class BatchUKF:
     def predict_measurement(self, x: np.ndarray, P: np.ndarray, pose: Pose2D) -> MeasurementPrediction:
         X = self.sigmas(x, P)
         Z = observe_states(self.camera, pose, X)
-        z = wrapped_mean(Z, self.Wm, _IS_U, self.period)
-        dz = wrap_residual(Z, z[:, None, :], _IS_U, self.period)
+        z = wrapped_mean(Z, self.Wm, IS_U, self.period)
+        dz = wrap_residual(Z, z[:, None, :], IS_U, self.period)
         dx = X - x[:, None, :]
         dzw = dz * self.Wc[None, :, None]
         S = np.swapaxes(dzw, 1, 2) @ dz + self.R  # sum_k Wc_k dz_k dz_k^T
@@ -171,7 +171,7 @@ class BatchUKF:
         """One track's correction with measurement z on entries dims; returns x, P and d^2."""
         idx = list(dims)
         Ss = S[np.ix_(idx, idx)]
-        y = wrap_residual(z, pred_z[idx], _IS_U[idx], self.period)
+        y = wrap_residual(z, pred_z[idx], IS_U[idx], self.period)
         K = np.linalg.solve(Ss, Pxz[:, idx].T).T
         x = x + K @ y
         P = P - K @ Ss @ K.T
@@ -184,7 +184,7 @@ class BatchUKF:
         """`update` for K tracks observed on the same entries dims: x (K, 5), z (K, len(dims))."""
         idx = list(dims)
         Ss = S[:, idx][:, :, idx]
-        y = wrap_residual(z, pred_z[:, idx], _IS_U[idx], self.period)
+        y = wrap_residual(z, pred_z[:, idx], IS_U[idx], self.period)
         Pxz_s = Pxz[:, :, idx]
         K = np.swapaxes(np.linalg.solve(Ss, np.swapaxes(Pxz_s, -1, -2)), -1, -2)  # (K, 5, d)
         x = x + np.einsum("kij,kj->ki", K, y)
@@ -224,10 +224,10 @@ class FilterpyPersonUKF:
         return observe_states(self.camera, self.pose, np.asarray(s)[None, :])[0][list(self._dims)]
 
     def _z_mean(self, sigmas, Wm):
-        return wrapped_mean(np.asarray(sigmas), Wm, _IS_U[list(self._dims)], self.period)
+        return wrapped_mean(np.asarray(sigmas), Wm, IS_U[list(self._dims)], self.period)
 
     def _residual_z(self, a, b):
-        return wrap_residual(a, b, _IS_U[list(self._dims)], self.period)
+        return wrap_residual(a, b, IS_U[list(self._dims)], self.period)
 
     # filter ------------------------------------------------------------------------------------
     @property

@@ -1,0 +1,224 @@
+"""Multi-person 2D pose estimation with a YOLO pose model in ONNX (onnxruntime, CPU).
+
+Contract of `PoseEstimator.infer(images, input_size)`:
+  every image (H_i x W_i x 3 BGR uint8) is letterboxed into input_size = (w, h), both multiples
+  of 32: scaled by r_i = min(w / W_i, h / H_i), centred, padded with grey 114. All images go to the
+  model in ONE session.run (a batch [N, 3, h, w], RGB, /255). The output [N, 56, A] holds per
+  anchor (cx, cy, bw, bh, score, 17 x (x, y, s)) in input pixels; anchors with score >= the
+  threshold survive non-maximum suppression and are mapped back into each image's own pixels:
+      u = (x - pad_x) / r_i,   v = (y - pad_y) / r_i.
+  Returns one list of Skeleton per image, best score first.
+
+An estimator keeps its input buffers between calls (same batch shape -> no new allocation), so
+one instance serves one thread at a time.
+"""
+from __future__ import annotations
+
+import os
+import time
+from dataclasses import dataclass
+from pathlib import Path
+
+import cv2
+import numpy as np
+
+from ..config import DetectorConfig
+from ..errors import InputError, ModelError
+from ..types import Skeleton
+from . import model_store
+
+LETTERBOX_FILL = 114  # the grey the YOLO models were trained with
+NUM_KEYPOINTS = 17
+STRIDE = 32  # the model's coarsest stride: input sides must be multiples of it
+
+
+def available_cores() -> int:
+    try:
+        return max(1, len(os.sched_getaffinity(0)))
+    except AttributeError:  # not Linux
+        return max(1, os.cpu_count() or 1)
+
+
+@dataclass(frozen=True)
+class Letterbox:
+    """How one image sits in the model input: input = image * scale + (pad_x, pad_y)."""
+
+    scale: float
+    pad_x: int
+    pad_y: int
+    width: int  # the image's own size
+    height: int
+
+
+def letterbox_geometry(width: int, height: int, input_size: tuple[int, int]) -> tuple[Letterbox, int, int]:
+    """-> (geometry, resized width, resized height) for an image of width x height."""
+    in_w, in_h = input_size
+    r = min(in_w / width, in_h / height)
+    nw = max(1, min(in_w, int(round(width * r))))
+    nh = max(1, min(in_h, int(round(height * r))))
+    return Letterbox(r, (in_w - nw) // 2, (in_h - nh) // 2, width, height), nw, nh
+
+
+def check_input_size(input_size) -> tuple[int, int]:
+    try:
+        w, h = (int(x) for x in input_size)
+    except (TypeError, ValueError):
+        raise InputError(f"model input size {input_size!r} must be two integers (w, h)") from None
+    if w <= 0 or h <= 0 or w % STRIDE or h % STRIDE:
+        raise InputError(f"model input size {w}x{h} must be positive multiples of {STRIDE}")
+    return w, h
+
+
+def check_image(image, what: str = "image") -> None:
+    if not isinstance(image, np.ndarray) or image.ndim != 3 or image.shape[2] != 3 or image.dtype != np.uint8:
+        shape = getattr(image, "shape", None)
+        raise InputError(f"{what} must be an H x W x 3 uint8 BGR array, got shape {shape}")
+    if image.shape[0] < 2 or image.shape[1] < 2:
+        raise InputError(f"{what} is {image.shape[1]}x{image.shape[0]} px; too small to detect anyone")
+
+
+class PoseEstimator:
+    """YOLO pose model on onnxruntime's CPU provider."""
+
+    def __init__(self, model_path: str | os.PathLike | None = None, config: DetectorConfig = DetectorConfig()):
+        import onnxruntime as ort
+
+        info = model_store.check_model(model_path)
+        self.model_path: Path = info.path
+        self.config = config
+        opts = ort.SessionOptions()
+        # All of this process's cores for one inference at a time; inter-op parallelism only adds
+        # contention on a 2-core machine.
+        opts.intra_op_num_threads = config.threads or available_cores()
+        opts.inter_op_num_threads = 1
+        opts.execution_mode = ort.ExecutionMode.ORT_SEQUENTIAL
+        opts.graph_optimization_level = ort.GraphOptimizationLevel.ORT_ENABLE_ALL
+        if not config.thread_spinning:
+            # Idle worker threads sleep instead of busy-waiting: kinder to a shared machine.
+            opts.add_session_config_entry("session.intra_op.allow_spinning", "0")
+        try:
+            self.session = ort.InferenceSession(str(info.path), sess_options=opts, providers=["CPUExecutionProvider"])
+        except Exception as exc:
+            raise ModelError(f"pose model {info.path} cannot be loaded ({str(exc).splitlines()[0][:160]})") from None
+        self.input_name = info.input_name
+        # Per batch shape (N, w, h): uint8 letterbox canvases [N, h, w, 3], the float32 model input
+        # [N, 3, h, w], and where each slot's image last sat. ROI alternates two shapes per frame.
+        self._buffers_by_shape: dict[tuple[int, int, int], tuple[np.ndarray, np.ndarray, list]] = {}
+
+    # -- pre-processing ------------------------------------------------------------------------
+    MAX_BUFFER_SHAPES = 8
+
+    def _buffers(self, n: int, in_w: int, in_h: int) -> tuple[np.ndarray, np.ndarray, list]:
+        key = (n, in_w, in_h)
+        bufs = self._buffers_by_shape.get(key)
+        if bufs is None:
+            if len(self._buffers_by_shape) >= self.MAX_BUFFER_SHAPES:
+                self._buffers_by_shape.pop(next(iter(self._buffers_by_shape)))
+            bufs = (
+                np.full((n, in_h, in_w, 3), LETTERBOX_FILL, dtype=np.uint8),
+                np.empty((n, 3, in_h, in_w), dtype=np.float32),
+                [None] * n,
+            )
+            self._buffers_by_shape[key] = bufs
+        return bufs
+
+    def preprocess(self, images: list[np.ndarray], input_size: tuple[int, int]) -> tuple[np.ndarray, list[Letterbox]]:
+        """Letterbox every image into one [N, 3, h, w] float32 RGB batch (a reused buffer)."""
+        in_w, in_h = input_size
+        canvas, blob, pads = self._buffers(len(images), in_w, in_h)
+        boxes: list[Letterbox] = []
+        for i, img in enumerate(images):
+            lb, nw, nh = letterbox_geometry(img.shape[1], img.shape[0], input_size)
+            placement = (lb.pad_x, lb.pad_y, nw, nh)
+            if pads[i] != placement:
+                canvas[i].fill(LETTERBOX_FILL)  # repaint the border only when the placement moves
+                pads[i] = placement
+            dst = canvas[i, lb.pad_y : lb.pad_y + nh, lb.pad_x : lb.pad_x + nw]
+            if (nw, nh) == (img.shape[1], img.shape[0]):
+                dst[...] = img
+            elif dst.flags["C_CONTIGUOUS"]:
+                cv2.resize(img, (nw, nh), dst=dst, interpolation=cv2.INTER_LINEAR)  # straight into the canvas
+            else:
+                dst[...] = cv2.resize(img, (nw, nh), interpolation=cv2.INTER_LINEAR)
+            boxes.append(lb)
+        # BGR -> RGB, HWC -> CHW and /255 in one strided pass into the reused float buffer.
+        np.multiply(canvas[..., ::-1].transpose(0, 3, 1, 2), np.float32(1.0 / 255.0), out=blob)
+        return blob, boxes
+
+    # -- inference -----------------------------------------------------------------------------
+    def run(self, blob: np.ndarray) -> np.ndarray:
+        """One session.run on a [N, 3, h, w] batch -> raw output [N, 56, A]."""
+        out = self.session.run(None, {self.input_name: blob})[0]
+        if out.ndim != 3 or out.shape[0] != blob.shape[0] or out.shape[1] != model_store.POSE_CHANNELS:
+            raise ModelError(
+                f"pose model {self.model_path} returned shape {list(out.shape)}; expected "
+                f"[{blob.shape[0]}, {model_store.POSE_CHANNELS}, anchors]"
+            )
+        return out
+
+    # -- post-processing -----------------------------------------------------------------------
+    def decode(self, output: np.ndarray, letterboxes: list[Letterbox], source: str | list[str] = "full") -> list[list[Skeleton]]:
+        """Raw [N, 56, A] output -> skeletons in each image's own pixels (threshold + NMS)."""
+        cfg = self.config
+        results: list[list[Skeleton]] = []
+        for i, lb in enumerate(letterboxes):
+            src = source if isinstance(source, str) else source[i]
+            scores = output[i, 4]
+            keep = np.flatnonzero(scores >= cfg.score_threshold)
+            if keep.size == 0:
+                results.append([])
+                continue
+            cand = output[i][:, keep]  # [56, k]
+            cx, cy, bw, bh = cand[0], cand[1], cand[2], cand[3]
+            xywh = np.stack([cx - bw / 2, cy - bh / 2, bw, bh], axis=1)
+            sel = cv2.dnn.NMSBoxes(xywh.tolist(), cand[4].tolist(), cfg.score_threshold, cfg.nms_iou)
+            sel = np.asarray(sel, dtype=int).reshape(-1)
+            if sel.size == 0:
+                results.append([])
+                continue
+            sel = sel[np.argsort(-cand[4, sel])]
+            inv = 1.0 / lb.scale
+            kp = cand[5:, sel].reshape(NUM_KEYPOINTS, 3, sel.size).transpose(2, 0, 1).astype(np.float64)  # [m, 17, 3]
+            # Joints are not clipped: one just past a crop's border is where the model puts it
+            # (the strategies wrap u and clamp v in the frame).
+            kp[..., 0] = (kp[..., 0] - lb.pad_x) * inv
+            kp[..., 1] = (kp[..., 1] - lb.pad_y) * inv
+            b = xywh[sel].astype(np.float64)
+            u0 = np.clip((b[:, 0] - lb.pad_x) * inv, 0.0, lb.width)
+            v0 = np.clip((b[:, 1] - lb.pad_y) * inv, 0.0, lb.height)
+            u1 = np.clip((b[:, 0] + b[:, 2] - lb.pad_x) * inv, 0.0, lb.width)
+            v1 = np.clip((b[:, 1] + b[:, 3] - lb.pad_y) * inv, 0.0, lb.height)
+            conf = cand[4, sel]
+            results.append(
+                [
+                    Skeleton(keypoints=kp[j], box=(float(u0[j]), float(v0[j]), float(u1[j]), float(v1[j])), score=float(conf[j]), source=src)
+                    for j in range(sel.size)
+                ]
+            )
+        return results
+
+    # -- all three -----------------------------------------------------------------------------
+    def infer(
+        self,
+        images: list[np.ndarray],
+        input_size: tuple[int, int] = (640, 320),
+        timing: dict[str, float] | None = None,
+        source: str | list[str] = "full",
+    ) -> list[list[Skeleton]]:
+        """Letterbox, one batched inference, decode. `timing` (if given) accumulates ms per stage."""
+        if not images:
+            return []
+        input_size = check_input_size(input_size)
+        for k, img in enumerate(images):
+            check_image(img, f"image {k}")
+        t0 = time.perf_counter()
+        blob, letterboxes = self.preprocess(images, input_size)
+        t1 = time.perf_counter()
+        out = self.run(blob)
+        t2 = time.perf_counter()
+        skeletons = self.decode(out, letterboxes, source)
+        t3 = time.perf_counter()
+        if timing is not None:
+            for key, dt in (("preprocess", t1 - t0), ("inference", t2 - t1), ("postprocess", t3 - t2)):
+                timing[key] = timing.get(key, 0.0) + dt * 1000.0
+        return skeletons

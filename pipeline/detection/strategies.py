@@ -1,0 +1,248 @@
+"""Detection strategies: which parts of a panorama the pose model sees, at which size.
+
+One interface: `detect(frame_bgr, camera) -> DetectionResult`, then optionally
+`set_target(pixel)` (only ROI uses it; the others ignore it). Each frame costs one
+`session.run` per distinct input size: FULL one, TILES one (three tiles in one batch), ROI one on
+the first frame and two afterwards (640x320 and 576x192 cannot share a batch).
+
+- FULL  (paper's baseline): the whole frame letterboxed to config.full_size (640x320).
+- TILES: the band of rows config.tile_band, cut into config.tile_count equal tiles of width
+  W/n + overlap at full resolution (overlap = 150 px at W = 1920, in proportion otherwise);
+  tile i starts at column i*W/n - overlap/2, so tile 0 crosses the seam and is cut with wrap:
+  every pair of neighbours (the last and the first included) shares `overlap` columns, and a
+  person no wider than that lies whole in one tile.
+- ROI:   FULL plus a roi_size crop at full resolution centred on the target (wrapping across the
+  seam). First frame: FULL only, and the first (best) person becomes the target.
+
+Skeletons from tiles and crops are shifted back into the frame and taken modulo W; a copy cut
+by a crop's border that another crop sees whole is dropped (merge.drop_cut_copies; set
+config.cut_copy_strip_px = 0 for the paper's behaviour), then duplicates are merged with the
+paper's score (merge.merge_duplicates). Boxes keep u0 in [0, W) and may end past W.
+"""
+from __future__ import annotations
+
+import time
+
+import numpy as np
+
+from ..camera import EquirectCamera
+from ..config import DetectorConfig
+from ..errors import InputError
+from ..types import Box, Detection, DetectionResult, Pixel, Skeleton
+from ..wrap import crop_wrap, normalize_box, pixel_distance
+from .describe import describe_all
+from .merge import drop_cut_copies, merge_duplicates
+from .pose import PoseEstimator, check_image
+
+# Tile model input when config.tile_input_size is None: chosen by measured recall and speed,
+# see docs/detection.md (`panotrack bench-detect --tile-sizes`).
+DEFAULT_TILE_INPUT = (576, 352)
+REFERENCE_WIDTH = 1920  # the paper's panoramas; tile overlap and cut strip are given for it
+STRATEGY_NAMES = ("full", "tiles", "roi")
+
+
+def shift_skeleton(s: Skeleton, du: float, dv: float, width: float, height: float, source: str) -> Skeleton:
+    """A skeleton found in a crop whose top-left is (du, dv) in the frame -> frame pixels:
+    u mod W, v clamped into [0, H]."""
+    kp = s.keypoints.copy()
+    kp[:, 0] = np.mod(kp[:, 0] + du, width)
+    kp[:, 1] = np.clip(kp[:, 1] + dv, 0.0, height)
+    u0, v0, u1, v1 = s.box
+    return Skeleton(kp, normalize_box((u0 + du, v0 + dv, u1 + du, v1 + dv), width), s.score, source)
+
+
+def frame_scale(width: int) -> float:
+    """Pixel lengths in the config are for a REFERENCE_WIDTH-wide panorama (a person 1 m away is
+    150 px wide there); other frame sizes scale them."""
+    return width / REFERENCE_WIDTH
+
+
+def tile_regions(width: int, height: int, config: DetectorConfig) -> list[Box]:
+    """TILES boxes (u0, v0, u1, v1) in frame pixels; u0 may be negative (the tile wraps)."""
+    n = config.tile_count
+    v0 = int(round(height * config.tile_band[0]))
+    v1 = int(round(height * config.tile_band[1]))
+    overlap = config.tile_overlap_px * frame_scale(width)
+    tw = int(round(width / n + overlap))
+    starts = [int(round(i * width / n - overlap / 2)) for i in range(n)]
+    return [(float(u), float(v0), float(u + tw), float(v1)) for u in starts]
+
+
+def roi_region(centre: Pixel, width: int, height: int, size: tuple[int, int]) -> Box:
+    """The ROI crop around `centre`: columns wrap, rows are shifted to stay inside the frame."""
+    w, h = min(size[0], width), min(size[1], height)
+    u0 = int(round(centre[0] - w / 2))
+    v0 = int(min(max(round(centre[1] - h / 2), 0), height - h))
+    return (float(u0), float(v0), float(u0 + w), float(v0 + h))
+
+
+class Strategy:
+    """Base: run crops through the estimator, map back, merge, describe."""
+
+    name = "base"
+
+    def __init__(self, estimator: PoseEstimator, config: DetectorConfig = DetectorConfig()):
+        self.estimator = estimator
+        self.config = config
+
+    def set_target(self, pixel: Pixel | None) -> None:
+        """Where the target is now (frame pixels); only ROI uses it."""
+
+    def reset(self) -> None:
+        """Forget per-video state (a new video, a seek)."""
+
+    def detect(self, frame: np.ndarray, camera: EquirectCamera) -> DetectionResult:
+        raise NotImplementedError
+
+    # -- shared steps --------------------------------------------------------------------------
+    def _check(self, frame: np.ndarray, camera: EquirectCamera) -> None:
+        check_image(frame, "frame")
+        if (frame.shape[1], frame.shape[0]) != (camera.width, camera.height):
+            raise InputError(
+                f"frame is {frame.shape[1]}x{frame.shape[0]} px but the camera model is for {camera.width}x{camera.height}"
+            )
+
+    def _run_crops(
+        self, frame: np.ndarray, regions: list[Box], input_size: tuple[int, int], sources: list[str], timing: dict
+    ) -> list[Skeleton]:
+        """Cut the regions (wrapping), one batched inference, skeletons back in frame pixels."""
+        t0 = time.perf_counter()
+        crops = [crop_wrap(frame, int(r[0]), int(r[1]), int(r[2] - r[0]), int(r[3] - r[1])) for r in regions]
+        timing["preprocess"] = timing.get("preprocess", 0.0) + (time.perf_counter() - t0) * 1000.0
+        per_crop = self.estimator.infer(crops, input_size, timing=timing, source=sources)
+        t1 = time.perf_counter()
+        out: list[Skeleton] = []
+        W = frame.shape[1]
+        for r, found, src in zip(regions, per_crop, sources):
+            # crop_wrap shifts rows to stay inside the frame; recompute the top row it used
+            v0 = min(max(int(r[1]), 0), frame.shape[0] - (int(r[3]) - int(r[1])))
+            out.extend(shift_skeleton(s, r[0], v0, W, frame.shape[0], src) for s in found)
+        timing["postprocess"] = timing.get("postprocess", 0.0) + (time.perf_counter() - t1) * 1000.0
+        return out
+
+    def _drop_cut_copies(
+        self, skeletons: list[Skeleton], regions: dict[str, Box], width: int, height: int, timing: dict
+    ) -> list[Skeleton]:
+        """Before the paper's merge: drop copies cut by a crop border that another crop sees whole."""
+        if self.config.cut_copy_strip_px <= 0:
+            return skeletons
+        t0 = time.perf_counter()
+        strip = self.config.cut_copy_strip_px * frame_scale(width)
+        out = drop_cut_copies(skeletons, regions, width, strip, self.config.keypoint_threshold,
+                              height=height, touch_px=self.config.cut_copy_touch_px * frame_scale(width))
+        timing["merge_cut"] = timing.get("merge_cut", 0.0) + (time.perf_counter() - t0) * 1000.0
+        return out
+
+    def _run_full(self, frame: np.ndarray, timing: dict) -> list[Skeleton]:
+        """The whole frame, downscaled to config.full_size."""
+        found = self.estimator.infer([frame], self.config.full_size, timing=timing, source="full")[0]
+        H, W = frame.shape[:2]
+        return [shift_skeleton(s, 0.0, 0.0, W, H, "full") for s in found]
+
+    def _finish(
+        self, skeletons: list[Skeleton], camera: EquirectCamera, timing: dict, regions: list[Box], t_start: float
+    ) -> DetectionResult:
+        t0 = time.perf_counter()
+        merged = merge_duplicates(skeletons, camera.width, self.config.merge_threshold, self.config.keypoint_threshold)
+        detections = describe_all(merged, camera, self.config.keypoint_threshold)
+        t1 = time.perf_counter()
+        timing["merge"] = (t1 - t0) * 1000.0 + timing.pop("merge_cut", 0.0)
+        timing["total"] = (t1 - t_start) * 1000.0
+        W = camera.width
+        return DetectionResult(
+            detections=detections,
+            image_size=(camera.width, camera.height),
+            strategy=self.name,
+            timing_ms={k: timing.get(k, 0.0) for k in ("preprocess", "inference", "postprocess", "merge", "total")},
+            regions=[normalize_box(r, W) for r in regions],
+        )
+
+
+class FullStrategy(Strategy):
+    name = "full"
+
+    def detect(self, frame: np.ndarray, camera: EquirectCamera) -> DetectionResult:
+        t_start = time.perf_counter()
+        self._check(frame, camera)
+        timing: dict[str, float] = {}
+        skeletons = self._run_full(frame, timing)
+        return self._finish(skeletons, camera, timing, [], t_start)
+
+
+class TilesStrategy(Strategy):
+    name = "tiles"
+
+    @property
+    def input_size(self) -> tuple[int, int]:
+        return tuple(self.config.tile_input_size or DEFAULT_TILE_INPUT)
+
+    def detect(self, frame: np.ndarray, camera: EquirectCamera) -> DetectionResult:
+        t_start = time.perf_counter()
+        self._check(frame, camera)
+        timing: dict[str, float] = {}
+        regions = tile_regions(camera.width, camera.height, self.config)
+        sources = [f"tile{i}" for i in range(len(regions))]
+        skeletons = self._run_crops(frame, regions, self.input_size, sources, timing)
+        skeletons = self._drop_cut_copies(skeletons, dict(zip(sources, regions)), camera.width, camera.height, timing)
+        return self._finish(skeletons, camera, timing, regions, t_start)
+
+
+class RoiStrategy(Strategy):
+    """FULL + a full-resolution crop around the target.
+
+    The target's position is where the crop centres next frame. After each frame it moves to the
+    detection nearest to it (within config.roi_follow_gate_px); a caller that knows better (the
+    tracker's re-identification) overrides it with `set_target` after `detect`.
+    """
+
+    name = "roi"
+
+    def __init__(self, estimator: PoseEstimator, config: DetectorConfig = DetectorConfig()):
+        super().__init__(estimator, config)
+        self.target: Pixel | None = None
+
+    def set_target(self, pixel: Pixel | None) -> None:
+        self.target = None if pixel is None else (float(pixel[0]), float(pixel[1]))
+
+    def reset(self) -> None:
+        self.target = None
+
+    def detect(self, frame: np.ndarray, camera: EquirectCamera) -> DetectionResult:
+        t_start = time.perf_counter()
+        self._check(frame, camera)
+        timing: dict[str, float] = {}
+        skeletons = self._run_full(frame, timing)
+        regions: list[Box] = []
+        if self.target is not None:
+            regions = [roi_region(self.target, camera.width, camera.height, self.config.roi_size)]
+            skeletons = skeletons + self._run_crops(frame, regions, tuple(self.config.roi_size), ["roi"], timing)
+            skeletons = self._drop_cut_copies(skeletons, {"roi": regions[0]}, camera.width, camera.height, timing)
+        result = self._finish(skeletons, camera, timing, regions, t_start)
+        self._follow(result.detections, camera.width)
+        return result
+
+    def _follow(self, detections: list[Detection], width: int) -> None:
+        if not detections:
+            return
+        centres = np.array([body_centre(d, width) for d in detections])
+        if self.target is None:
+            self.target = tuple(centres[0])  # detections come best first: the first person
+            return
+        dist = pixel_distance(centres, np.asarray(self.target), width)
+        j = int(np.argmin(dist))
+        if dist[j] <= self.config.roi_follow_gate_px:
+            self.target = (float(centres[j, 0]), float(centres[j, 1]))
+
+
+def body_centre(d: Detection, width: float) -> Pixel:
+    """Centre of a person's box (u mod W): what the ROI crop centres on."""
+    u0, v0, u1, v1 = d.box
+    return (float(np.mod((u0 + u1) / 2.0, width)), float((v0 + v1) / 2.0))
+
+
+def make_strategy(name: str, estimator: PoseEstimator, config: DetectorConfig = DetectorConfig()) -> Strategy:
+    classes = {"full": FullStrategy, "tiles": TilesStrategy, "roi": RoiStrategy}
+    try:
+        return classes[name](estimator, config)
+    except KeyError:
+        raise InputError(f"unknown strategy {name!r}; choose one of {', '.join(STRATEGY_NAMES)}") from None

@@ -1,0 +1,184 @@
+"""Reading a tracks JSONL file (DESIGN.md contract) for scoring, with validation.
+
+One JSON object per processed frame: `frame` (int >= 0), `image_size` [W, H], `tracks` (list of
+objects with `id`, `x`, `y`; `is_target`, `confirmed` optional), optional `t`, `strategy`,
+`target_id`, `timing_ms`. Every problem is an InputError naming the file, the line and the field.
+Lines are parsed into the shared `FrameResult` / `TrackOutput` values.
+"""
+from __future__ import annotations
+
+import json
+import math
+from dataclasses import dataclass, field
+from pathlib import Path
+
+from ..errors import InputError, read_user_text
+from ..types import FrameResult, TrackOutput
+from .annotations import AnnotationSet
+
+
+@dataclass
+class TrackLog:
+    """A whole tracks file: frame index -> FrameResult, and where each frame was read."""
+
+    path: str
+    frames: dict[int, FrameResult]
+    lines: dict[int, int] = field(default_factory=dict)  # frame -> 1-based line number
+    image_size: tuple[int, int] = (0, 0)
+
+    @property
+    def strategy(self) -> str:
+        for fr in self.frames.values():
+            return fr.strategy
+        return ""
+
+
+def load_tracks(path: str | Path) -> TrackLog:
+    """Read and validate a tracks JSONL file."""
+    path = Path(path)
+    text = read_user_text(path, "tracks file")
+    return parse_tracks(text.splitlines(), str(path))
+
+
+def parse_tracks(lines, where: str = "tracks") -> TrackLog:
+    frames: dict[int, FrameResult] = {}
+    line_of: dict[int, int] = {}
+    size: tuple[int, int] | None = None
+    for n, line in enumerate(lines, start=1):
+        if not line.strip():
+            continue
+        f = f"{where}: line {n}"
+        try:
+            obj = json.loads(line)
+        except json.JSONDecodeError as exc:
+            raise InputError(f"{f}: not valid JSON ({exc.msg})") from None
+        fr = _frame(obj, f)
+        if fr.frame in frames:
+            raise InputError(f"{f}: frame {fr.frame} already given on line {line_of[fr.frame]}")
+        if size is None:
+            size = fr.image_size
+        elif fr.image_size != size:
+            raise InputError(
+                f"{f}: field 'image_size' is {fr.image_size[0]}x{fr.image_size[1]} but earlier lines say {size[0]}x{size[1]}"
+            )
+        frames[fr.frame] = fr
+        line_of[fr.frame] = n
+    if not frames:
+        raise InputError(f"{where}: tracks file is empty (no frames)")
+    return TrackLog(where, frames, line_of, size)
+
+
+def check_same_video(log: TrackLog, ann: AnnotationSet, ann_where: str) -> None:
+    """InputError when the tracks come from a video of another size than the annotated images."""
+    W, H = log.image_size
+    for frame, info in sorted(ann.images.items()):
+        if (info.width, info.height) != (W, H):
+            line = log.lines.get(frame, min(log.lines.values()))
+            raise InputError(
+                f"{log.path}: line {line}: field 'image_size' is {W}x{H} but {ann_where} image {frame} is "
+                f"{info.width}x{info.height}: tracks from a video of another size"
+            )
+
+
+# -- one line -----------------------------------------------------------------------------
+
+
+def _frame(obj, f: str) -> FrameResult:
+    if not isinstance(obj, dict):
+        raise InputError(f"{f}: each line must be a JSON object")
+    frame = _int(obj, "frame", f)
+    if frame < 0:
+        raise InputError(f"{f}: field 'frame' must be >= 0")
+    size = obj.get("image_size")
+    if size is None:
+        raise InputError(f"{f}: missing field 'image_size'")
+    if (
+        not isinstance(size, list)
+        or len(size) != 2
+        or not all(isinstance(s, int) and not isinstance(s, bool) and s > 0 for s in size)
+    ):
+        raise InputError(f"{f}: field 'image_size' must be [width, height] in pixels")
+    tracks = obj.get("tracks")
+    if tracks is None:
+        raise InputError(f"{f}: missing field 'tracks'")
+    if not isinstance(tracks, list):
+        raise InputError(f"{f}: field 'tracks' must be a list")
+    target_id = obj.get("target_id")
+    if target_id is not None and (isinstance(target_id, bool) or not isinstance(target_id, int)):
+        raise InputError(f"{f}: field 'target_id' must be an integer or null")
+    t = obj.get("t", 0.0)
+    if not _is_num(t):
+        raise InputError(f"{f}: field 't' must be a number")
+    timing = obj.get("timing_ms") or {}
+    if not isinstance(timing, dict) or not all(_is_num(v) for v in timing.values()):
+        raise InputError(f"{f}: field 'timing_ms' must map stage names to numbers")
+    outs: list[TrackOutput] = []
+    seen: set[int] = set()
+    for i, tr in enumerate(tracks):
+        tf = f"{f}: tracks[{i}]"
+        if not isinstance(tr, dict):
+            raise InputError(f"{tf} must be an object")
+        tid = _int(tr, "id", tf)
+        if tid in seen:
+            raise InputError(f"{tf}: track id {tid} appears twice in the frame")
+        seen.add(tid)
+        x, y = _num(tr, "x", tf), _num(tr, "y", tf)
+        for key in ("is_target", "confirmed"):
+            if key in tr and not isinstance(tr[key], bool):
+                raise InputError(f"{tf}: field '{key}' must be true or false")
+        outs.append(
+            TrackOutput(
+                id=tid,
+                confirmed=bool(tr.get("confirmed", True)),
+                is_target=bool(tr.get("is_target", False)),
+                x=x,
+                y=y,
+                height=_opt(tr.get("height")),
+                vx=_opt(tr.get("vx")),
+                vy=_opt(tr.get("vy")),
+                neck=_opt_px(tr.get("neck")),
+                ankle=_opt_px(tr.get("ankle")),
+                box=tuple(tr["box"]) if isinstance(tr.get("box"), list) and len(tr["box"]) == 4 else None,
+            )
+        )
+    return FrameResult(
+        frame=frame,
+        t=float(t),
+        image_size=(size[0], size[1]),
+        strategy=str(obj.get("strategy", "")),
+        target_id=target_id,
+        tracks=outs,
+        timing_ms={k: float(v) for k, v in timing.items()},
+    )
+
+
+def _is_num(v) -> bool:
+    return isinstance(v, (int, float)) and not isinstance(v, bool)
+
+
+def _int(obj: dict, key: str, f: str) -> int:
+    if key not in obj:
+        raise InputError(f"{f}: missing field '{key}'")
+    v = obj[key]
+    if not _is_num(v) or (isinstance(v, float) and not v.is_integer()):
+        raise InputError(f"{f}: field '{key}' must be an integer")
+    return int(v)
+
+
+def _num(obj: dict, key: str, f: str) -> float:
+    if key not in obj:
+        raise InputError(f"{f}: missing field '{key}'")
+    v = obj[key]
+    if not _is_num(v) or not math.isfinite(v):
+        raise InputError(f"{f}: field '{key}' must be a finite number (metres)")
+    return float(v)
+
+
+def _opt(v) -> float:
+    return float(v) if _is_num(v) else float("nan")
+
+
+def _opt_px(v):
+    if isinstance(v, list) and len(v) == 2 and all(_is_num(c) for c in v):
+        return (float(v[0]), float(v[1]))
+    return None

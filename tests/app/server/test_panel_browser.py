@@ -1,0 +1,295 @@
+"""The annotation panel in a real browser (Playwright on Debian's chromium).
+
+Against a uvicorn server on 127.0.0.1: click neck and ankles at known screen points and find
+the right pixels in the saved file (also after zoom, pan and across the seam), drag and undo,
+reload and see them again, accept a tracker prefill, interpolate, score and read the numbers,
+and a save from a stale tab (409) that loses nothing.
+
+The expected pixel of a click is computed here from the panel's documented view transform,
+u = (ox + sx / scale) mod W, v = oy + sy / scale, and the documented gestures (wheel: zoom by
+2^(-deltaY/300) about the cursor; drag: the image follows the pointer), not read back from it.
+"""
+from __future__ import annotations
+
+import json
+import shutil
+import threading
+import time
+from pathlib import Path
+
+import pytest
+
+from pipeline.io.annotations import load_annotations
+from pipeline.scoring.evaluate import evaluate_files
+
+from panel_fixtures import FRAMES, H, W, make_video, settings_for, target_pixels, write_tracks
+
+pytestmark = pytest.mark.browser
+
+CHROMIUM = "/usr/bin/chromium"
+ARGS = ["--no-sandbox", "--disable-background-networking", "--disable-component-update", "--disable-sync", "--no-first-run"]
+
+
+@pytest.fixture(scope="module")
+def server(tmp_path_factory):
+    import uvicorn
+
+    from app.server.main import create_app
+
+    tmp = tmp_path_factory.mktemp("panel")
+    settings = settings_for(tmp)
+    src = make_video(settings.data_dirs[0] / "clip.mp4")
+    for name in ("prefill.mp4", "conflict.mp4"):
+        shutil.copy(src, settings.data_dirs[0] / name)
+    write_tracks(settings.annotations_dir / "prefill.tracks.jsonl", range(FRAMES), lost={15})
+    config = uvicorn.Config(create_app(settings), host="127.0.0.1", port=0, log_level="warning", lifespan="on")
+    srv = uvicorn.Server(config)
+    th = threading.Thread(target=srv.run, daemon=True)
+    th.start()
+    deadline = time.time() + 20
+    while not srv.started and time.time() < deadline:
+        time.sleep(0.05)
+    assert srv.started, "uvicorn did not start"
+    port = srv.servers[0].sockets[0].getsockname()[1]
+    yield f"http://127.0.0.1:{port}", settings
+    srv.should_exit = True
+    th.join(10)
+    assert not th.is_alive()
+
+
+@pytest.fixture(scope="module")
+def browser():
+    if not Path(CHROMIUM).exists():
+        pytest.fail(f"{CHROMIUM} is missing: apt-get install -y chromium")
+    from playwright.sync_api import sync_playwright
+
+    with sync_playwright() as p:
+        b = p.chromium.launch(executable_path=CHROMIUM, args=ARGS)
+        yield b
+        b.close()
+
+
+@pytest.fixture
+def page(browser):
+    ctx = browser.new_context(viewport={"width": 1280, "height": 800})
+    pg = ctx.new_page()
+    errors = []
+    pg.on("pageerror", lambda e: errors.append(str(e)))
+    yield pg
+    ctx.close()
+    assert not errors, f"JavaScript errors: {errors}"
+
+
+def open_panel(page, base, video, frame=0):
+    page.goto(f"{base}/annotate.html?video={video}&frame={frame}")
+    page.wait_for_function("window.panel && window.panel.ready && window.panel.state.imgFrame === %d" % frame, timeout=15000)
+    box = page.locator("#canvas").bounding_box()
+    view = page.evaluate("({...window.panel.state.view})")
+    return box, View(view["scale"], view["ox"], view["oy"])
+
+
+class View:
+    """The panel's view transform, predicted independently of the page."""
+
+    def __init__(self, scale, ox, oy):
+        self.scale, self.ox, self.oy = scale, ox, oy
+
+    def image(self, sx, sy):
+        return ((self.ox + sx / self.scale) % W, self.oy + sy / self.scale)
+
+    def screen(self, u, v):
+        return ((u - self.ox) * self.scale, (v - self.oy) * self.scale)
+
+    def zoomed(self, sx, sy, delta_y):
+        f = 2 ** (-delta_y / 300)
+        s = self.scale * f
+        return View(s, self.ox + sx / self.scale - sx / s, self.oy + sy / self.scale - sy / s)
+
+    def panned(self, dx, dy):
+        return View(self.scale, self.ox - dx / self.scale, self.oy - dy / self.scale)
+
+
+def click(page, box, sx, sy):
+    page.mouse.click(box["x"] + sx, box["y"] + sy)
+
+
+def drag(page, box, sx, sy, dx, dy, steps=8):
+    page.mouse.move(box["x"] + sx, box["y"] + sy)
+    page.mouse.down()
+    page.mouse.move(box["x"] + sx + dx, box["y"] + sy + dy, steps=steps)
+    page.mouse.up()
+
+
+def saved(settings, stem):
+    return load_annotations(settings.annotations_dir / f"{stem}.json")
+
+
+def joints_of(doc, frame, track):
+    [a] = [a for a in doc.annotations if a.image_id == frame and a.track_id == track]
+    return a.keypoints
+
+
+def check_view(page, expected: View):
+    got = page.evaluate("({...window.panel.state.view})")
+    assert got["scale"] == pytest.approx(expected.scale, rel=1e-6)
+    assert (got["ox"] - expected.ox) % W == pytest.approx(0, abs=1e-6) or (got["ox"] - expected.ox) % W == pytest.approx(W, abs=1e-6)
+    assert got["oy"] == pytest.approx(expected.oy, abs=1e-6)
+
+
+def test_clicks_land_on_the_right_pixels_through_zoom_pan_and_the_seam(server, page):
+    base, settings = server
+    box, view = open_panel(page, base, "clip.mp4")
+    tol = lambda v: 0.5 / v.scale + 0.01  # a click is at integer CSS pixels; the file keeps 2 decimals
+
+    # 1. three clicks: neck, left ankle, right ankle of person 1 (the target by default)
+    pts = [(640, 250), (610, 520), (660, 522)]
+    for sx, sy in pts:
+        click(page, box, sx, sy)
+    page.evaluate("window.panel.idle()")
+    kp = joints_of(saved(settings, "clip"), 0, 1)
+    for j, (sx, sy) in enumerate(pts):
+        assert kp[j][:2] == pytest.approx(view.image(sx, sy), abs=tol(view))
+        assert kp[j][2] == 2
+    assert saved(settings, "clip").target_track_id == 1
+
+    # 2. zoom in twice about a point: that image point stays under the cursor
+    anchor = (500, 300)
+    page.mouse.move(box["x"] + anchor[0], box["y"] + anchor[1])
+    page.mouse.wheel(0, -300)
+    page.wait_for_function(f"window.panel.state.view.scale > {view.scale * 1.5}")
+    view2 = view.zoomed(*anchor, -300)
+    check_view(page, view2)
+    assert view2.image(*anchor) == pytest.approx(view.image(*anchor))
+
+    # 3. pan by dragging empty space, then put the seam (u = 0 = W) in the middle of the canvas
+    low = box["height"] * 0.8  # empty space low in the canvas
+    drag(page, box, 900, low, -150, -40)
+    view3 = view2.panned(-150, -40)
+    check_view(page, view3)
+    need = (view3.ox - (W - box["width"] / 2 / view3.scale)) % W  # how far ox must decrease
+    moved = 0.0
+    while need * view3.scale - moved > 1:
+        step = min(300.0, need * view3.scale - moved)
+        drag(page, box, 300, low, step, 0, steps=6)
+        moved += step
+    view4 = view3.panned(moved, 0)
+    check_view(page, view4)
+    seam_x = view4.screen(W, 0)[0] % (W * view4.scale)
+    assert abs(seam_x - box["width"] / 2) < 2
+
+    # 4. a second person straddling the seam: neck left of it, ankles right and left
+    page.keyboard.press("n")
+    cx = box["width"] / 2
+    pts2 = [(cx - 30, 300), (cx + 25, 560), (cx - 12, 562)]
+    for sx, sy in pts2:
+        click(page, box, sx, sy)
+    page.evaluate("window.panel.idle()")
+    kp2 = joints_of(saved(settings, "clip"), 0, 2)
+    for j, (sx, sy) in enumerate(pts2):
+        assert kp2[j][:2] == pytest.approx(view4.image(sx, sy), abs=tol(view4))
+    assert kp2[0][0] > W - 40 and kp2[1][0] < 40 and kp2[2][0] > W - 40  # across the seam, modulo W
+
+    # 5. drag person 2's left ankle by (+10, -8) px, then undo and redo
+    ax, ay = view4.screen(kp2[1][0], kp2[1][1])
+    ax = ax % (W * view4.scale)
+    drag(page, box, ax, ay, 10, -8)
+    page.evaluate("window.panel.idle()")
+    moved_kp = joints_of(saved(settings, "clip"), 0, 2)[1]
+    assert moved_kp[:2] == pytest.approx(view4.image(ax + 10, ay - 8), abs=tol(view4))
+    page.keyboard.press("Control+z")
+    page.wait_for_function("window.panel.state.pending.length === 0 && !window.panel.state.inflight")
+    page.evaluate("window.panel.idle()")
+    assert joints_of(saved(settings, "clip"), 0, 2)[1][:2] == pytest.approx(kp2[1][:2], abs=0.01)
+    page.keyboard.press("Control+y")
+    page.evaluate("window.panel.idle()")
+    assert joints_of(saved(settings, "clip"), 0, 2)[1][:2] == pytest.approx(moved_kp[:2], abs=0.01)
+
+    # 6. occluded (O on the selected joint) and out of view (X) on frame 1
+    page.keyboard.press("2")
+    page.keyboard.press("o")
+    page.evaluate("window.panel.idle()")
+    assert joints_of(saved(settings, "clip"), 0, 2)[1][2] == 1
+    page.keyboard.press("f")
+    page.wait_for_function("window.panel.state.imgFrame === 1")
+    page.keyboard.press("x")
+    page.evaluate("window.panel.idle()")
+    [oov] = [a for a in saved(settings, "clip").annotations if a.image_id == 1]
+    assert oov.out_of_view and oov.track_id == 2
+
+    # 7. reload: the same annotations come back, and are drawn where they were clicked
+    version = saved(settings, "clip").version
+    box, view5 = open_panel(page, base, "clip.mp4", frame=0)
+    assert page.evaluate("window.panel.state.doc.version") == version
+    assert "frame 0" in page.locator("#frames-list").inner_text()
+    u, v = kp[0][:2]
+    sx, sy = view5.screen(u, v)
+    page.wait_for_timeout(100)
+    rgb = page.evaluate(
+        f"""(() => {{ const c = document.getElementById('canvas'); const d = devicePixelRatio;
+        return Array.from(c.getContext('2d').getImageData(Math.round({sx} * d), Math.round({sy} * d), 1, 1).data); }})()"""
+    )
+    assert rgb[:3] == pytest.approx([0xFF, 0xC8, 0x3D], abs=40), "the target's neck is not drawn at its pixel"
+
+
+def test_prefill_interpolate_and_score(server, page):
+    base, settings = server
+    box, view = open_panel(page, base, "prefill.mp4", frame=10)
+    for frame in (10, 20):
+        if frame == 20:
+            page.keyboard.press("v")  # one step forward (default step 10)
+            page.wait_for_function("window.panel.state.imgFrame === 20")
+        page.keyboard.press("p")
+        page.wait_for_function("window.panel.state.proposals && window.panel.state.proposals.length === 1")
+        page.keyboard.press("Enter")
+        page.evaluate("window.panel.idle()")
+        (nu, nv), (au, av) = target_pixels(frame)
+        kp = joints_of(saved(settings, "prefill"), frame, 1)
+        assert kp.ravel().tolist() == pytest.approx([nu, nv, 2, au + 4, av, 2, au - 4, av, 2], abs=0.01)
+    doc = saved(settings, "prefill")
+    assert all(a.keyframe for a in doc.annotations) and doc.target_track_id == 1
+
+    page.keyboard.press("i")
+    page.wait_for_function("window.panel.state.doc.annotations.length === 11")
+    page.evaluate("window.panel.idle()")
+    doc = saved(settings, "prefill")
+    by_frame = {a.image_id: a for a in doc.annotations}
+    assert sorted(by_frame) == list(range(10, 21))
+    k10, k20, mid = by_frame[10].keypoints, by_frame[20].keypoints, by_frame[15]
+    assert not mid.keyframe
+    assert mid.keypoints[:, :2].ravel().tolist() == pytest.approx(((k10[:, :2] + k20[:, :2]) / 2).ravel().tolist(), abs=0.01)
+
+    page.keyboard.press("s")
+    page.wait_for_function("!document.getElementById('score-panel').hidden")
+    ref = evaluate_files(settings.annotations_dir / "prefill.tracks.jsonl", settings.annotations_dir / "prefill.json").to_json()
+    assert ref["annotated_frames"] == 11 and ref["tracked_frames"] == 10  # frame 15 is lost in the tracks file
+    assert page.locator("#m1").inner_text() == f"{ref['M1']:.3f}"
+    assert page.locator("#m2").inner_text() == f"{ref['M2']:.3f}"
+    assert page.locator("#m3").inner_text() == f"{ref['M3']:.3f} m"
+    assert page.locator("#dist-table tr").count() == 1 + len(ref["error_by_distance"])
+    # the tracked/lost bar: one red cell among the green ones, at frame 15
+    lost = page.evaluate("window.panel.state.score.sequence.filter(m => m.status !== 'tracked').map(m => m.frame)")
+    assert lost == [15]
+
+
+def test_a_stale_tab_reloads_and_keeps_the_users_click(server, page):
+    import httpx
+
+    base, settings = server
+    box, view = open_panel(page, base, "conflict.mp4")
+    click(page, box, 600, 250)  # neck of person 1
+    page.evaluate("window.panel.idle()")
+    assert saved(settings, "conflict").version == 1
+    # another tab saves version 2 with a different person
+    other = json.loads((settings.annotations_dir / "conflict.json").read_text())
+    other["annotations"].append({"image_id": 0, "track_id": 5, "keypoints": [100, 100, 2, 100, 200, 2, 110, 200, 2]})
+    r = httpx.put(f"{base}/api/annotations/conflict.mp4", json=other)
+    assert r.status_code == 200 and r.json()["version"] == 2
+    # this tab's next click is based on version 1: 409, reload, re-apply, save
+    click(page, box, 590, 520)
+    page.wait_for_function("window.panel.state.baseVersion === 3", timeout=10000)
+    doc = saved(settings, "conflict")
+    assert doc.version == 3
+    kp1 = joints_of(doc, 0, 1)
+    assert kp1[0][:2] == pytest.approx(view.image(600, 250), abs=0.5 / view.scale + 0.01)
+    assert kp1[1][:2] == pytest.approx(view.image(590, 520), abs=0.5 / view.scale + 0.01)
+    assert joints_of(doc, 0, 5)[0].tolist() == [100, 100, 2]

@@ -1,0 +1,131 @@
+"""Ego-motion: yaw from a shifted panorama, odometry files with bad rows, the live feed."""
+import math
+
+import cv2
+import numpy as np
+import pytest
+
+from pipeline.config import EgomotionConfig
+from pipeline.errors import InputError
+from pipeline.tracking.egomotion import VisualYawEstimator, column_mask, estimate_shift
+from pipeline.tracking.ground_frame import Pose2D, world_to_robot
+from pipeline.tracking.odometry import CsvOdometry, LiveOdometry
+
+
+def panorama(seed=0, W=1920, H=960):
+    rng = np.random.default_rng(seed)
+    return cv2.resize(rng.integers(0, 255, (H // 8, W // 8, 3), dtype=np.uint8), (W, H), interpolation=cv2.INTER_CUBIC)
+
+
+def test_a_left_turn_is_a_shift_to_the_right_and_a_positive_yaw():
+    # the camera model's own sign: a world point ahead-left; the robot turns left by 10 deg
+    from pipeline.camera import EquirectCamera
+
+    cam = EquirectCamera(1920, 960)
+    u0, _ = cam.project(*world_to_robot(Pose2D(0, 0, 0.0), 5.0, 1.0), 1.0)
+    u1, _ = cam.project(*world_to_robot(Pose2D(0, 0, math.radians(10)), 5.0, 1.0), 1.0)
+    assert float(u1 - u0) == pytest.approx(10 * 1920 / 360, abs=1e-6)  # content moved right
+    base = panorama()
+    est = VisualYawEstimator()
+    est.update(base)
+    pose = est.update(np.roll(base, int(round(float(u1 - u0))), axis=1))
+    assert math.degrees(pose.yaw) == pytest.approx(10.0, abs=0.2)
+
+
+def test_accumulated_yaw_over_a_slow_turn_across_the_seam():
+    base = panorama(1)
+    est = VisualYawEstimator()
+    for k in range(100):  # 4 px per frame = 0.75 deg per frame, 74.25 deg in all
+        pose = est.update(np.roll(base, -4 * k, axis=1))  # a right turn
+    assert math.degrees(pose.yaw) == pytest.approx(-99 * 4 * 360 / 1920, abs=0.5)
+    assert est.rejected == 0 and est.keyframes > 1
+
+
+def test_people_moving_against_the_turn_are_masked_out():
+    base = panorama(2)
+    cfg = EgomotionConfig()
+    person_cols = slice(900, 1100)
+    a = base.copy()
+    b = np.roll(base, 20, axis=1)
+    # a big bright "person" who moves 60 px the other way between the frames
+    a[:, person_cols] = 255
+    b[:, 840:1040] = 255
+    est = VisualYawEstimator(cfg)
+    est.update(a, [(900, 0, 1100, 960)])
+    pose = est.update(b, [(840, 0, 1040, 960)])
+    assert math.degrees(pose.yaw) == pytest.approx(20 * 360 / 1920, abs=0.3)
+
+
+def test_mask_wraps_across_the_seam():
+    m = column_mask([(1900.0, 0.0, 1950.0, 960.0)], 1920, 960, EgomotionConfig())
+    assert m[0] == 0.0 and m[-1] == 0.0 and m[256] == 1.0
+
+
+def test_a_blank_image_gives_no_turn_and_is_counted():
+    est = VisualYawEstimator()
+    blank = np.full((960, 1920, 3), 128, np.uint8)
+    est.update(blank)
+    pose = est.update(blank)
+    assert pose.yaw == 0.0 and est.rejected == 1
+
+
+def test_shift_of_a_band_is_subpixel():
+    rng = np.random.default_rng(3)
+    # a smooth periodic signal shifted by 7.4 columns (Fourier shift theorem, exact on the circle)
+    F = np.fft.rfft(rng.normal(size=(8, 256)), axis=1) * np.exp(-(np.arange(129) / 20.0) ** 2)
+    f = np.fft.irfft(F, n=256, axis=1)
+    g = np.fft.irfft(F * np.exp(-2j * np.pi * np.arange(129) * 7.4 / 256), n=256, axis=1)
+    s, score = estimate_shift(f, np.ones(256), g, np.ones(256))
+    assert s == pytest.approx(7.4, abs=0.1) and score > 0.95
+
+
+# -- odometry ------------------------------------------------------------------------------------
+
+
+def test_odometry_csv_interpolates_and_skips_bad_rows(tmp_path):
+    p = tmp_path / "odom.csv"
+    p.write_text(
+        "t,x,y,yaw,extra\n"
+        "0.0,0.0,0.0,0.0,a\n"
+        "1.0,1.0,0.0,3.0,b\n"
+        "oops,1,2,3,c\n"  # not a number
+        "0.5,9,9,9,d\n"  # time goes backwards
+        "1.5,nan,0,0,e\n"  # not finite
+        "2.0,1.0,2.0,-3.0,f\n"  # yaw wraps past pi: the short way round
+        "3.0,1.0\n"  # too short
+    )
+    odo = CsvOdometry(p)
+    assert len(odo) == 3 and odo.skipped_rows == 4
+    assert "line 4" in odo.messages[0]
+    pose = odo.pose_at(0.5)
+    assert (pose.x, pose.y, pose.yaw) == pytest.approx((0.5, 0.0, 1.5))
+    pose = odo.pose_at(1.5)  # halfway from +3.0 to -3.0 + 2 pi = 3.283
+    assert pose.yaw == pytest.approx((3.0 + (2 * math.pi - 3.0)) / 2)
+    assert odo.pose_at(-5).x == 0.0 and odo.pose_at(99).y == 2.0  # held outside the samples
+
+
+@pytest.mark.parametrize("text,match", [
+    ("", "empty"),
+    ("time,x,y\n0,0,0\n", "lacks column"),
+    ("t,x,y,yaw\nbad,row,is,bad\n", "no valid row"),
+])
+def test_odometry_csv_errors(tmp_path, text, match):
+    p = tmp_path / "o.csv"
+    p.write_text(text)
+    with pytest.raises(InputError, match=match):
+        CsvOdometry(p)
+
+
+def test_odometry_missing_file_is_an_input_error(tmp_path):
+    with pytest.raises(InputError, match="cannot be read"):
+        CsvOdometry(tmp_path / "nope.csv")
+
+
+def test_live_odometry_feed():
+    live = LiveOdometry(maxlen=3)
+    assert live.pose_at(0.0) is None
+    for k in range(5):
+        assert live.push(k * 0.1, k * 1.0, 0.0, 0.0)
+    assert not live.push(0.1, 0, 0, 0) and live.skipped_rows == 1
+    assert len(live) == 3
+    assert live.pose_at(0.35).x == pytest.approx(3.5)
