@@ -6,7 +6,10 @@ them (`dataclasses.replace`) without global state.
 """
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass, field
+
+from .errors import InputError
 
 
 @dataclass(frozen=True)
@@ -164,3 +167,55 @@ class PanotrackConfig:
     tracker: TrackerConfig = field(default_factory=TrackerConfig)
     target: TargetConfig = field(default_factory=TargetConfig)
     egomotion: EgomotionConfig = field(default_factory=EgomotionConfig)
+
+
+# -- values by name (`panotrack serve` sessions, TrackingPipeline.reconfigure) ----------------
+
+FROZEN_SECTIONS = ("camera",)  # the camera model cannot change under a running tracker
+
+
+def _sections(config: PanotrackConfig) -> list[str]:
+    return [f.name for f in dataclasses.fields(config) if dataclasses.is_dataclass(getattr(config, f.name))]
+
+
+def tunable_params(config: PanotrackConfig | None = None) -> dict[str, tuple[str, str]]:
+    """accepted name -> (section, field) for every scalar config field a session may change."""
+    cfg = config or PanotrackConfig()
+    out: dict[str, tuple[str, str]] = {}
+    seen: dict[str, int] = {}
+    for sec in _sections(cfg):
+        if sec in FROZEN_SECTIONS:
+            continue
+        for f in dataclasses.fields(getattr(cfg, sec)):
+            if isinstance(getattr(getattr(cfg, sec), f.name), (int, float, str, bool)):
+                out[f"{sec}.{f.name}"] = (sec, f.name)
+                seen[f.name] = seen.get(f.name, 0) + 1
+                out.setdefault(f.name, (sec, f.name))
+    for name, n in seen.items():
+        if n > 1:
+            out.pop(name, None)  # ambiguous: only the dotted form
+    return out
+
+
+def apply_params(config: PanotrackConfig, params: dict) -> PanotrackConfig:
+    """`config` with `params` (accepted name -> value, see tunable_params) put in, each value
+    converted to its field's type; InputError naming an unknown name or a value of the wrong type."""
+    names = tunable_params(config)
+    changes: dict[str, dict] = {}
+    for key, value in (params or {}).items():
+        where = names.get(key)
+        if where is None:
+            raise InputError(f"params: unknown parameter {key!r} (a field of pipeline.config, e.g. score_threshold or tracker.gate_px)")
+        sec, name = where
+        old = getattr(getattr(config, sec), name)
+        try:
+            if isinstance(old, bool):
+                value = value if isinstance(value, bool) else str(value).lower() in ("1", "true", "yes")
+            else:
+                value = type(old)(value)
+        except (TypeError, ValueError):
+            raise InputError(f"params: {key} must be a {type(old).__name__}, not {value!r}") from None
+        changes.setdefault(sec, {})[name] = value
+    for sec, ch in changes.items():
+        config = dataclasses.replace(config, **{sec: dataclasses.replace(getattr(config, sec), **ch)})
+    return config

@@ -17,14 +17,13 @@ from dataclasses import replace
 import numpy as np
 
 from .camera import EquirectCamera
-from .config import CameraConfig, PanotrackConfig
+from .config import CameraConfig, PanotrackConfig, apply_params
 from .errors import InputError
 from .tracking.egomotion import VisualYawEstimator
 from .tracking.ground_frame import IDENTITY, Pose2D
 from .tracking.odometry import OdometrySource
 from .tracking.target import TargetManager, TargetStatus
 from .tracking.tracker import Tracker, TrackState
-from .tracking.ukf import observe_states
 from .types import DetectionResult, FrameResult, TrackOutput
 from .wrap import circular_mean_u
 
@@ -35,7 +34,8 @@ class TrackingPipeline:
 
     With ROI, frames before the target is chosen go through `TargetConfig.roi_bootstrap` (TILES by
     default) so that the target is chosen among everyone in view, not only the people the
-    downscaled frame can see."""
+    downscaled frame can see. `reconfigure` changes the strategy or any tunable value between
+    frames and keeps the tracks."""
 
     def __init__(self, config: PanotrackConfig | None = None, estimator=None, strategy_name: str = "tiles",
                  camera_config: CameraConfig | None = None, odometry: OdometrySource | None = None, *,
@@ -43,22 +43,15 @@ class TrackingPipeline:
         self.config = config or PanotrackConfig()
         if camera_config is not None:
             self.config = replace(self.config, camera=camera_config)
+        self.model_path = model_path
+        self.estimator = estimator
         strategy = strategy if strategy is not None else strategy_name
-        self.bootstrap = None
         if isinstance(strategy, str):
-            from .detection.pose import PoseEstimator
-            from .detection.strategies import make_strategy
-
-            if estimator is None:
-                estimator = PoseEstimator(model_path, self.config.detector)
-            self.strategy = make_strategy(strategy, estimator, self.config.detector)
-            self.strategy_name = strategy
-            boot = self.config.target.roi_bootstrap
-            if strategy == "roi" and boot and boot != "roi":
-                self.bootstrap = make_strategy(boot, estimator, self.config.detector)
+            self._build_strategy(strategy)
         else:
             self.strategy = strategy
             self.strategy_name = getattr(strategy, "name", "custom")
+            self.bootstrap = None
         self.odometry = odometry
         mode = egomotion or self.config.egomotion.mode
         if mode not in ("visual", "none"):
@@ -72,6 +65,44 @@ class TrackingPipeline:
         self.frames = 0
         self.odometry_misses = 0
         self._last_boxes: list = []
+        self._protected: set[int] = set()  # the target's track: the tracker keeps it longer while unseen
+
+    def _build_strategy(self, name: str) -> None:
+        """The named strategy on the shared estimator, and ROI's bootstrap strategy."""
+        from .detection.pose import PoseEstimator
+        from .detection.strategies import make_strategy
+
+        if self.estimator is None:
+            self.estimator = PoseEstimator(self.model_path, self.config.detector)
+        detector = self.config.detector
+        self.strategy = make_strategy(name, self.estimator, detector)
+        self.strategy_name = name
+        boot = self.config.target.roi_bootstrap
+        self.bootstrap = make_strategy(boot, self.estimator, detector) if name == "roi" and boot and boot != "roi" else None
+
+    def reconfigure(self, strategy: str | None = None, **params) -> None:
+        """Between frames: another strategy and/or new config values by name (`apply_params`),
+        keeping the tracks and the target. A new detector config gets a new estimator; a new
+        strategy (or detector config) gets new strategy objects, ROI's bootstrap included, and ROI's
+        crop stays where it was; the tracker and the target manager take their new sections."""
+        new = apply_params(self.config, params)
+        detector_changed = new.detector != self.config.detector
+        rebuild = (strategy is not None and strategy != self.strategy_name) or (
+            self.estimator is not None and (detector_changed or new.target.roi_bootstrap != self.config.target.roi_bootstrap))
+        if detector_changed and self.estimator is not None:
+            from .detection.pose import PoseEstimator
+
+            self.estimator = PoseEstimator(self.model_path, new.detector)
+        self.config = new
+        if rebuild:
+            crop_at = getattr(self.strategy, "target", None)
+            self._build_strategy(strategy or self.strategy_name)
+            if crop_at is not None:
+                self.strategy.set_target(crop_at)
+        if self.tracker is not None:
+            self.tracker.reconfigure(new.tracker)
+        if self.target is not None:
+            self.target.reconfigure(new.target)
 
     # ------------------------------------------------------------------------------------------
     def _setup(self, width: int, height: int) -> None:
@@ -111,10 +142,10 @@ class TrackingPipeline:
         boxes = [d.box for d in det.detections] + self._last_boxes
         self.pose = self._robot_pose(frame, t, boxes)
         t1 = time.perf_counter()
-        tracks = self.tracker.step(det.detections, t, self.pose)
+        tracks = self.tracker.step(det.detections, t, self.pose, protected=self._protected)
         t2 = time.perf_counter()
         status = self.target.update(tracks, frame, self.pose, t)
-        self.tracker.protected = {status.target_id} if status.target_id is not None else set()
+        self._protected = {status.target_id} if status.target_id is not None else set()
         t3 = time.perf_counter()
         pixel = self._target_pixel(tracks, status)
         if pixel is not None:
@@ -129,13 +160,11 @@ class TrackingPipeline:
         extra = {"robot_pose": self.pose.to_list(), "bootstrap": bool(booting), **{k: v for k, v in status.to_json().items() if k != "target_id"}}
         return FrameResult(
             frame=index, t=t, image_size=(self.camera.width, self.camera.height), strategy=self.strategy_name,
-            target_id=status.target_id, tracks=outputs, timing_ms=timing, detections=det.detections, extra=extra,
+            target_id=status.target_id, tracks=outputs, timing_ms=timing, detections=det.detections,
+            regions=list(det.regions), extra=extra,
         )
 
     # ------------------------------------------------------------------------------------------
-    def _pixels(self, tr: TrackState) -> np.ndarray:
-        return observe_states(self.camera, self.pose, tr.x[None])[0]
-
     def _target_pixel(self, tracks: list[TrackState], status: TargetStatus):
         """Body centre of the target (between its neck and ankles) for the ROI crop, or None."""
         if status.target_id is None:
@@ -143,14 +172,14 @@ class TrackingPipeline:
         tr = next((t for t in tracks if t.id == status.target_id), None)
         if tr is None:
             return None
-        nu, nv, au, av = self._pixels(tr)
+        nu, nv, au, av = self.tracker.project(tr, self.pose)
         u = circular_mean_u([nu, au], self.camera.width) if self.camera.wraps else 0.5 * (nu + au)
         return (float(u), float(0.5 * (nv + av)))
 
     def _output(self, tr: TrackState, status: TargetStatus) -> TrackOutput:
         x, y = tr.robot_position(self.pose)
         vx, vy = tr.robot_velocity(self.pose)
-        nu, nv, au, av = self._pixels(tr)
+        nu, nv, au, av = self.tracker.project(tr, self.pose)
         det = tr.detection if tr.misses == 0 else None
         is_target = status.target_id is not None and tr.id == status.target_id
         extra = {

@@ -7,6 +7,7 @@ wraps past the seam.
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from typing import Callable, Protocol
 
 import numpy as np
 
@@ -135,6 +136,7 @@ class FrameResult:
     tracks: list[TrackOutput]
     timing_ms: dict[str, float] = field(default_factory=dict)
     detections: list[Detection] = field(default_factory=list)  # raw detections (serialised only on request)
+    regions: list[Box] = field(default_factory=list)  # the tiles or crops detected at full resolution (not serialised)
     extra: dict = field(default_factory=dict)
 
     def to_json(self, with_detections: bool = False) -> dict:
@@ -151,6 +153,16 @@ class FrameResult:
             d["detections"] = [det.to_json() for det in self.detections]
         d.update(self.extra)
         return d
+
+
+class Processor(Protocol):
+    """The per-frame work on one video: pipeline.runner.TrackingPipeline and the MPLT baseline
+    have this shape (frames in order; the processor keeps its state between them)."""
+
+    def process(self, frame: np.ndarray, index: int, t: float) -> FrameResult: ...
+
+
+ProcessFrame = Callable[[np.ndarray, int, float], FrameResult]  # a Processor's `process`, bound
 
 
 def _px(p: Pixel | None):

@@ -28,9 +28,7 @@ from pipeline.scoring import plots
 from pipeline.scoring.evaluate import Evaluation, evaluate_files
 from pipeline.scoring.paper_metrics import average_scores
 from pipeline.scoring.report import mot_markdown, ordering_markdown, paper_ordering, table1_markdown
-from pipeline.types import FrameResult
-
-Processor = Callable[[np.ndarray, int, float], FrameResult]
+from pipeline.types import ProcessFrame
 
 
 @dataclass(frozen=True)
@@ -71,7 +69,7 @@ def read_video(path: Path, max_frames: int | None = None, stride: int = 1) -> It
                 yield fr.index, fr.t, fr.image
 
 
-def run_video(video: BenchVideo, strategies: list[str], make_processor: Callable[[str, BenchVideo], Processor],
+def run_video(video: BenchVideo, strategies: list[str], make_processor: Callable[[str, BenchVideo], ProcessFrame],
               out_dir: Path, max_frames: int | None, gt_source: str, config: ScorerConfig, stride: int = 1,
               log: Callable[[str], None] = lambda s: None) -> list[RunResult]:
     """All strategies on one video, interleaved frame by frame: each frame is decoded once and
@@ -102,7 +100,7 @@ def run_video(video: BenchVideo, strategies: list[str], make_processor: Callable
     return runs
 
 
-def run_bench(videos: list[BenchVideo], strategies: list[str], make_processor: Callable[[str, BenchVideo], Processor],
+def run_bench(videos: list[BenchVideo], strategies: list[str], make_processor: Callable[[str, BenchVideo], ProcessFrame],
               out_dir: Path, max_frames: int | None = None, gt_source: str = "keypoints",
               config: ScorerConfig = ScorerConfig(), log: Callable[[str], None] = lambda s: None,
               stride: int = 1) -> list[RunResult]:

@@ -18,7 +18,7 @@ BGR = {"target": (30, 90, 235), "track": (230, 120, 40), "tentative": (170, 150,
 
 def analysed_regions(result: FrameResult, config: DetectorConfig = DetectorConfig()) -> list[tuple]:
     """The crops the strategy ran at full resolution: from the result when it says, else derived."""
-    regions = result.extra.get("regions") if isinstance(result.extra, dict) else None
+    regions = result.regions or result.extra.get("regions")  # the pipeline's, or a line of tracks JSONL's
     if regions:
         return [tuple(map(float, r)) for r in regions]
     from pipeline.detection.strategies import roi_region, tile_regions

@@ -15,12 +15,12 @@ import time
 import uuid
 from collections import deque
 from dataclasses import dataclass
-from typing import Callable, Protocol
+from typing import Callable
 
 import numpy as np
 
 from pipeline.errors import InputError, PanotrackError
-from pipeline.types import FrameResult
+from pipeline.types import FrameResult, Processor
 
 from .broadcast import Broadcaster
 from .settings import STRATEGIES
@@ -31,12 +31,6 @@ log = logging.getLogger("panotrack.server")
 # /ws/tracks told it about, and by then the tracker has usually moved on by a frame or two.
 # Without them that request decoded the frame from the file again (a seek, on the event loop).
 RECENT_IMAGES = 4
-
-
-class Processor(Protocol):
-    """The per-frame work: pipeline.runner.TrackingPipeline has this shape."""
-
-    def process(self, frame: np.ndarray, index: int, t: float) -> FrameResult: ...
 
 
 ProcessorFactory = Callable[[str, dict], Processor]  # (strategy, params) -> processor

@@ -14,7 +14,7 @@ from pipeline.types import FrameResult
 
 from .live_session import LiveSession
 from .recorded_session import RecordedSession
-from .session import Processor, ProcessorFactory, Session, SessionStats, Shown  # noqa: F401  (re-exported)
+from .session import ProcessorFactory, Session, SessionStats, Shown  # noqa: F401  (re-exported)
 from .settings import Settings
 
 log = logging.getLogger("panotrack.server")

@@ -13,12 +13,12 @@ from typing import Literal
 from fastapi import APIRouter, Depends, HTTPException, Query, Response
 from pydantic import BaseModel, Field
 
+from pipeline.config import PanotrackConfig, apply_params, tunable_params
 from pipeline.errors import InputError
 
 from . import recording
 from .deps import get_sessions, get_settings
 from .panorama_jpeg import render_overlay
-from .processing import apply_params, tunable_params
 from .recorded_frames import IMAGE_EXT, VIDEO_EXT
 from .sessions import Session, SessionManager, result_jsonl
 from .settings import STRATEGIES, Settings
@@ -108,8 +108,6 @@ def create_session(body: SessionCreate, settings: Settings = Depends(get_setting
 
 
 def apply_params_check(params: dict) -> None:
-    from pipeline.config import PanotrackConfig
-
     apply_params(PanotrackConfig(), params)  # raises InputError naming a bad parameter
 
 

@@ -74,10 +74,8 @@ class _TrackLook:
 
 class TargetManager:
     def __init__(self, camera: EquirectCamera, config: TargetConfig = TargetConfig()):
-        if config.rule not in ("first", "closest_ahead"):
-            raise ValueError(f"target rule must be 'first' or 'closest_ahead', not {config.rule!r}")
         self.camera = camera
-        self.config = config
+        self.reconfigure(config)
         self.target_id: int | None = None
         self.model = AppearanceModel(config.reid_train_samples, config.reid_learning_rate)
         self.others: dict[int, _TrackLook] = {}  # tracks seen in the same frame as the target
@@ -89,6 +87,12 @@ class TargetManager:
         self._last_sim: float | None = None
         self._frame = 0
         self._settle_until: float | None = None  # end of the provisional "first" choice (track time)
+
+    def reconfigure(self, config: TargetConfig) -> None:
+        """New tunables (between frames): the target and what was learnt about it are kept."""
+        if config.rule not in ("first", "closest_ahead"):
+            raise ValueError(f"target rule must be 'first' or 'closest_ahead', not {config.rule!r}")
+        self.config = config
 
     # ------------------------------------------------------------------------------------------
     def update(

@@ -15,6 +15,7 @@ IDs are integers from 1, never reused.
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from typing import Iterable
 
 import numpy as np
 
@@ -73,26 +74,32 @@ class Tracker:
     """`step(detections, t, robot_pose)` -> the live tracks (tentative and confirmed)."""
 
     def __init__(self, camera: EquirectCamera, config: TrackerConfig = TrackerConfig()):
+        self.camera = camera
+        self.period = float(camera.width) if camera.wraps else None
+        self.tracks: list[TrackState] = []
+        self.stats = TrackerStats()
+        self.last_t: float | None = None
+        self.last_pose: Pose2D = IDENTITY
+        self._next_id = 1
+        self._d2 = np.zeros((0, 0))
+        self.reconfigure(config)
+
+    def reconfigure(self, config: TrackerConfig) -> None:
+        """New tunables (between frames): the tracks are kept."""
         if config.association not in ASSIGNERS:
             raise ValueError(f"tracker association must be one of {sorted(ASSIGNERS)}, not {config.association!r}")
         if config.birth_rule not in ("ref", "gated"):
             raise ValueError(f"tracker birth_rule must be 'ref' or 'gated', not {config.birth_rule!r}")
         if config.backend not in ("batched", "filterpy"):
             raise ValueError(f"tracker backend must be 'batched' or 'filterpy', not {config.backend!r}")
-        self.camera = camera
         self.config = config
-        self.ukf = BatchUKF(camera, config)
-        self.period = float(camera.width) if camera.wraps else None
-        self.px = pixel_scale(camera, config)
-        self.tracks: list[TrackState] = []
-        self.stats = TrackerStats()
-        self.last_t: float | None = None
-        self.last_pose: Pose2D = IDENTITY
-        self._next_id = 1
+        self.ukf = BatchUKF(self.camera, config)
+        self.px = pixel_scale(self.camera, config)
         self._assign = ASSIGNERS[config.association]
-        self._d2 = np.zeros((0, 0))
-        # tracks the caller wants kept longer while unseen (the target: ROI keeps looking for it)
-        self.protected: set[int] = set()
+
+    def project(self, track: TrackState, pose: Pose2D) -> np.ndarray:
+        """The track's state seen from `pose`: [neck_u, neck_v, ankle_u, ankle_v] in pixels."""
+        return observe_states(self.camera, pose, track.x[None])[0]
 
     # -- observations -------------------------------------------------------------------------
     def observations(self, detections: list[Detection]) -> tuple[Observations, list[Detection]]:
@@ -125,7 +132,10 @@ class Tracker:
         return (u % W if self.camera.wraps else u, v)
 
     # -- the step -------------------------------------------------------------------------------
-    def step(self, detections: list[Detection], t: float, robot_pose: Pose2D | None = None) -> list[TrackState]:
+    def step(self, detections: list[Detection], t: float, robot_pose: Pose2D | None = None,
+             protected: Iterable[int] = ()) -> list[TrackState]:
+        """One frame at time t (s). `protected`: ids of tracks to keep longer while unseen (the
+        target, which ROI keeps looking for): they die at delete_trace x protected_delete_factor."""
         pose = IDENTITY if robot_pose is None else robot_pose
         self.stats.frames += 1
         if not np.isfinite(t):
@@ -162,7 +172,7 @@ class Tracker:
                 tr.misses += 1
                 tr.z_pred = pred.z[i]
         self._births(pred, obs, dets, {j for _, j in matches}, t, pose)
-        self._deletions()
+        self._deletions(set(protected))
         return self.tracks
 
     def _predict(self, dt: float, pose: Pose2D) -> MeasurementPrediction:
@@ -295,11 +305,11 @@ class Tracker:
             du = min(du, self.period - du)
         return float(np.hypot(du, float(a[1]) - float(b[1])))
 
-    def _deletions(self) -> None:
+    def _deletions(self, protected: set[int]) -> None:
         cfg = self.config
         keep = []
         for tr in self.tracks:
-            limit = cfg.delete_trace * (cfg.protected_delete_factor if tr.id in self.protected else 1.0)
+            limit = cfg.delete_trace * (cfg.protected_delete_factor if tr.id in protected else 1.0)
             dead = float(np.trace(tr.P)) >= limit or not np.all(np.isfinite(tr.x))
             if not tr.confirmed and tr.misses >= cfg.tentative_max_misses:
                 dead = True

@@ -39,6 +39,26 @@ def test_pipeline_on_the_simulator_fills_the_contract():
     assert pipe.summary()["frames"] == 90
 
 
+class NobodyEstimator:
+    """A pose model that finds nobody: what is tested is which crops the strategies ask for."""
+
+    def infer(self, images, input_size, timing=None, source=None):
+        return [[] for _ in images]
+
+
+def test_switching_to_roi_at_run_time_starts_with_the_tiles_bootstrap():
+    frame = np.zeros((960, 1920, 3), np.uint8)
+    pipe = TrackingPipeline(estimator=NobodyEstimator(), strategy_name="full")
+    first = pipe.process(frame, 0, 0.0)
+    assert first.extra["bootstrap"] is False and first.regions == []
+    pipe.reconfigure(strategy="roi")
+    r = pipe.process(frame, 1, 0.1)
+    # no target yet: ROI detects with TILES (TargetConfig.roi_bootstrap), as when it starts as ROI
+    assert r.strategy == "roi" and r.extra["bootstrap"] is True and len(r.regions) == 3
+    fresh = TrackingPipeline(estimator=NobodyEstimator(), strategy_name="roi").process(frame, 0, 0.0)
+    assert fresh.extra["bootstrap"] is True and fresh.regions == r.regions
+
+
 def test_seam_crossing_people_keep_their_ids_on_a_few_seeds():
     # the full 100-seed sweep is `panotrack bench-track` (docs/tracker.md)
     for seed in range(2):

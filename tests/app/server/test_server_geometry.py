@@ -10,9 +10,8 @@ import pytest
 from app.server.auth import _token_of
 from app.server.lift import lift_keypoints, limb_segments
 from app.server.panorama_jpeg import _box_parts, downscale, render_overlay
-from app.server.processing import apply_params, tunable_params
 from pipeline.camera import EquirectCamera
-from pipeline.config import PanotrackConfig
+from pipeline.config import PanotrackConfig, apply_params, tunable_params
 from pipeline.errors import InputError
 from pipeline.types import FrameResult
 

@@ -27,3 +27,16 @@ def test_strategy_switch_keeps_tracker_state_and_reports_regions():
     p.configure(tile_overlap_px=200)  # a detector value: new estimator config, strategy kept
     r = p.process(pano, 4, 0.4)
     assert r.strategy == "full" and p.pipeline.strategy.config.tile_overlap_px == 200
+
+
+@pytest.mark.model
+def test_switching_to_roi_at_run_time_starts_with_the_bootstrap():
+    from pipeline.scenes.photo_panoramas import default_sample
+
+    pano = default_sample(1280, 640).image
+    p = SessionPipeline("full", {})
+    assert p.process(pano, 0, 0.0).extra["bootstrap"] is False
+    p.configure(strategy="roi")
+    r = p.process(pano, 1, 0.1)
+    # no target chosen yet: the TILES bootstrap detects, as for a session started with ROI
+    assert r.strategy == "roi" and r.extra["bootstrap"] is True and len(r.extra["regions"]) == 3
