@@ -7,9 +7,42 @@ them (`dataclasses.replace`) without global state.
 from __future__ import annotations
 
 import dataclasses
+import typing
 from dataclasses import dataclass, field
+from typing import Literal, Mapping, TypeVar
 
 from .errors import InputError
+
+# The names a user may give for each choice (CLI choices, API models, config values). Each is
+# resolved once, where the stage is built, into the object that does the work.
+StrategyName = Literal["full", "tiles", "roi"]
+AssociationName = Literal["gnn", "greedy"]  # pipeline.tracking.association.ASSIGNERS
+DistanceName = Literal["mahalanobis", "nll", "pixel"]  # ... .DISTANCES
+BirthRuleName = Literal["ref", "gated"]  # pipeline.tracking.tracker.BIRTH_RULES
+FilterBackendName = Literal["batched", "filterpy"]  # pipeline.tracking.filters.FILTER_BACKENDS
+TargetRuleName = Literal["first", "closest_ahead"]  # pipeline.tracking.target.TARGET_RULES
+EgomotionMode = Literal["visual", "none"]
+STRATEGY_NAMES: tuple[str, ...] = typing.get_args(StrategyName)
+
+# Pixel lengths in this file are for a panorama PIXEL_REF_WIDTH columns wide (the paper's and
+# the reference code's; a person 1 m away is 150 px wide there); other widths scale them.
+PIXEL_REF_WIDTH = 1920
+
+
+def pixel_scale(width: int) -> float:
+    """Factor from the config's pixel lengths to a `width`-columns-wide frame's."""
+    return width / PIXEL_REF_WIDTH
+
+
+T = TypeVar("T")
+
+
+def by_name(registry: Mapping[str, T], name: str, what: str) -> T:
+    """registry[name]; ValueError naming `what` and the valid names otherwise."""
+    try:
+        return registry[name]
+    except (KeyError, TypeError):
+        raise ValueError(f"{what} must be one of {', '.join(map(repr, registry))}, not {name!r}") from None
 
 
 @dataclass(frozen=True)
@@ -63,22 +96,20 @@ class TrackerConfig:
     confirm_after: int = 5  # a track counts after more than this many corrections
     delete_trace: float = 3.0  # deleted when trace(P) >= this
     default_person_height_m: float = 1.5  # initial neck height when no neck is seen
-    # --- added by the tracker (pipeline/tracking/) -------------------------------------------
-    # Pixel values above are the ref code's at 1920 px wide; they scale with W / pixel_ref_width
-    # so a 640-wide video keeps the same angular noise and gates.
-    pixel_ref_width: int = 1920
+    # Beyond the ref code. Its pixel values above scale with pixel_scale(W), so a 640-wide video
+    # keeps the same angular noise and gates.
     process_neck_var: float = 1e-4  # Q on the neck height per step (it barely changes)
     process_ref_dt_s: float = 1.0 / 30.0  # Q is "per step" at this frame period; scaled by dt / this
     sigma_alpha: float = 0.5  # Merwe scaled sigma points (filterpy MerweScaledSigmaPoints)
     sigma_beta: float = 2.0
     sigma_kappa: float = 0.0
-    association: str = "gnn"  # "gnn" (Hungarian, scipy) or "greedy" (ref code)
-    distance: str = "mahalanobis"  # association cost: "mahalanobis" (d^2), "nll" (d^2 + ln det S), "pixel"
-    backend: str = "batched"  # "batched" (vectorised UT, same maths) or "filterpy" (one UKF object per track)
+    association: AssociationName = "gnn"  # "gnn" (Hungarian, scipy) or "greedy" (ref code)
+    distance: DistanceName = "mahalanobis"  # association cost: "mahalanobis" (d^2), "nll" (d^2 + ln det S), "pixel"
+    backend: FilterBackendName = "batched"  # "batched" (vectorised UT, same maths) or "filterpy" (one UKF object per track)
     max_gap_s: float = 1.0  # a timestamp jump larger than this re-initialises every track
     # "ref": no birth within birth_min_px of a predicted ankle; "gated": ... unless the detection is
     # also outside that track's Mahalanobis gate (someone stepping out from behind another person)
-    birth_rule: str = "gated"
+    birth_rule: BirthRuleName = "gated"
     protected_delete_factor: float = 1.0  # protected tracks (the target) die at delete_trace x this
     tentative_max_misses: int = 10  # an unconfirmed track missed this many frames in a row is dropped
 
@@ -87,13 +118,13 @@ class TrackerConfig:
 class TargetConfig:
     """Target choice and re-identification."""
 
-    rule: str = "first"  # "first" (paper) or "closest_ahead" (MonoPTrack)
+    rule: TargetRuleName = "first"  # "first" (paper) or "closest_ahead" (MonoPTrack)
     ahead_max_range_m: float = 3.0
     ahead_max_bearing_deg: float = 45.0
     reid_train_samples: int = 10  # ref code: classifier trains on 10 samples
     crop_height_factor: float = 1.25  # body crop height = 1.25 (ankle_v - neck_v)
     crop_width_factor: float = 0.25  # width = a quarter of the height
-    # --- added by the tracker (pipeline/tracking/target.py, reid.py) ------------------------
+    # Beyond the ref code (pipeline/tracking/target.py, reid.py).
     reid_accept: float = 0.70  # appearance similarity (0..1) a track needs to inherit the target
     reid_margin: float = 0.05  # ... and it must beat its similarity to every other known person by this
     # a track matched within this ground distance of the target is the target tracked twice, not
@@ -106,7 +137,7 @@ class TargetConfig:
     # Until a target is chosen, ROI detects with this strategy ("" = ROI's own full frame at
     # 640x320, the paper): the downscaled frame misses people beyond 3-4 m, so the "first person
     # detected" would be whoever happens to be near, not the person ahead.
-    roi_bootstrap: str = "tiles"
+    roi_bootstrap: StrategyName | Literal[""] = "tiles"
     # The target is chosen once a track has this many corrections. 6 = when it is confirmed (ref
     # code). Tried 2 (closer to the paper's "from the first frame"): on far_target the near
     # bystander was then chosen before the far target had been seen thrice (M1 0.99 -> 0).
@@ -117,7 +148,7 @@ class TargetConfig:
 class EgomotionConfig:
     """Robot pose for the ground frame: odometry, or the yaw seen in the panorama (tracker section)."""
 
-    mode: str = "visual"  # "visual" (yaw from the panorama), "none" (robot frame = ground frame, paper)
+    mode: EgomotionMode = "visual"  # "visual" (yaw from the panorama), "none" (robot frame = ground frame, paper)
     band: tuple[float, float] = (0.30, 0.50)  # rows (fractions of H) of the horizon band: walls, above people's legs
     band_width_px: int = 512  # the band is downscaled to this many columns
     band_height_px: int = 32
@@ -215,7 +246,17 @@ def apply_params(config: PanotrackConfig, params: dict) -> PanotrackConfig:
                 value = type(old)(value)
         except (TypeError, ValueError):
             raise InputError(f"params: {key} must be a {type(old).__name__}, not {value!r}") from None
+        names_allowed = _literal_names(type(getattr(config, sec)), name)
+        if names_allowed and value not in names_allowed:
+            raise InputError(f"params: {key} must be one of {', '.join(map(repr, names_allowed))}, not {value!r}")
         changes.setdefault(sec, {})[name] = value
     for sec, ch in changes.items():
         config = dataclasses.replace(config, **{sec: dataclasses.replace(getattr(config, sec), **ch)})
     return config
+
+
+def _literal_names(section: type, name: str) -> tuple[str, ...]:
+    """The values a Literal-typed config field allows (() for any other field)."""
+    hint = typing.get_type_hints(section)[name]
+    args = typing.get_args(hint) if typing.get_origin(hint) is not Literal else (hint,)
+    return tuple(v for a in args if typing.get_origin(a) is Literal for v in typing.get_args(a))

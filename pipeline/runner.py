@@ -12,12 +12,13 @@ holds the detection sub-stages (as the strategy reports them) plus egomotion, tr
 from __future__ import annotations
 
 import time
+import typing
 from dataclasses import replace
 
 import numpy as np
 
 from .camera import EquirectCamera
-from .config import CameraConfig, PanotrackConfig, apply_params
+from .config import CameraConfig, EgomotionMode, PanotrackConfig, apply_params
 from .errors import InputError
 from .tracking.egomotion import VisualYawEstimator
 from .tracking.ground_frame import IDENTITY, Pose2D
@@ -54,7 +55,7 @@ class TrackingPipeline:
             self.bootstrap = None
         self.odometry = odometry
         mode = egomotion or self.config.egomotion.mode
-        if mode not in ("visual", "none"):
+        if mode not in typing.get_args(EgomotionMode):
             raise InputError(f"egomotion mode must be 'visual' or 'none', not {mode!r}")
         self.egomotion_mode = "odometry" if odometry is not None else mode
         self.camera: EquirectCamera | None = None

@@ -20,12 +20,15 @@ def du_wrap(u1, u2, width: float):
     return np.mod(d + width / 2.0, width) - width / 2.0
 
 
-def pixel_distance(p1, p2, width: float):
-    """Paper eq. 6: sqrt(min(|du|, W - |du|)^2 + dv^2) for points (..., 2) arrays or pairs."""
+def pixel_distance(p1, p2, width: float | None):
+    """Paper eq. 6: sqrt(min(|du|, W - |du|)^2 + dv^2) for points (..., 2) arrays or pairs;
+    width None: an image that does not wrap (less than 360 deg wide), |du| as it is."""
     p1 = np.asarray(p1, dtype=float)
     p2 = np.asarray(p2, dtype=float)
-    du = np.abs(p1[..., 0] - p2[..., 0]) % width
-    du = np.minimum(du, width - du)
+    du = np.abs(p1[..., 0] - p2[..., 0])
+    if width is not None:
+        du = du % width
+        du = np.minimum(du, width - du)
     return np.hypot(du, p1[..., 1] - p2[..., 1])
 
 

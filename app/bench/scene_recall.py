@@ -24,6 +24,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from pipeline.config import STRATEGY_NAMES
 from pipeline.scenes.render import PeopleRenderer, PreparedCutOut
 from pipeline.scenes.script import PersonScript, PersonTruth, RobotPath, Scene, Stand
 from pipeline.types import Detection
@@ -192,7 +193,7 @@ def run_recall(
     from pipeline.scenes.people import scene_people
 
     estimator = PoseEstimator(model_path)
-    strategies = {name: make_strategy(name, estimator) for name in ("full", "tiles", "roi")}
+    strategies = {name: make_strategy(name, estimator) for name in STRATEGY_NAMES}
     prepared = [PreparedCutOut.of(c) for c in (cutouts if cutouts is not None else scene_people(model_path=model_path))]
     stats = [BandStats(tuple(b)) for b in bands]
     detect_ms = {k: 0.0 for k in strategies}

@@ -5,7 +5,7 @@ from __future__ import annotations
 import time
 from pathlib import Path
 
-from pipeline.config import ScorerConfig
+from pipeline.config import STRATEGY_NAMES, ScorerConfig
 from pipeline.errors import InputError
 from pipeline.scoring.ground_truth import GT_SOURCES
 from pipeline.scoring.report import ordering_markdown, table1_markdown
@@ -13,8 +13,8 @@ from pipeline.scoring.report import ordering_markdown, table1_markdown
 from ..bench.paper_comparison import BenchVideo, machine, rescore, run_bench, write_report
 from ._common import add_json_flag, add_model_flag, print_json
 
-STRATEGIES = ("full", "tiles", "roi", "mplt")
-DEFAULT_STRATEGIES = "full,tiles,roi,mplt"
+STRATEGIES = (*STRATEGY_NAMES, "mplt")
+DEFAULT_STRATEGIES = ",".join(STRATEGIES)
 
 
 def register(sub) -> None:

@@ -6,9 +6,9 @@ import time
 from dataclasses import replace
 
 from app.bench.detection_timing import BENCH_SIZE, bench_frames, machine, markdown, recall_study, scene_recall_study, time_strategy
-from pipeline.config import DetectorConfig
+from pipeline.config import STRATEGY_NAMES, DetectorConfig
 from pipeline.detection.pose import PoseEstimator
-from pipeline.detection.strategies import DEFAULT_TILE_INPUT, STRATEGY_NAMES
+from pipeline.detection.strategies import DEFAULT_TILE_INPUT
 from pipeline.errors import InputError
 from pipeline.io.atomic import atomic_write_text
 
@@ -24,7 +24,7 @@ def register(sub) -> None:
                    help="frames to time (resized to 1920x960); default: the project's sample panoramas")
     p.add_argument("--frames", type=int, default=30, metavar="N", help="timed frames per strategy (default 30)")
     p.add_argument("--warmup", type=int, default=3, metavar="N", help="untimed frames first (default 3)")
-    p.add_argument("--strategies", default=",".join(STRATEGY_NAMES), metavar="S,...", help="subset of full,tiles,roi")
+    p.add_argument("--strategies", default=",".join(STRATEGY_NAMES), metavar="S,...", help=f"subset of {','.join(STRATEGY_NAMES)}")
     p.add_argument("--recall", action="store_true", help="also measure recall and speed of TILES per tile input size")
     p.add_argument("--recall-scenes", type=int, default=0, metavar="N",
                    help="also measure recall per tile input size on N rendered frames per distance band (exact ground truth)")

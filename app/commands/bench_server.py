@@ -1,6 +1,7 @@
 """`panotrack bench-server`: what the server adds to the pipeline's per-frame time (docs/server.md)."""
 from __future__ import annotations
 
+from pipeline.config import STRATEGY_NAMES
 from pipeline.errors import InputError
 
 from ._common import add_json_flag, add_model_flag, print_json
@@ -10,7 +11,7 @@ def register(sub) -> None:
     p = sub.add_parser("bench-server", help="measure the server's overhead per frame with one headless browser connected")
     p.add_argument("--frames", type=int, default=40, help="frames in the test video (default 40)")
     p.add_argument("--size", default="1920x960", help="frame size WxH (default 1920x960)")
-    p.add_argument("--strategy", default="tiles", choices=("full", "tiles", "roi"))
+    p.add_argument("--strategy", default="tiles", choices=STRATEGY_NAMES)
     p.add_argument("--no-browser", action="store_true", help="no Chromium on the page (server alone)")
     p.add_argument("--shared-cores", action="store_true",
                    help="pipeline and browser on every core (worst case); default with 2+ cores: the pipeline on "

@@ -9,10 +9,10 @@ from pathlib import Path
 import cv2
 
 from pipeline.camera import EquirectCamera
-from pipeline.config import CameraConfig, DetectorConfig
+from pipeline.config import STRATEGY_NAMES, CameraConfig, DetectorConfig
 from pipeline.detection.draw import draw_detections
 from pipeline.detection.pose import PoseEstimator
-from pipeline.detection.strategies import STRATEGY_NAMES, make_strategy
+from pipeline.detection.strategies import make_strategy
 from pipeline.errors import InputError
 from pipeline.io.atomic import atomic_write_bytes, atomic_write_json
 from pipeline.io.sources import Frame, open_source

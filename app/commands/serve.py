@@ -12,6 +12,7 @@ import sys
 import threading
 import time
 
+from pipeline.config import STRATEGY_NAMES
 from pipeline.errors import InputError
 
 from ._common import add_json_flag, add_model_flag, print_json
@@ -28,7 +29,7 @@ def register(sub) -> None:
     p.add_argument("--data-dir", action="append", default=None, metavar="DIR",
                    help="folder whose files the API may open (repeatable; default: the current folder)")
     p.add_argument("--annotations", default="annotations", metavar="DIR", help="ground-truth folder (default ./annotations)")
-    p.add_argument("--strategy", default="tiles", choices=("full", "tiles", "roi"), help="detection strategy (default tiles)")
+    p.add_argument("--strategy", default="tiles", choices=STRATEGY_NAMES, help="detection strategy (default tiles)")
     p.add_argument("--viser-port", type=int, default=0, help="internal port of the 3D view on 127.0.0.1 (default: any free)")
     p.add_argument("--log-level", default="warning", choices=("debug", "info", "warning", "error"))
     add_model_flag(p)

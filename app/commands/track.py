@@ -5,13 +5,13 @@ import json
 import os
 import sys
 import time
+import typing
 from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
 
-from pipeline.config import PanotrackConfig
-from pipeline.detection.strategies import STRATEGY_NAMES
+from pipeline.config import STRATEGY_NAMES, AssociationName, EgomotionMode, PanotrackConfig, TargetRuleName
 from pipeline.errors import InputError
 from pipeline.io.atomic import AtomicOutput
 from pipeline.io.sources import open_source
@@ -26,10 +26,10 @@ def register(sub) -> None:
     p.add_argument("--out", metavar="FILE", required=True, help="tracks JSONL to write (atomically, at the end)")
     p.add_argument("--odometry", metavar="CSV", default=None,
                    help="robot odometry CSV with columns t,x,y,yaw (s, m, m, rad); default: yaw from the panorama")
-    p.add_argument("--egomotion", choices=("visual", "none"), default=None,
+    p.add_argument("--egomotion", choices=typing.get_args(EgomotionMode), default=None,
                    help="without --odometry: estimate the yaw from the panorama (visual, default) or not at all (none)")
-    p.add_argument("--association", choices=("gnn", "greedy"), default=None, help="data association (default: gnn)")
-    p.add_argument("--target-rule", choices=("first", "closest_ahead"), default=None,
+    p.add_argument("--association", choices=typing.get_args(AssociationName), default=None, help="data association (default: gnn)")
+    p.add_argument("--target-rule", choices=typing.get_args(TargetRuleName), default=None,
                    help="who becomes the target (default: first person detected, as in the paper)")
     p.add_argument("--max-frames", type=int, default=None, metavar="N", help="stop after N frames")
     p.add_argument("--detections", action="store_true", help="also write each frame's raw detections")

@@ -31,6 +31,7 @@ from fastapi.responses import JSONResponse, Response
 from starlette.concurrency import run_in_threadpool
 from starlette.requests import HTTPConnection
 
+from pipeline.config import STRATEGY_NAMES
 from pipeline.errors import InputError
 from pipeline.io.annotation_tools import interpolate_annotations, prefill_from_frame_result, to_coco, to_csv
 from pipeline.io.annotations import AnnotationSet, parse_annotations
@@ -39,7 +40,7 @@ from .annotation_store import AnnotationStore, VersionConflict
 from .deps import get_settings
 from .frame_jpegs import VideoFrames, VideoInfo
 from .paths import PathNotAllowed, resolve_data_path
-from .settings import STRATEGIES, Settings
+from .settings import Settings
 from .track_job import TrackJob
 
 router = APIRouter(tags=["annotations"])
@@ -324,8 +325,8 @@ def start_tracking(
     panel: PanelState = Depends(get_panel),
 ):
     v = _video(name, settings)
-    if strategy not in STRATEGIES:
-        raise HTTPException(422, f"strategy must be one of {', '.join(STRATEGIES)}, not {strategy!r}")
+    if strategy not in STRATEGY_NAMES:
+        raise HTTPException(422, f"strategy must be one of {', '.join(STRATEGY_NAMES)}, not {strategy!r}")
     _info(panel, v)
     sessions = getattr(request.app.state, "sessions", None)  # the same processors as the sessions use
     if sessions is not None:

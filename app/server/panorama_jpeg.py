@@ -9,7 +9,7 @@ from __future__ import annotations
 import cv2
 import numpy as np
 
-from pipeline.config import DetectorConfig, TrackerConfig
+from pipeline.config import DetectorConfig, TrackerConfig, pixel_scale
 from pipeline.types import COCO_SKELETON, FrameResult
 
 BGR = {"target": (30, 90, 235), "track": (230, 120, 40), "tentative": (170, 150, 150),
@@ -81,8 +81,8 @@ def render_overlay(image: np.ndarray, result: FrameResult | None, width: int = 1
             anchor = t.neck or (None if t.box is None else ((t.box[0] + t.box[2]) / 2 % W, t.box[1]))
             if anchor is not None:
                 p = (int(anchor[0] * s), int(anchor[1] * s))
-                if t.confirmed:  # the association's pixel gate, given at pixel_ref_width columns
-                    gate = tracker.gate_px * W / float(tracker.pixel_ref_width)
+                if t.confirmed:  # the association's pixel gate
+                    gate = tracker.gate_px * pixel_scale(W)
                     cv2.circle(img, p, max(2, int(gate * s)), BGR["gate"], 1)
                 label = f"#{t.id}" + (" T" if t.is_target else "")
                 cv2.putText(img, label, (p[0] + 4, max(12, p[1] - 6)), cv2.FONT_HERSHEY_SIMPLEX, 0.5, (0, 0, 0), 3)

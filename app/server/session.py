@@ -19,11 +19,11 @@ from typing import Callable
 
 import numpy as np
 
+from pipeline.config import STRATEGY_NAMES
 from pipeline.errors import InputError, PanotrackError
 from pipeline.types import FrameResult, Processor
 
 from .broadcast import Broadcaster
-from .settings import STRATEGIES
 
 log = logging.getLogger("panotrack.server")
 
@@ -90,8 +90,8 @@ class Session:
         on_frame: Callable[["Session", Shown], None] | None = None,
         label: str | None = None,
     ):
-        if strategy not in STRATEGIES:
-            raise InputError(f"strategy must be one of {', '.join(STRATEGIES)}, not {strategy!r}")
+        if strategy not in STRATEGY_NAMES:
+            raise InputError(f"strategy must be one of {', '.join(STRATEGY_NAMES)}, not {strategy!r}")
         self.id = uuid.uuid4().hex[:8]
         self.source = source
         self.label = label or source
@@ -155,8 +155,8 @@ class Session:
     # -- control (any thread) -------------------------------------------------------------------
     def configure(self, strategy: str | None = None, params: dict | None = None) -> None:
         """Change the strategy and/or main parameters; applied before the next processed frame."""
-        if strategy is not None and strategy not in STRATEGIES:
-            raise InputError(f"strategy must be one of {', '.join(STRATEGIES)}, not {strategy!r}")
+        if strategy is not None and strategy not in STRATEGY_NAMES:
+            raise InputError(f"strategy must be one of {', '.join(STRATEGY_NAMES)}, not {strategy!r}")
         with self._cond:
             if strategy is not None:
                 self.strategy = strategy

@@ -13,7 +13,7 @@ from typing import Literal
 from fastapi import APIRouter, Depends, HTTPException, Query, Response
 from pydantic import BaseModel, Field
 
-from pipeline.config import PanotrackConfig, apply_params, tunable_params
+from pipeline.config import STRATEGY_NAMES, PanotrackConfig, StrategyName, apply_params, tunable_params
 from pipeline.errors import InputError
 
 from . import recording
@@ -21,7 +21,7 @@ from .deps import get_sessions, get_settings
 from .panorama_jpeg import render_overlay
 from .recorded_frames import IMAGE_EXT, VIDEO_EXT
 from .sessions import Session, SessionManager, result_jsonl
-from .settings import STRATEGIES, Settings
+from .settings import Settings
 
 router = APIRouter(tags=["sessions"])
 MAX_LISTED = 500
@@ -31,7 +31,7 @@ FILES_DEPTH = 3
 class SessionCreate(BaseModel):
     source: str | None = Field(None, description="file or folder under a data dir, camera index, /dev/videoN or stream URL; "
                                                  "null = the default scene")
-    strategy: Literal["full", "tiles", "roi"] | None = None
+    strategy: StrategyName | None = None
     params: dict[str, float | int | str | bool] = Field(default_factory=dict)
     autoplay: bool = True
     realtime: bool = Field(True, description="pace recorded sources at their fps x speed (false: as fast as processing allows)")
@@ -43,7 +43,7 @@ class SessionControl(BaseModel):
 
 
 class SessionConfig(BaseModel):
-    strategy: Literal["full", "tiles", "roi"] | None = None
+    strategy: StrategyName | None = None
     params: dict[str, float | int | str | bool] = Field(default_factory=dict)
 
 
@@ -66,7 +66,7 @@ def server_info(settings: Settings = Depends(get_settings), sessions: SessionMan
     return {
         "active_session": sessions.active_id,
         "startup_error": sessions.startup_error,
-        "strategies": list(STRATEGIES),
+        "strategies": list(STRATEGY_NAMES),
         "params": sorted(tunable_params()),
         "viser": sessions.scene is not None,
         "token_required": settings.token_required,

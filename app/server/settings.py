@@ -10,9 +10,9 @@ import os
 from dataclasses import dataclass, field
 from pathlib import Path
 
+from pipeline.config import STRATEGY_NAMES
 from pipeline.errors import InputError
 
-STRATEGIES = ("full", "tiles", "roi")
 LOOPBACK_NAMES = ("localhost",)
 
 
@@ -50,8 +50,8 @@ class Settings:
     ws_compression: bool = False
 
     def __post_init__(self) -> None:
-        if self.default_strategy not in STRATEGIES:
-            raise InputError(f"--strategy must be one of {', '.join(STRATEGIES)}, not {self.default_strategy!r}")
+        if self.default_strategy not in STRATEGY_NAMES:
+            raise InputError(f"--strategy must be one of {', '.join(STRATEGY_NAMES)}, not {self.default_strategy!r}")
         if not (0 <= int(self.port) <= 65535):
             raise InputError(f"--port must be 0..65535, not {self.port}")
         if not is_loopback(self.host) and not self.token:

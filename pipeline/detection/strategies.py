@@ -26,7 +26,7 @@ import time
 import numpy as np
 
 from ..camera import EquirectCamera
-from ..config import DetectorConfig
+from ..config import STRATEGY_NAMES, DetectorConfig, pixel_scale
 from ..errors import InputError
 from ..types import Box, Detection, DetectionResult, Pixel, Skeleton
 from ..wrap import crop_wrap, normalize_box, pixel_distance
@@ -37,8 +37,6 @@ from .pose import PoseEstimator, check_image
 # Tile model input when config.tile_input_size is None: chosen by measured recall and speed,
 # see docs/detection.md (`panotrack bench-detect --tile-sizes`).
 DEFAULT_TILE_INPUT = (576, 352)
-REFERENCE_WIDTH = 1920  # the paper's panoramas; tile overlap and cut strip are given for it
-STRATEGY_NAMES = ("full", "tiles", "roi")
 
 
 def shift_skeleton(s: Skeleton, du: float, dv: float, width: float, height: float, source: str) -> Skeleton:
@@ -51,18 +49,12 @@ def shift_skeleton(s: Skeleton, du: float, dv: float, width: float, height: floa
     return Skeleton(kp, normalize_box((u0 + du, v0 + dv, u1 + du, v1 + dv), width), s.score, source)
 
 
-def frame_scale(width: int) -> float:
-    """Pixel lengths in the config are for a REFERENCE_WIDTH-wide panorama (a person 1 m away is
-    150 px wide there); other frame sizes scale them."""
-    return width / REFERENCE_WIDTH
-
-
 def tile_regions(width: int, height: int, config: DetectorConfig) -> list[Box]:
     """TILES boxes (u0, v0, u1, v1) in frame pixels; u0 may be negative (the tile wraps)."""
     n = config.tile_count
     v0 = int(round(height * config.tile_band[0]))
     v1 = int(round(height * config.tile_band[1]))
-    overlap = config.tile_overlap_px * frame_scale(width)
+    overlap = config.tile_overlap_px * pixel_scale(width)
     tw = int(round(width / n + overlap))
     starts = [int(round(i * width / n - overlap / 2)) for i in range(n)]
     return [(float(u), float(v0), float(u + tw), float(v1)) for u in starts]
@@ -127,9 +119,9 @@ class Strategy:
         if self.config.cut_copy_strip_px <= 0:
             return skeletons
         t0 = time.perf_counter()
-        strip = self.config.cut_copy_strip_px * frame_scale(width)
+        strip = self.config.cut_copy_strip_px * pixel_scale(width)
         out = drop_cut_copies(skeletons, regions, width, strip, self.config.keypoint_threshold,
-                              height=height, touch_px=self.config.cut_copy_touch_px * frame_scale(width))
+                              height=height, touch_px=self.config.cut_copy_touch_px * pixel_scale(width))
         timing["merge_cut"] = timing.get("merge_cut", 0.0) + (time.perf_counter() - t0) * 1000.0
         return out
 

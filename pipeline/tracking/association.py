@@ -1,23 +1,27 @@
 """Data association: which detection belongs to which track (paper: GNN with eq. 6 gating).
 
-Costs come from a pluggable distance (like norfair's): a function of the tracks' predicted
-measurements and the observations returning an (N tracks, M observations) matrix. Gates:
+Costs come from a pluggable distance (like norfair's `get_distance_by_name`): a `Distance`,
+chosen once by name (TrackerConfig.distance), turns the tracks' predicted measurements and the
+observations into an (N tracks, M observations) cost matrix and says what a pair right on the
+gate costs (the price of leaving a track unmatched). Gates:
 
     pixel gate (paper eq. 6):  sqrt(min(|du|, W - |du|)^2 + dv^2) <= gate_px      (neck to neck,
                                ankle to ankle when a neck is missing)
     Mahalanobis gate:          d^2 = y^T S^-1 y <= gate_mahalanobis2,  y wrapped on u
 
 `assign_gnn` is the globally optimal assignment (Hungarian, scipy.optimize.linear_sum_assignment);
-`assign_greedy` takes the cheapest pair first, as the reference code did.
+`assign_greedy` takes the cheapest pair first, as the reference code did (ASSIGNERS, by
+TrackerConfig.association; both take (cost, allowed, miss_cost)).
 """
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Callable
+from typing import Callable, Mapping
 
 import numpy as np
 from scipy.optimize import linear_sum_assignment
 
+from ..wrap import pixel_distance
 from .ukf import IS_U, MeasurementPrediction, wrap_residual
 
 # Cost of a forbidden pair: larger than any gated cost, finite so the solver stays well posed.
@@ -65,9 +69,11 @@ def mahalanobis2(pred: MeasurementPrediction, obs: Observations, period: float |
     return out
 
 
-def neg_log_likelihood(pred: MeasurementPrediction, obs: Observations, period: float | None) -> np.ndarray:
-    """d^2 + ln det S (twice the Gaussian -log-likelihood up to a constant): the reference code's cost."""
-    d2 = mahalanobis2(pred, obs, period)
+def neg_log_likelihood(pred: MeasurementPrediction, obs: Observations, period: float | None,
+                       d2: np.ndarray | None = None) -> np.ndarray:
+    """d^2 + ln det S (twice the Gaussian -log-likelihood up to a constant): the reference code's cost.
+    d2: the Mahalanobis matrix when already computed."""
+    d2 = mahalanobis2(pred, obs, period) if d2 is None else d2
     if d2.size == 0:
         return d2
     out = d2.copy()
@@ -87,32 +93,38 @@ def pixel_distance_matrix(pred: MeasurementPrediction, obs: Observations, period
     use_ankle = ~obs.has_neck & obs.has_ankle
     cols = np.where(use_ankle, 2, 0)
     zo = np.stack([obs.z[np.arange(M), cols], obs.z[np.arange(M), cols + 1]], axis=1)  # (M, 2)
-    du = pred.z[:, cols] - zo[None, :, 0]  # (N, M)
-    dv = pred.z[:, cols + 1] - zo[None, :, 1]
-    if period is not None:
-        du = np.abs(du) % period
-        du = np.minimum(du, period - du)
-    d = np.hypot(du, dv)
+    zp = np.stack([pred.z[:, cols], pred.z[:, cols + 1]], axis=-1)  # (N, M, 2)
+    d = pixel_distance(zp, zo[None], period)
     d[:, ~(obs.has_neck | obs.has_ankle)] = np.inf
     return d
 
 
-DISTANCES: dict[str, Callable] = {
-    "mahalanobis": mahalanobis2,
-    "nll": neg_log_likelihood,
-    "pixel": pixel_distance_matrix,
+@dataclass(frozen=True)
+class Distance:
+    """An association cost: `cost(pred, obs, period, d2, dpx)` -> (N, M) from the Mahalanobis and
+    pixel matrices (both always computed for the gates), and `gate_cost(pred, gate_px,
+    gate_mahalanobis2)` -> the cost of a pair right on the gate, per track or one for all."""
+
+    name: str
+    cost: Callable[[MeasurementPrediction, Observations, float | None, np.ndarray, np.ndarray], np.ndarray]
+    gate_cost: Callable[[MeasurementPrediction, float, float], float | np.ndarray]
+
+
+DISTANCES: Mapping[str, Distance] = {
+    "mahalanobis": Distance("mahalanobis", lambda pred, obs, period, d2, dpx: d2, lambda pred, gate_px, gate_m2: gate_m2),
+    "nll": Distance("nll", lambda pred, obs, period, d2, dpx: neg_log_likelihood(pred, obs, period, d2),
+                    lambda pred, gate_px, gate_m2: gate_m2 + np.linalg.slogdet(pred.S)[1]),
+    "pixel": Distance("pixel", lambda pred, obs, period, d2, dpx: dpx, lambda pred, gate_px, gate_m2: gate_px),
 }
 
 
 def gated_costs(pred: MeasurementPrediction, obs: Observations, period: float | None, *,
-                distance: str | Callable = "mahalanobis", gate_px: float, gate_mahalanobis2: float):
-    """(cost, allowed, d2): the chosen distance, the pairs inside both gates, and Mahalanobis d^2."""
-    fn = DISTANCES[distance] if isinstance(distance, str) else distance
+                distance: Distance = DISTANCES["mahalanobis"], gate_px: float, gate_mahalanobis2: float):
+    """(cost, allowed, d2): the distance's cost, the pairs inside both gates, and Mahalanobis d^2."""
     d2 = mahalanobis2(pred, obs, period)
     dpx = pixel_distance_matrix(pred, obs, period)
     allowed = (dpx <= gate_px) & (d2 <= gate_mahalanobis2)
-    cost = d2 if fn is mahalanobis2 else (dpx if fn is pixel_distance_matrix else fn(pred, obs, period))
-    return cost, allowed, d2
+    return distance.cost(pred, obs, period, d2, dpx), allowed, d2
 
 
 def assign_gnn(cost: np.ndarray, allowed: np.ndarray, miss_cost=None) -> list[tuple[int, int]]:
@@ -136,8 +148,9 @@ def assign_gnn(cost: np.ndarray, allowed: np.ndarray, miss_cost=None) -> list[tu
     return [(int(i), int(j)) for i, j in zip(rows, cols) if j < M and allowed[i, j]]
 
 
-def assign_greedy(cost: np.ndarray, allowed: np.ndarray) -> list[tuple[int, int]]:
-    """Cheapest allowed pair first, then the next among the free rows and columns (reference code)."""
+def assign_greedy(cost: np.ndarray, allowed: np.ndarray, miss_cost=None) -> list[tuple[int, int]]:
+    """Cheapest allowed pair first, then the next among the free rows and columns (reference code);
+    a track is left unmatched only when no allowed pair is left for it (miss_cost plays no part)."""
     if cost.size == 0 or not allowed.any():
         return []
     ii, jj = np.nonzero(allowed)
@@ -152,4 +165,4 @@ def assign_greedy(cost: np.ndarray, allowed: np.ndarray) -> list[tuple[int, int]
     return out
 
 
-ASSIGNERS: dict[str, Callable] = {"gnn": assign_gnn, "greedy": assign_greedy}
+ASSIGNERS: Mapping[str, Callable] = {"gnn": assign_gnn, "greedy": assign_greedy}

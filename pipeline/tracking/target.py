@@ -28,11 +28,12 @@ from __future__ import annotations
 import math
 from collections import deque
 from dataclasses import dataclass, field
+from typing import Callable, Mapping
 
 import numpy as np
 
 from ..camera import EquirectCamera
-from ..config import TargetConfig
+from ..config import TargetConfig, by_name
 from .ground_frame import IDENTITY, Pose2D
 from .reid import AppearanceModel, appearance_features, body_crop
 from .tracker import TrackState
@@ -90,8 +91,7 @@ class TargetManager:
 
     def reconfigure(self, config: TargetConfig) -> None:
         """New tunables (between frames): the target and what was learnt about it are kept."""
-        if config.rule not in ("first", "closest_ahead"):
-            raise ValueError(f"target rule must be 'first' or 'closest_ahead', not {config.rule!r}")
+        self._rule = by_name(TARGET_RULES, config.rule, "target rule")
         self.config = config
 
     # ------------------------------------------------------------------------------------------
@@ -110,7 +110,7 @@ class TargetManager:
             if choice is not None:
                 self._set_target(choice.id)
                 target = choice
-                if t is not None and self.config.rule == "first":
+                if t is not None and self._rule.provisional:
                     self._settle_until = min(tr.born_t for tr in tracks) + FIRST_SETTLE_S
         elif self._settle_until is not None:
             if t is None or t > self._settle_until or self.changes:
@@ -187,25 +187,7 @@ class TargetManager:
         self.candidates.pop(tid, None)
 
     def _choose(self, tracks: list[TrackState], pose: Pose2D, exclude: set[int]) -> TrackState | None:
-        k = self.config.choose_after_corrections
-        pool = [t for t in tracks if (t.confirmed or t.corrections >= k) and t.id not in exclude]
-        if self.config.rule == "closest_ahead":
-            ahead = []
-            for t in pool:
-                x, y = t.robot_position(pose)
-                rng, bearing = math.hypot(x, y), math.degrees(math.atan2(y, x))
-                if rng <= self.config.ahead_max_range_m and abs(bearing) <= self.config.ahead_max_bearing_deg:
-                    ahead.append((rng, t.id, t))
-            return min(ahead)[2] if ahead else None
-        if not pool:
-            return None
-        # "the first person detected": people in view from the start are born a frame or two apart
-        # (a missed detection), so all tracks born within FIRST_WINDOW_S of the first confirmed one
-        # compete, and the one most nearly ahead wins (once it is confirmed)
-        t_first = min(t.born_t for t in pool)
-        rivals = [t for t in tracks if t.id not in exclude and t.born_t <= t_first + FIRST_WINDOW_S and t.corrections >= 2]
-        best = min(rivals, key=lambda t: (abs(math.atan2(*t.robot_position(pose)[::-1])), t.id))
-        return best if (best.confirmed or best.corrections >= k) else None
+        return self._rule.choose(tracks, pose, exclude, self.config)
 
     def _reidentify(self, tracks: list[TrackState], feats: dict[int, np.ndarray], pose: Pose2D) -> TrackState | None:
         if not self.model.trained:
@@ -249,3 +231,53 @@ class TargetManager:
         conf = base * COAST_DECAY**target.misses
         return TargetStatus(self.target_id, conf, "tracking" if target.misses == 0 else "coasting", sim,
                             self.changes, reacquired)
+
+
+# -- who becomes the target (TargetConfig.rule) ----------------------------------------------
+
+
+def _ready(tracks: list[TrackState], exclude: set[int], config: TargetConfig) -> list[TrackState]:
+    """Tracks that may be chosen: confirmed, or corrected choose_after_corrections times."""
+    k = config.choose_after_corrections
+    return [t for t in tracks if (t.confirmed or t.corrections >= k) and t.id not in exclude]
+
+
+def choose_first(tracks: list[TrackState], pose: Pose2D, exclude: set[int], config: TargetConfig) -> TrackState | None:
+    """The paper's "first person detected". People in view from the start are born a frame or two
+    apart (a missed detection), so all tracks born within FIRST_WINDOW_S of the first ready one
+    compete, and the one most nearly ahead wins (once it is ready)."""
+    pool = _ready(tracks, exclude, config)
+    if not pool:
+        return None
+    t_first = min(t.born_t for t in pool)
+    rivals = [t for t in tracks if t.id not in exclude and t.born_t <= t_first + FIRST_WINDOW_S and t.corrections >= 2]
+    best = min(rivals, key=lambda t: (abs(math.atan2(*t.robot_position(pose)[::-1])), t.id))
+    return best if (best.confirmed or best.corrections >= config.choose_after_corrections) else None
+
+
+def choose_closest_ahead(tracks: list[TrackState], pose: Pose2D, exclude: set[int], config: TargetConfig) -> TrackState | None:
+    """MonoPTrack's rule: the closest ready track within ahead_max_range_m and
+    +-ahead_max_bearing_deg of forward."""
+    ahead = []
+    for t in _ready(tracks, exclude, config):
+        x, y = t.robot_position(pose)
+        rng, bearing = math.hypot(x, y), math.degrees(math.atan2(y, x))
+        if rng <= config.ahead_max_range_m and abs(bearing) <= config.ahead_max_bearing_deg:
+            ahead.append((rng, t.id, t))
+    return min(ahead)[2] if ahead else None
+
+
+@dataclass(frozen=True)
+class TargetRule:
+    """`choose(tracks, pose, exclude, config)` -> the track to make the target, or None; with
+    `provisional`, the first choice may still move to a rival until FIRST_SETTLE_S after the
+    first track's birth."""
+
+    choose: Callable[[list[TrackState], Pose2D, set[int], TargetConfig], TrackState | None]
+    provisional: bool
+
+
+TARGET_RULES: Mapping[str, TargetRule] = {
+    "first": TargetRule(choose_first, provisional=True),
+    "closest_ahead": TargetRule(choose_closest_ahead, provisional=False),
+}

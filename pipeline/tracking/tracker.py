@@ -15,16 +15,18 @@ IDs are integers from 1, never reused.
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from typing import Iterable
+from typing import Callable, Iterable, Mapping
 
 import numpy as np
 
 from ..camera import EquirectCamera
-from ..config import TrackerConfig
+from ..config import TrackerConfig, by_name, pixel_scale
 from ..types import Detection
-from .association import ASSIGNERS, Observations, dims_of, gated_costs
+from ..wrap import pixel_distance
+from .association import ASSIGNERS, DISTANCES, Observations, gated_costs
+from .filters import FILTER_BACKENDS, FilterBackend
 from .ground_frame import IDENTITY, Pose2D, robot_to_world, rotate_to_robot, world_to_robot
-from .ukf import BatchUKF, FilterpyPersonUKF, MeasurementPrediction, observe_states, pixel_scale
+from .ukf import FilterpyPersonUKF, MeasurementPrediction, observe_states
 
 
 @dataclass
@@ -70,6 +72,22 @@ class TrackerStats:
         return dict(self.__dict__)
 
 
+def ref_birth_blockers(near: list[int], j: int, d2: np.ndarray, n_pred: int, gate_mahalanobis2: float) -> list[int]:
+    """Reference code: every track whose predicted ankle is within birth_min_px of observation j
+    blocks its birth (indices k >= n_pred are tracks born earlier in this frame)."""
+    return near
+
+
+def gated_birth_blockers(near: list[int], j: int, d2: np.ndarray, n_pred: int, gate_mahalanobis2: float) -> list[int]:
+    """Near in pixels is not enough: an observation outside a track's Mahalanobis gate is someone
+    else (a person stepping out from behind another), not a duplicate of that track."""
+    return [k for k in near if k >= n_pred or d2[k, j] <= gate_mahalanobis2]
+
+
+BIRTH_RULES: Mapping[str, Callable[[list[int], int, np.ndarray, int, float], list[int]]] = {
+    "ref": ref_birth_blockers, "gated": gated_birth_blockers}
+
+
 class Tracker:
     """`step(detections, t, robot_pose)` -> the live tracks (tentative and confirmed)."""
 
@@ -85,17 +103,16 @@ class Tracker:
         self.reconfigure(config)
 
     def reconfigure(self, config: TrackerConfig) -> None:
-        """New tunables (between frames): the tracks are kept."""
-        if config.association not in ASSIGNERS:
-            raise ValueError(f"tracker association must be one of {sorted(ASSIGNERS)}, not {config.association!r}")
-        if config.birth_rule not in ("ref", "gated"):
-            raise ValueError(f"tracker birth_rule must be 'ref' or 'gated', not {config.birth_rule!r}")
-        if config.backend not in ("batched", "filterpy"):
-            raise ValueError(f"tracker backend must be 'batched' or 'filterpy', not {config.backend!r}")
+        """New tunables (between frames): the tracks are kept. The config's names are resolved
+        here, once, into the objects the step uses; ValueError for an unknown name."""
+        self._assign = by_name(ASSIGNERS, config.association, "tracker association")
+        self._distance = by_name(DISTANCES, config.distance, "tracker distance")
+        self._birth_blockers = by_name(BIRTH_RULES, config.birth_rule, "tracker birth_rule")
+        self.filters: FilterBackend = by_name(FILTER_BACKENDS, config.backend, "tracker backend")(self.camera, config)
         self.config = config
-        self.ukf = BatchUKF(self.camera, config)
-        self.px = pixel_scale(self.camera, config)
-        self._assign = ASSIGNERS[config.association]
+        self.px = pixel_scale(self.camera.width)
+        for tr in self.tracks:
+            self.filters.start(tr)
 
     def project(self, track: TrackState, pose: Pose2D) -> np.ndarray:
         """The track's state seen from `pose`: [neck_u, neck_v, ankle_u, ankle_v] in pixels."""
@@ -162,11 +179,9 @@ class Tracker:
         pred = self._predict(dt, pose)
         matches = self._associate(pred, obs)
         matched_tracks = {i for i, _ in matches}
-        if self.config.backend == "filterpy":
-            for i, j in matches:
-                self._correct(self.tracks[i], pred, i, obs.z[j], dets[j], pose)
-        else:
-            self._correct_batched(pred, matches, obs, dets)
+        self.filters.correct(self.tracks, pred, matches, obs, pose)
+        for i, j in matches:
+            self._mark_corrected(self.tracks[i], pred.z[i], dets[j])
         for i, tr in enumerate(self.tracks):
             if i not in matched_tracks:
                 tr.misses += 1
@@ -176,79 +191,18 @@ class Tracker:
         return self.tracks
 
     def _predict(self, dt: float, pose: Pose2D) -> MeasurementPrediction:
-        n = len(self.tracks)
-        if n == 0:
+        if not self.tracks:
             return MeasurementPrediction(np.zeros((0, 4)), np.zeros((0, 4, 4)), np.zeros((0, 5, 4)))
-        if self.config.backend == "filterpy":
-            zs, Ss = [], []
-            for tr in self.tracks:
-                if dt > 0:
-                    tr.filter.predict(dt)
-                tr.x, tr.P = tr.filter.x, tr.filter.P
-                z, S = tr.filter.predict_measurement(pose)
-                zs.append(z)
-                Ss.append(S)
-            # cross covariance is not needed: filterpy does its own correction
-            return MeasurementPrediction(np.array(zs), np.array(Ss), np.zeros((n, 5, 4)))
-        X = np.stack([tr.x for tr in self.tracks])
-        P = np.stack([tr.P for tr in self.tracks])
-        if dt > 0:
-            X, P = self.ukf.predict(X, P, dt)
-        for tr, x, p in zip(self.tracks, X, P):
-            tr.x, tr.P = x, p
-        return self.ukf.predict_measurement(X, P, pose)
+        return self.filters.predict(self.tracks, dt, pose)
 
     def _associate(self, pred: MeasurementPrediction, obs: Observations) -> list[tuple[int, int]]:
         self._d2 = np.full((len(self.tracks), len(obs)), np.inf)
         if len(self.tracks) == 0 or len(obs) == 0:
             return []
-        cost, allowed, self._d2 = gated_costs(
-            pred, obs, self.period, distance=self.config.distance,
-            gate_px=self.config.gate_px * self.px, gate_mahalanobis2=self.config.gate_mahalanobis2,
-        )
-        if self.config.association == "gnn":
-            return self._assign(cost, allowed, self._miss_cost(pred, cost, allowed))
-        return self._assign(cost, allowed)
-
-    def _miss_cost(self, pred: MeasurementPrediction, cost: np.ndarray, allowed: np.ndarray):
-        """Cost of leaving a track unmatched: the cost of a pair right on the gate."""
-        cfg = self.config
-        if cfg.distance == "mahalanobis":
-            return cfg.gate_mahalanobis2
-        if cfg.distance == "pixel":
-            return cfg.gate_px * self.px
-        if cfg.distance == "nll":
-            return cfg.gate_mahalanobis2 + np.linalg.slogdet(pred.S)[1]
-        return None
-
-    def _correct(self, tr: TrackState, pred: MeasurementPrediction, i: int, zrow: np.ndarray,
-                 det: Detection, pose: Pose2D) -> None:
-        dims = dims_of(np.isfinite(zrow[0]), np.isfinite(zrow[2]))
-        z = zrow[list(dims)]
-        if self.config.backend == "filterpy":
-            tr.filter.update(z, pose, dims)
-            tr.x, tr.P = tr.filter.x.copy(), tr.filter.P.copy()
-            tr.mahalanobis2 = None
-        else:
-            tr.x, tr.P, tr.mahalanobis2 = self.ukf.update(tr.x, tr.P, pred.z[i], pred.S[i], pred.Pxz[i], z, dims)
-        self._mark_corrected(tr, pred.z[i], det)
-
-    def _correct_batched(self, pred: MeasurementPrediction, matches, obs: Observations, dets) -> None:
-        """All matched tracks at once, one batched solve per pattern of observed parts."""
-        groups: dict[tuple[int, ...], list[tuple[int, int]]] = {}
-        for i, j in matches:
-            groups.setdefault(dims_of(obs.has_neck[j], obs.has_ankle[j]), []).append((i, j))
-        for dims, pairs in groups.items():
-            ii = [i for i, _ in pairs]
-            jj = [j for _, j in pairs]
-            X = np.stack([self.tracks[i].x for i in ii])
-            P = np.stack([self.tracks[i].P for i in ii])
-            z = obs.z[jj][:, list(dims)]
-            X, P, d2 = self.ukf.update_many(X, P, pred.z[ii], pred.S[ii], pred.Pxz[ii], z, dims)
-            for k, (i, j) in enumerate(pairs):
-                tr = self.tracks[i]
-                tr.x, tr.P, tr.mahalanobis2 = X[k], P[k], float(d2[k])
-                self._mark_corrected(tr, pred.z[i], dets[j])
+        gate_px, gate_m2 = self.config.gate_px * self.px, self.config.gate_mahalanobis2
+        cost, allowed, self._d2 = gated_costs(pred, obs, self.period, distance=self._distance,
+                                              gate_px=gate_px, gate_mahalanobis2=gate_m2)
+        return self._assign(cost, allowed, self._distance.gate_cost(pred, gate_px, gate_m2))
 
     def _mark_corrected(self, tr: TrackState, z_pred: np.ndarray, det: Detection) -> None:
         tr.z_pred = z_pred
@@ -268,21 +222,16 @@ class Tracker:
             if j in used or not obs.has_ankle[j]:
                 continue
             a = obs.z[j, 2:4]
-            near = [k for k, b in enumerate(ankles) if self._px_dist(a, b) < min_px]
-            if cfg.birth_rule == "gated":
-                # near in pixels is not enough: a detection outside a track's Mahalanobis gate is
-                # someone else (a person stepping out from behind another), not a duplicate
-                near = [k for k in near if k >= n_pred or self._d2[k, j] <= cfg.gate_mahalanobis2]
-            if near:
+            near = [k for k, b in enumerate(ankles) if pixel_distance(a, b, self.period) < min_px]
+            if self._birth_blockers(near, j, self._d2, n_pred, cfg.gate_mahalanobis2):
                 continue
             x0 = self._initial_state(obs.z[j], pose)
             if x0 is None:
                 continue
             P0 = np.diag([cfg.init_pos_var, cfg.init_pos_var, cfg.init_vel_var, cfg.init_vel_var, cfg.init_neck_var])
             tr = TrackState(self._next_id, x0, P0, born_t=t, detection=dets[j])
-            tr.z_pred = observe_states(self.camera, pose, x0[None])[0]
-            if cfg.backend == "filterpy":
-                tr.filter = FilterpyPersonUKF(self.camera, cfg, x0, P0)
+            tr.z_pred = self.project(tr, pose)
+            self.filters.start(tr)
             self._next_id += 1
             self.tracks.append(tr)
             self.stats.births += 1
@@ -297,13 +246,6 @@ class Tracker:
             h = self.config.default_person_height_m
         wx, wy = robot_to_world(pose, xr, yr)
         return np.array([float(wx), float(wy), 0.0, 0.0, h])
-
-    def _px_dist(self, a, b) -> float:
-        du = abs(float(a[0]) - float(b[0]))
-        if self.period is not None:
-            du = du % self.period
-            du = min(du, self.period - du)
-        return float(np.hypot(du, float(a[1]) - float(b[1])))
 
     def _deletions(self, protected: set[int]) -> None:
         cfg = self.config

@@ -27,7 +27,7 @@ from filterpy.kalman import MerweScaledSigmaPoints, UnscentedKalmanFilter
 from filterpy.kalman.unscented_transform import unscented_transform
 
 from ..camera import EquirectCamera
-from ..config import TrackerConfig
+from ..config import TrackerConfig, pixel_scale
 from .ground_frame import Pose2D
 
 DIM_X = 5
@@ -37,11 +37,6 @@ ANKLE = (2, 3)
 FULL = (0, 1, 2, 3)
 # Which measurement entries are columns (u), for each entry of the full measurement vector.
 IS_U = np.array([True, False, True, False])
-
-
-def pixel_scale(camera: EquirectCamera, config: TrackerConfig) -> float:
-    """Pixel tunables are given at config.pixel_ref_width columns; this scales them to the frame."""
-    return camera.width / float(config.pixel_ref_width)
 
 
 def sigma_points(config: TrackerConfig) -> MerweScaledSigmaPoints:
@@ -62,7 +57,7 @@ def transition(dt: float) -> np.ndarray:
 
 
 def measurement_noise(camera: EquirectCamera, config: TrackerConfig, dims=FULL) -> np.ndarray:
-    r = config.measurement_var_px2 * pixel_scale(camera, config) ** 2
+    r = config.measurement_var_px2 * pixel_scale(camera.width) ** 2
     return np.eye(len(dims)) * r
 
 
