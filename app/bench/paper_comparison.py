@@ -9,6 +9,7 @@ its own pose model session (same model), so no strategy pays for another's buffe
 """
 from __future__ import annotations
 
+import contextlib
 import json
 import os
 import platform
@@ -23,7 +24,7 @@ from pipeline.config import ScorerConfig
 from pipeline.errors import InputError
 from pipeline.io.atomic import atomic_write_json, atomic_write_text
 from pipeline.io.sources import open_source
-from pipeline.io.tracks_jsonl import load_tracks
+from pipeline.io.tracks_jsonl import TracksWriter, read_tracks
 from pipeline.scoring import plots
 from pipeline.scoring.evaluate import Evaluation, evaluate_files
 from pipeline.scoring.paper_metrics import average_scores
@@ -69,34 +70,34 @@ def read_video(path: Path, max_frames: int | None = None, stride: int = 1) -> It
                 yield fr.index, fr.t, fr.image
 
 
-def run_video(video: BenchVideo, strategies: list[str], make_processor: Callable[[str, BenchVideo], ProcessFrame],
-              out_dir: Path, max_frames: int | None, gt_source: str, config: ScorerConfig, stride: int = 1,
-              log: Callable[[str], None] = lambda s: None) -> list[RunResult]:
+def compare_on_video(video: BenchVideo, strategies: list[str], make_processor: Callable[[str, BenchVideo], ProcessFrame],
+                     out_dir: Path, max_frames: int | None, gt_source: str, config: ScorerConfig, stride: int = 1,
+                     log: Callable[[str], None] = lambda s: None) -> list[RunResult]:
     """All strategies on one video, interleaved frame by frame: each frame is decoded once and
     given to every system in turn (the order rotating), so a change in the machine's load
     slows every system alike and the FPS stay comparable."""
     procs = {s: make_processor(s, video) for s in strategies}
-    lines: dict[str, list[str]] = {s: [] for s in strategies}
     times: dict[str, list[float]] = {s: [] for s in strategies}
+    paths = {s: out_dir / "tracks" / f"{video.name}.{s}.jsonl" for s in strategies}
     done: list[int] = []
-    for index, t, frame in read_video(video.video, max_frames, stride):
-        k = len(done) % len(strategies)
-        done.append(index)
-        for s in strategies[k:] + strategies[:k]:
-            t0 = time.perf_counter()
-            result = procs[s](frame, index, t)
-            times[s].append((time.perf_counter() - t0) * 1000.0)
-            lines[s].append(json.dumps(result.to_json()))
-        if len(done) % 50 == 0:
-            log(f"{video.name}: {len(done)} frames")
-    if not done:
-        raise InputError(f"{video.video}: no frames could be read")
+    with contextlib.ExitStack() as stack:
+        writers = {s: stack.enter_context(TracksWriter(paths[s])) for s in strategies}
+        for index, t, frame in read_video(video.video, max_frames, stride):
+            k = len(done) % len(strategies)
+            done.append(index)
+            for s in strategies[k:] + strategies[:k]:
+                t0 = time.perf_counter()
+                result = procs[s](frame, index, t)
+                times[s].append((time.perf_counter() - t0) * 1000.0)
+                writers[s].write(result)
+            if len(done) % 50 == 0:
+                log(f"{video.name}: {len(done)} frames")
+        if not done:
+            raise InputError(f"{video.video}: no frames could be read")
     runs = []
     for s in strategies:
-        tracks_path = out_dir / "tracks" / f"{video.name}.{s}.jsonl"
-        atomic_write_text(tracks_path, "\n".join(lines[s]) + "\n")
-        ev = evaluate_files(tracks_path, video.annotations, gt_source, config, name=video.name, only_frames=done)
-        runs.append(RunResult(video.name, s, tracks_path, len(done), sum(times[s]) / 1000.0, ev, times[s]))
+        ev = evaluate_files(paths[s], video.annotations, gt_source, config, name=video.name, only_frames=done)
+        runs.append(RunResult(video.name, s, paths[s], len(done), sum(times[s]) / 1000.0, ev, times[s]))
     return runs
 
 
@@ -107,7 +108,7 @@ def run_bench(videos: list[BenchVideo], strategies: list[str], make_processor: C
     runs = []
     for v in videos:
         log(f"{v.name}: {', '.join(strategies)} ...")
-        for r in run_video(v, strategies, make_processor, out_dir, max_frames, gt_source, config, stride, log):
+        for r in compare_on_video(v, strategies, make_processor, out_dir, max_frames, gt_source, config, stride, log):
             sc = r.evaluation.score
             log(f"{v.name}: {r.strategy}: M1 {sc.m1:.3f}  M2 {sc.m2:.3f}  M3 {'-' if sc.m3 is None else f'{sc.m3:.3f}'}  {r.fps:.2f} fps")
             runs.append(r)
@@ -192,7 +193,7 @@ def rescore(out: Path, gt_source: str, log=lambda s: None):
     by_name = {v.name: v for v in videos}
     runs = []
     for name, strategy, tracks, fps in old_runs:
-        frames = sorted(load_tracks(tracks).frames)
+        frames = sorted(read_tracks(tracks).frames)
         ev = evaluate_files(tracks, by_name[name].annotations, gt_source, ScorerConfig(), name=name, only_frames=frames)
         runs.append(RunResult(name, strategy, tracks, len(frames), len(frames) / fps if fps > 0 else 0.0, ev))
         log(f"{name}: {strategy}: rescored")

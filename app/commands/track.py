@@ -1,7 +1,6 @@
 """`panotrack track VIDEO`: detect and track people, write the tracks JSONL (DESIGN.md contract)."""
 from __future__ import annotations
 
-import json
 import os
 import sys
 import time
@@ -13,8 +12,8 @@ import numpy as np
 
 from pipeline.config import STRATEGY_NAMES, AssociationName, EgomotionMode, PanotrackConfig, TargetRuleName
 from pipeline.errors import InputError
-from pipeline.io.atomic import AtomicOutput
 from pipeline.io.sources import open_source
+from pipeline.io.tracks_jsonl import TracksWriter, run_video
 
 from ._common import add_json_flag, add_model_flag, print_json
 
@@ -75,28 +74,21 @@ def run(args) -> int:
     timings: dict[str, list[float]] = {}
     target_ids: list[int] = []
     track_ids: set[int] = set()
-    n = 0
     t0 = time.perf_counter()
-    with AtomicOutput(args.out) as out, src:
-        with open(out.tmp, "w", encoding="utf-8") as fh:
-            for frame in src:
-                res = pipe.process(frame.image, frame.index, frame.t)
-                fh.write(json.dumps(res.to_json(with_detections=args.detections)) + "\n")
-                for k, v in res.timing_ms.items():
-                    timings.setdefault(k, []).append(v)
-                track_ids |= {tr.id for tr in res.tracks if tr.confirmed}
-                if res.target_id is not None and (not target_ids or target_ids[-1] != res.target_id):
-                    target_ids.append(res.target_id)
-                n += 1
-                if show and (n % 5 == 0 or n == total):
-                    _progress(n, total, t0)
-                if args.max_frames is not None and n >= args.max_frames:
-                    break
-            fh.flush()
-            os.fsync(fh.fileno())
+    with TracksWriter(args.out, with_detections=args.detections) as out, src:
+        def on_frame(res) -> None:
+            out.write(res)
+            for k, v in res.timing_ms.items():
+                timings.setdefault(k, []).append(v)
+            track_ids.update(tr.id for tr in res.tracks if tr.confirmed)
+            if res.target_id is not None and (not target_ids or target_ids[-1] != res.target_id):
+                target_ids.append(res.target_id)
+            if show and (out.frames % 5 == 0 or out.frames == total):
+                _progress(out.frames, total, t0)
+
+        n = run_video(pipe, src, on_frame, max_frames=args.max_frames)
         if n == 0:
             raise InputError(f"{args.input}: no frame could be read")
-        out.commit()
     if show:
         sys.stderr.write("\n")
     wall = time.perf_counter() - t0

@@ -35,9 +35,10 @@ from pipeline.config import STRATEGY_NAMES
 from pipeline.errors import InputError
 from pipeline.io.annotation_tools import interpolate_annotations, prefill_from_frame_result, to_coco, to_csv
 from pipeline.io.annotations import AnnotationSet, parse_annotations
+from pipeline.io.tracks_jsonl import TrackLog, read_tracks
 
 from .annotation_store import AnnotationStore, VersionConflict
-from .deps import get_settings
+from .deps import get_panel, get_settings
 from .frame_jpegs import VideoFrames, VideoInfo
 from .paths import PathNotAllowed, resolve_data_path
 from .settings import Settings
@@ -55,7 +56,7 @@ class PanelState:
 
     store: AnnotationStore
     frames: VideoFrames = field(default_factory=VideoFrames)
-    tracks_cache: dict = field(default_factory=dict)  # path -> (mtime, {frame: line dict})
+    tracks_cache: dict = field(default_factory=dict)  # path -> (mtime, TrackLog)
     tracks_lock: threading.Lock = field(default_factory=threading.Lock)
     jobs: dict = field(default_factory=dict)  # video stem -> TrackJob
     jobs_lock: threading.Lock = field(default_factory=threading.Lock)
@@ -67,20 +68,6 @@ class PanelState:
         for job in jobs:
             job.cancel()
         self.frames.close()
-
-
-_create_lock = threading.Lock()  # only guards the one-time creation of app.state.panel
-
-
-def get_panel(conn: HTTPConnection, settings: Settings = Depends(get_settings)) -> PanelState:
-    st = getattr(conn.app.state, "panel", None)
-    if st is None:
-        with _create_lock:
-            st = getattr(conn.app.state, "panel", None)
-            if st is None:
-                st = PanelState(AnnotationStore(settings.annotations_dir))
-                conn.app.state.panel = st
-    return st
 
 
 # -- names and files -------------------------------------------------------------------------
@@ -135,26 +122,20 @@ def _session_for(conn: HTTPConnection, video: Video):
     return None
 
 
-def _tracks_frames(panel: PanelState, path: Path) -> dict[int, dict]:
-    """frame -> decoded line of a tracks JSONL, re-read only when the file changes."""
+def _tracks_log(panel: PanelState, path: Path) -> TrackLog:
+    """The tracks file read (pipeline.io.tracks_jsonl.read_tracks), again only when it changes."""
     mtime = path.stat().st_mtime
     with panel.tracks_lock:
         hit = panel.tracks_cache.get(path)
         if hit and hit[0] == mtime:
             return hit[1]
-    frames: dict[int, dict] = {}
-    with open(path, encoding="utf-8") as fh:
-        for n, line in enumerate(fh, start=1):
-            if not line.strip():
-                continue
-            try:
-                obj = json.loads(line)
-                frames[int(obj["frame"])] = obj
-            except (json.JSONDecodeError, KeyError, TypeError, ValueError):
-                raise HTTPException(422, f"{path.name}: line {n}: not a tracks JSONL record (needs field 'frame')") from None
+    try:
+        log = read_tracks(path, keypoints=True)
+    except InputError as exc:
+        raise HTTPException(422, str(exc).replace(str(path.parent) + "/", "")) from None
     with panel.tracks_lock:
-        panel.tracks_cache[path] = (mtime, frames)
-    return frames
+        panel.tracks_cache[path] = (mtime, log)
+    return log
 
 
 # -- videos ----------------------------------------------------------------------------------
@@ -264,7 +245,7 @@ def prefill(name: str, index: int, request: Request, settings: Settings = Depend
         raise HTTPException(404, f"frame {index}: the video has frames 0..{info.frames - 1}")
     path = _tracks_path(v, settings)
     if path is not None:
-        line, source = _tracks_frames(panel, path).get(index), path.name
+        result, source = _tracks_log(panel, path).frames.get(index), path.name
     else:
         session = _session_for(request, v)
         if session is None:
@@ -273,10 +254,9 @@ def prefill(name: str, index: int, request: Request, settings: Settings = Depend
                 f"no tracker output for {v.name}: press Track, or run `panotrack track {v.name} --out "
                 f"{settings.annotations_dir.name}/{v.stem}{TRACKS_SUFFIX}`",
             )
-        result = session.result_at(index)
-        line, source = (None if result is None else result.to_json()), f"session {session.id}"
-    people = [] if line is None else [a.to_json() for a in prefill_from_frame_result(line)]
-    return {"frame": index, "tracks_file": source, "in_tracks": line is not None, "people": people}
+        result, source = session.result_at(index), f"session {session.id}"
+    people = [] if result is None else [a.to_json() for a in prefill_from_frame_result(result.to_json())]
+    return {"frame": index, "tracks_file": source, "in_tracks": result is not None, "people": people}
 
 
 @router.get("/annotations/{name}/export/coco")

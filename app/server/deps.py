@@ -1,4 +1,5 @@
-"""FastAPI dependencies for shared state: the Settings and the SessionManager live on app.state.
+"""FastAPI dependencies for shared state: the Settings, the SessionManager and the annotation
+panel's PanelState live on app.state (the latter two made in the app's lifespan).
 
 Routers declare `settings: Settings = Depends(get_settings)`; nothing reads a module global, so
 two apps (two tests) never share state.
@@ -12,6 +13,7 @@ from starlette.requests import HTTPConnection
 from .settings import Settings
 
 if TYPE_CHECKING:  # pragma: no cover
+    from .annotations_api import PanelState
     from .sessions import SessionManager
 
 
@@ -21,3 +23,7 @@ def get_settings(conn: HTTPConnection) -> Settings:
 
 def get_sessions(conn: HTTPConnection) -> "SessionManager":
     return conn.app.state.sessions
+
+
+def get_panel(conn: HTTPConnection) -> "PanelState":
+    return conn.app.state.panel

@@ -38,8 +38,11 @@ def create_app(settings: Settings | None = None, processor_factory=None) -> Fast
 
     @asynccontextmanager
     async def lifespan(app: FastAPI):
+        from .annotation_store import AnnotationStore
+        from .annotations_api import PanelState
         from .sessions import SessionManager
 
+        app.state.panel = PanelState(AnnotationStore(settings.annotations_dir))
         scene = None
         if settings.enable_viser:
             from .scene_view import SceneView
@@ -52,8 +55,7 @@ def create_app(settings: Settings | None = None, processor_factory=None) -> Fast
                 app.state.sessions.open_startup_session()
             yield
         finally:
-            if getattr(app.state, "panel", None) is not None:  # annotation panel: jobs, open videos
-                app.state.panel.close()
+            app.state.panel.close()  # the panel's tracking jobs and open videos
             app.state.sessions.close_all()
             if scene is not None:
                 scene.stop()
@@ -68,6 +70,7 @@ def create_app(settings: Settings | None = None, processor_factory=None) -> Fast
     app.state.settings = settings
     app.state.sessions = None
     app.state.scene = None
+    app.state.panel = None
 
     @app.exception_handler(PanotrackError)
     async def user_error(request: Request, exc: PanotrackError) -> JSONResponse:

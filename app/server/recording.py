@@ -11,9 +11,10 @@ import html as html_lib
 from pathlib import Path
 
 from pipeline.io.atomic import atomic_write_bytes, atomic_write_text
+from pipeline.io.tracks_jsonl import tracks_text
 
 from .scene_view import export_recording
-from .sessions import Session, result_jsonl
+from .sessions import Session
 
 EMBED_NAME = "panotrack-embedded.viser"
 
@@ -70,5 +71,5 @@ def write_exports(session: Session, out_dir: Path, trail_length: int = 30) -> di
     return {
         "viser": atomic_write_bytes(out_dir / f"{stem}.viser", data),
         "html": atomic_write_text(out_dir / f"{stem}.html", standalone_html(data, f"panotrack: {session.label}")),
-        "tracks": atomic_write_text(out_dir / f"{stem}.tracks.jsonl", result_jsonl(session.results())),
+        "tracks": atomic_write_text(out_dir / f"{stem}.tracks.jsonl", tracks_text(session.results())),
     }

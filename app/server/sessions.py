@@ -1,16 +1,14 @@
-"""The server's sessions (create / find / activate / delete) and the tracks JSONL export.
+"""The server's sessions (create / find / activate / delete).
 
 Recorded and live sessions live in recorded_session.py and live_session.py, their shared base in
 session.py; the names are re-exported here for callers that only need "a session".
 """
 from __future__ import annotations
 
-import json
 import logging
 import threading
 
 from pipeline.errors import InputError, PanotrackError
-from pipeline.types import FrameResult
 
 from .live_session import LiveSession
 from .recorded_session import RecordedSession
@@ -122,8 +120,3 @@ def _close_opened(opened) -> None:
         opened.frames.close()
     if opened.live is not None:
         opened.live.close()
-
-
-def result_jsonl(results: list[FrameResult]) -> str:
-    """Tracks JSONL (DESIGN.md): one frame result per line."""
-    return "".join(json.dumps(r.to_json()) + "\n" for r in results)

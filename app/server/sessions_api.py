@@ -15,12 +15,13 @@ from pydantic import BaseModel, Field
 
 from pipeline.config import STRATEGY_NAMES, PanotrackConfig, StrategyName, apply_params, tunable_params
 from pipeline.errors import InputError
+from pipeline.io.tracks_jsonl import tracks_text
 
 from . import recording
 from .deps import get_sessions, get_settings
 from .panorama_jpeg import render_overlay
 from .recorded_frames import IMAGE_EXT, VIDEO_EXT
-from .sessions import Session, SessionManager, result_jsonl
+from .sessions import Session, SessionManager
 from .settings import Settings
 
 router = APIRouter(tags=["sessions"])
@@ -191,7 +192,7 @@ def _panorama_jpeg(s: Session, index: int | None, width: int, quality: int, over
 @router.get("/sessions/{session_id}/tracks.jsonl", response_class=Response)
 def export_tracks(s: Session = Depends(get_session)):
     """All processed frames as tracks JSONL (DESIGN.md schema)."""
-    return Response(result_jsonl(s.results()), media_type="application/x-ndjson",
+    return Response(tracks_text(s.results()), media_type="application/x-ndjson",
                     headers={"Content-Disposition": f'attachment; filename="{_stem(s)}.tracks.jsonl"'})
 
 

@@ -1,21 +1,20 @@
 """The panel's "Track" action: run the tracker over one whole video in a background thread and
 write `annotations_dir/<stem>.tracks.jsonl` (the file prefill and score read).
 
-The file appears only when every frame is done (pipeline.atomic.AtomicOutput: temp + rename), so
-a half-tracked video is never scored. The loop is bounded by the video's length and checks a
-stop event between frames; `cancel()` ends it within one frame.
+The file appears only when every frame is done (pipeline.io.tracks_jsonl.TracksWriter: temp +
+rename), so a half-tracked video is never scored. The loop is bounded by the video's length and
+checks a stop event after each frame; `cancel()` ends it within one frame.
 """
 from __future__ import annotations
 
-import json
-import os
 import threading
 import time
 from pathlib import Path
 from typing import Callable
 
 from pipeline.errors import PanotrackError
-from pipeline.io.atomic import AtomicOutput
+from pipeline.io.sources import open_source
+from pipeline.io.tracks_jsonl import TracksWriter, run_video
 
 
 class TrackJob:
@@ -51,27 +50,20 @@ class TrackJob:
                 setattr(self, k, v)
 
     def _run(self) -> None:
-        from pipeline.io.sources import open_source
-
         try:
             src = open_source(self.video)
             self._set(total=src.frame_count)
             pipe = self._make(self.strategy)
-            n = 0
-            with AtomicOutput(self.out) as out, src:
-                with open(out.tmp, "w", encoding="utf-8") as fh:
-                    for frame in src:
-                        if self._stop.is_set():
-                            raise _Cancelled()
-                        res = pipe.process(frame.image, frame.index, frame.t)
-                        fh.write(json.dumps(res.to_json()) + "\n")
-                        n += 1
-                        self._set(done=n)
-                    fh.flush()
-                    os.fsync(fh.fileno())
+            with TracksWriter(self.out) as out, src:
+                def on_frame(result) -> None:
+                    out.write(result)
+                    self._set(done=out.frames)
+                    if self._stop.is_set():
+                        raise _Cancelled()
+
+                n = run_video(pipe, src, on_frame)
                 if n == 0:
                     raise PanotrackError(f"{self.video.name}: no frame could be read")
-                out.commit()
             self._set(state="done", message=f"{n} frames tracked with {self.strategy}")
         except _Cancelled:
             self._set(state="cancelled", message="cancelled")

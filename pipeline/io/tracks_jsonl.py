@@ -1,20 +1,90 @@
-"""Reading a tracks JSONL file (DESIGN.md contract) for scoring, with validation.
+"""The tracks JSONL contract (DESIGN.md): its one writer, its one reader, and the loop that
+produces it.
 
-One JSON object per processed frame: `frame` (int >= 0), `image_size` [W, H], `tracks` (list of
-objects with `id`, `x`, `y`; `is_target`, `confirmed` optional), optional `t`, `strategy`,
-`target_id`, `timing_ms`. Every problem is an InputError naming the file, the line and the field.
-Lines are parsed into the shared `FrameResult` / `TrackOutput` values.
+One JSON object per processed frame (`FrameResult.to_json`): `frame` (int >= 0), `t`,
+`image_size` [W, H], `strategy`, `target_id`, `tracks` (each with `id`, `x`, `y`, `confirmed`,
+`is_target`, `height`, `vx`, `vy`, `neck`, `ankle`, `box`, `keypoints`, ...) and `timing_ms`.
+
+- `TracksWriter(path)`: each result one line, into a temp file beside `path` that takes the
+  name only when the block ends without an exception (fsync, rename): a reader never sees half
+  a run, and a failed run leaves any earlier file as it was. `tracks_text(results)`: the same
+  lines as one string (a session's export).
+- `read_tracks(path)` -> TrackLog: every line validated (only `frame`, `image_size`, `tracks`
+  and each track's `id`, `x`, `y` are required); every problem an InputError naming the file,
+  the line and the field. Lines become the shared `FrameResult` / `TrackOutput` values again.
+- `run_video(pipeline, source, on_frame)`: every frame of a source through a pipeline, in order.
 """
 from __future__ import annotations
 
 import json
 import math
+import os
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import Callable, Iterable
+
+import numpy as np
 
 from ..errors import InputError, read_user_text
-from ..types import FrameResult, TrackOutput
-from .annotations import AnnotationSet
+from ..types import FrameResult, Processor, TrackOutput
+from .atomic import AtomicOutput
+from .sources import Frame
+
+
+def track_line(result: FrameResult, with_detections: bool = False) -> str:
+    """One result as its line (newline included)."""
+    return json.dumps(result.to_json(with_detections=with_detections)) + "\n"
+
+
+def tracks_text(results: Iterable[FrameResult]) -> str:
+    return "".join(track_line(r) for r in results)
+
+
+class TracksWriter:
+    """`with TracksWriter(path) as out: out.write(result) ...`: the file appears at the end."""
+
+    def __init__(self, path: str | os.PathLike, with_detections: bool = False):
+        self.path = Path(path)
+        self.with_detections = with_detections
+        self.frames = 0
+        self._out: AtomicOutput | None = None
+        self._fh = None
+
+    def __enter__(self) -> "TracksWriter":
+        self._out = AtomicOutput(self.path)
+        self._fh = open(self._out.tmp, "w", encoding="utf-8")
+        return self
+
+    def write(self, result: FrameResult) -> None:
+        self._fh.write(track_line(result, self.with_detections))
+        self.frames += 1
+
+    def __exit__(self, exc_type, exc, tb) -> None:
+        try:
+            if exc_type is None:
+                self._fh.flush()
+                os.fsync(self._fh.fileno())
+        finally:
+            self._fh.close()
+            self._out.__exit__(exc_type, exc, tb)  # an exception removes the temp file
+        if exc_type is None:
+            self._out.commit()
+
+
+def run_video(pipeline: Processor, source: Iterable[Frame], on_frame: Callable[[FrameResult], None] | None = None,
+              max_frames: int | None = None) -> int:
+    """Feed the source's frames to `pipeline.process` in order, handing each result to `on_frame`
+    (which may raise to stop: the writer around the loop then keeps nothing); at most
+    `max_frames` frames. -> the number of frames processed."""
+    n = 0
+    for frame in source:
+        result = pipeline.process(frame.image, frame.index, frame.t)
+        n += 1
+        if on_frame is not None:
+            on_frame(result)
+        if max_frames is not None and n >= max_frames:
+            break
+    return n
 
 
 @dataclass
@@ -33,14 +103,15 @@ class TrackLog:
         return ""
 
 
-def load_tracks(path: str | Path) -> TrackLog:
-    """Read and validate a tracks JSONL file."""
+def read_tracks(path: str | Path, keypoints: bool = False) -> TrackLog:
+    """Read and validate a tracks JSONL file. keypoints: also keep each track's `keypoints` (the
+    panel's prefill needs them; scoring does not)."""
     path = Path(path)
     text = read_user_text(path, "tracks file")
-    return parse_tracks(text.splitlines(), str(path))
+    return parse_tracks(text.splitlines(), str(path), keypoints)
 
 
-def parse_tracks(lines, where: str = "tracks") -> TrackLog:
+def parse_tracks(lines, where: str = "tracks", keypoints: bool = False) -> TrackLog:
     frames: dict[int, FrameResult] = {}
     line_of: dict[int, int] = {}
     size: tuple[int, int] | None = None
@@ -52,7 +123,7 @@ def parse_tracks(lines, where: str = "tracks") -> TrackLog:
             obj = json.loads(line)
         except json.JSONDecodeError as exc:
             raise InputError(f"{f}: not valid JSON ({exc.msg})") from None
-        fr = _frame(obj, f)
+        fr = _frame(obj, f, keypoints)
         if fr.frame in frames:
             raise InputError(f"{f}: frame {fr.frame} already given on line {line_of[fr.frame]}")
         if size is None:
@@ -68,22 +139,10 @@ def parse_tracks(lines, where: str = "tracks") -> TrackLog:
     return TrackLog(where, frames, line_of, size)
 
 
-def check_same_video(log: TrackLog, ann: AnnotationSet, ann_where: str) -> None:
-    """InputError when the tracks come from a video of another size than the annotated images."""
-    W, H = log.image_size
-    for frame, info in sorted(ann.images.items()):
-        if (info.width, info.height) != (W, H):
-            line = log.lines.get(frame, min(log.lines.values()))
-            raise InputError(
-                f"{log.path}: line {line}: field 'image_size' is {W}x{H} but {ann_where} image {frame} is "
-                f"{info.width}x{info.height}: tracks from a video of another size"
-            )
-
-
 # -- one line -----------------------------------------------------------------------------
 
 
-def _frame(obj, f: str) -> FrameResult:
+def _frame(obj, f: str, keypoints: bool) -> FrameResult:
     if not isinstance(obj, dict):
         raise InputError(f"{f}: each line must be a JSON object")
     frame = _int(obj, "frame", f)
@@ -139,6 +198,7 @@ def _frame(obj, f: str) -> FrameResult:
                 neck=_opt_px(tr.get("neck")),
                 ankle=_opt_px(tr.get("ankle")),
                 box=tuple(tr["box"]) if isinstance(tr.get("box"), list) and len(tr["box"]) == 4 else None,
+                keypoints=_opt_keypoints(tr.get("keypoints")) if keypoints else None,
             )
         )
     return FrameResult(
@@ -181,4 +241,11 @@ def _opt(v) -> float:
 def _opt_px(v):
     if isinstance(v, list) and len(v) == 2 and all(_is_num(c) for c in v):
         return (float(v[0]), float(v[1]))
+    return None
+
+
+def _opt_keypoints(v) -> np.ndarray | None:
+    """[[u, v, score] x 17] -> (17, 3) array; anything else (null, malformed) -> None."""
+    if isinstance(v, list) and len(v) == 17 and all(isinstance(k, list) and len(k) == 3 and all(_is_num(c) for c in k) for k in v):
+        return np.array(v, dtype=float)
     return None

@@ -7,8 +7,8 @@ from pathlib import Path
 
 from ..config import ScorerConfig
 from ..errors import InputError
-from ..io.annotations import load_annotations
-from ..io.tracks_jsonl import TrackLog, check_same_video, load_tracks
+from ..io.annotations import AnnotationSet, load_annotations
+from ..io.tracks_jsonl import TrackLog, read_tracks
 from .ground_truth import GroundTruth, build_ground_truth
 from .matching import Gate
 from .mot import mot_metrics
@@ -57,7 +57,7 @@ def evaluate_files(
     every k-th); annotated frames outside it are neither tracked nor lost.
     """
     ann = load_annotations(annotations_path)
-    log = load_tracks(tracks_path)
+    log = read_tracks(tracks_path)
     where = str(annotations_path)
     check_same_video(log, ann, where)
     gt = build_ground_truth(ann, gt_source, where)
@@ -78,3 +78,15 @@ def evaluate_files(
     if strict and missing:
         raise InputError(f"{tracks_path}: {len(missing)} annotated frames are not in the tracks file (field 'frame'), first {missing[0]}")
     return evaluate(log, gt, config, name or Path(tracks_path).stem)
+
+
+def check_same_video(log: TrackLog, ann: AnnotationSet, ann_where: str) -> None:
+    """InputError when the tracks come from a video of another size than the annotated images."""
+    W, H = log.image_size
+    for frame, info in sorted(ann.images.items()):
+        if (info.width, info.height) != (W, H):
+            line = log.lines.get(frame, min(log.lines.values()))
+            raise InputError(
+                f"{log.path}: line {line}: field 'image_size' is {W}x{H} but {ann_where} image {frame} is "
+                f"{info.width}x{info.height}: tracks from a video of another size"
+            )

@@ -6,7 +6,7 @@ import pytest
 
 from app.cli import main
 from pipeline.errors import InputError
-from pipeline.io.tracks_jsonl import load_tracks
+from pipeline.io.tracks_jsonl import read_tracks
 from pipeline.scoring.evaluate import evaluate_files
 
 from scoring_cases import frame_line, person, track, write_annotations, write_tracks
@@ -65,17 +65,17 @@ def test_bad_tracks_line_names_line_and_field(tmp_path, line, field):
     t = tmp_path / "bad.jsonl"
     t.write_text(json.dumps(frame_line(0, [])) + "\n" + json.dumps(line) + "\n")
     with pytest.raises(InputError, match=rf"bad\.jsonl: line 2: .*{field}"):
-        load_tracks(t)
+        read_tracks(t)
 
 
 def test_not_json_and_duplicate_frame(tmp_path):
     t = tmp_path / "bad.jsonl"
     t.write_text('{"frame": 0\n')
     with pytest.raises(InputError, match=r"bad\.jsonl: line 1: not valid JSON"):
-        load_tracks(t)
+        read_tracks(t)
     _tracks(tmp_path, [frame_line(0, []), frame_line(0, [])], "bad.jsonl")
     with pytest.raises(InputError, match=r"line 2: frame 0 already given on line 1"):
-        load_tracks(t)
+        read_tracks(t)
 
 
 def test_tracks_from_a_video_of_another_size(tmp_path, ann):
