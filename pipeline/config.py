@@ -1,6 +1,6 @@
 """All tunable values in one place, with where each comes from.
 
-Paper = Bacchin et al.; ref = the paper's reference code (shared FACTS.md). Each stage takes its
+Paper = Bacchin et al.; ref = the paper's reference code (bach05/PanoramicVideoPeopleTracking). Each stage takes its
 own section; `PanotrackConfig` bundles them. Values are plain dataclasses so a run can override
 them (`dataclasses.replace`) without global state.
 """
@@ -83,7 +83,7 @@ class DetectorConfig:
 
 @dataclass(frozen=True)
 class TrackerConfig:
-    """UKF per person + association (ref code defaults, FACTS.md)."""
+    """UKF per person + association (the reference code's defaults)."""
 
     measurement_var_px2: float = 100.0  # R = 100 px^2
     process_var: float = 0.01  # Q per step on position and velocity
@@ -139,8 +139,8 @@ class TargetConfig:
     # detected" would be whoever happens to be near, not the person ahead.
     roi_bootstrap: StrategyName | Literal[""] = "tiles"
     # The target is chosen once a track has this many corrections. 6 = when it is confirmed (ref
-    # code). Tried 2 (closer to the paper's "from the first frame"): on far_target the near
-    # bystander was then chosen before the far target had been seen thrice (M1 0.99 -> 0).
+    # code). Fewer would be closer to the paper's "from the first frame", but then the near
+    # bystander of far_target is chosen before the far target has been seen (M1 0.99 -> 0 at 2).
     choose_after_corrections: int = 6
 
 

@@ -112,7 +112,7 @@ def recall_study(
     repeats: int = 2,
     log=lambda s: None,
 ) -> tuple[list[TileSizeResult], dict]:
-    """Recall (detection_recall.py) and mean ms of TILES at each tile input size, and of FULL and ROI
+    """Recall (photo_recall.py) and mean ms of TILES at each tile input size, and of FULL and ROI
     (ROI steered onto each reference person in turn: the recall of the crop around a target)."""
     log("rendering the recall panoramas")
     panos = recall_panoramas()
@@ -180,8 +180,8 @@ def scene_recall_study(
     seed: int = 0,
     log=lambda s: None,
 ) -> dict:
-    """Recall of TILES per tile input size (and FULL) on the scene engineer's rendered frames with
-    exact ground truth (pipeline.scenes.recall: 4 people per frame in each distance band), matched
+    """Recall of TILES per tile input size (and FULL) on rendered frames with exact ground truth
+    (app.bench.scene_recall: 4 people per frame in each distance band), matched
     with that module's rule. Unmatched detections are counted too (duplicates, false positives)."""
     from pipeline.scenes.people import scene_people
     from pipeline.scenes.render import PreparedCutOut

@@ -21,6 +21,7 @@ from typing import Callable, Iterator
 import numpy as np
 
 from pipeline.config import ScorerConfig
+from pipeline.detection import model_store
 from pipeline.errors import InputError
 from pipeline.io.atomic import atomic_write_json, atomic_write_text
 from pipeline.io.sources import open_source
@@ -176,15 +177,39 @@ def machine() -> dict:
             "python": platform.python_version()}
 
 
+CACHE_PREFIX = "<cache>/"
+
+
+def portable_path(path: Path, out: Path) -> str:
+    """`path` as bench.json holds it, with no machine path where it can: relative to the bench's
+    folder `out` (the tracks files), "<cache>/..." inside the panotrack cache (the rendered
+    scenes), else absolute."""
+    path = Path(path).resolve()
+    for base, prefix in ((Path(out), ""), (model_store.cache_dir(), CACHE_PREFIX)):
+        try:
+            return prefix + path.relative_to(base.resolve()).as_posix()
+        except ValueError:
+            continue
+    return str(path)
+
+
+def resolve_path(text: str, out: Path) -> Path:
+    """The inverse of portable_path."""
+    if text.startswith(CACHE_PREFIX):
+        return model_store.cache_dir() / text[len(CACHE_PREFIX):]
+    path = Path(text)
+    return path if path.is_absolute() else Path(out) / path
+
+
 def rescore(out: Path, gt_source: str, log=lambda s: None):
     """Score the tracks files of an earlier run in `out` again (new scorer or gate), keeping its
     timings -> (out, videos, strategies, runs, meta) for write_report."""
     try:
         old = json.loads((out / "bench.json").read_text())
-        videos = [BenchVideo(v["name"], Path(v["video"]), Path(v["annotations"])) for v in old["videos"]]
+        videos = [BenchVideo(v["name"], resolve_path(v["video"], out), resolve_path(v["annotations"], out)) for v in old["videos"]]
         strategies = list(old["strategies"])
         meta = {k: old.get(k) for k in ("max_frames", "stride", "machine", "wall_s")}
-        old_runs = [(r["video"], r["strategy"], Path(r["tracks"]), float(r["fps"])) for r in old["runs"]]
+        old_runs = [(r["video"], r["strategy"], resolve_path(r["tracks"], out), float(r["fps"])) for r in old["runs"]]
     except FileNotFoundError:
         raise InputError(f"--rescore: {out / 'bench.json'} not found") from None
     except (ValueError, KeyError, TypeError) as exc:
@@ -211,11 +236,12 @@ def write_report(out: Path, videos, strategies, runs, meta: dict) -> tuple[dict,
     claims = paper_ordering(results)
     doc = {
         "strategies": strategies,
-        "videos": [{"name": v.name, "video": str(v.video), "annotations": str(v.annotations)} for v in videos],
+        "videos": [{"name": v.name, "video": portable_path(v.video, out), "annotations": portable_path(v.annotations, out)}
+                   for v in videos],
         **meta,
         "results": results,
         "paper_ordering": claims,
-        "runs": [r.to_json() for r in runs],
+        "runs": [r.to_json() | {"tracks": portable_path(r.tracks_path, out)} for r in runs],
     }
     by_strategy = {s: [m for r in runs if r.strategy == s for m in r.evaluation.score.sequence] for s in strategies}
     by_video = {v.name: {r.strategy: r.evaluation.score.sequence for r in runs if r.video == v.name} for v in videos}

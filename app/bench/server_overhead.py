@@ -2,7 +2,7 @@
 
     baseline   decode + TrackingPipeline.process in a plain loop           (no server)
     control    the same baseline while the browser does the viewer's drawing with no server:
-               a recording of the first baseline's results and its panoramas (bench_viewer.py)
+               a recording of the first baseline's results and its panoramas (viewer.py)
     server     the same video as a server session (as fast as it can run), one headless Chromium
                on the page: 3D view through the proxied viser WebSocket, /ws/tracks, panorama JPEGs
 
@@ -19,7 +19,7 @@ In the browser: the 3D updates it drew (new `/status/frame` texts applied to the
 scene tree, seen by a store subscription; the client applies its queued messages once per frame
 it draws), its animation frames per second, /ws/tracks messages and panorama images shown.
 
-Cores (bench_cores.py): on a machine with two or more cores this process runs on the first one
+Cores (cores.py): on a machine with two or more cores this process runs on the first one
 with one inference thread, and Chromium on the others, as a robot and a viewer's laptop would;
 baselines and the server run share that pinning and thread count, so their ratio is fair.
 `shared_cores=True` puts everything on every core (the worst case: browser and tracker compete).
@@ -82,7 +82,7 @@ BROWSER_COUNTS = """([t0, t1]) => {
 
 
 def make_video(out: Path, frames: int, size: tuple[int, int]) -> Path:
-    """The default demo scene (scene engineer's renderer), cut to `frames` frames at BENCH_FPS."""
+    """The default demo scene (pipeline.scenes), cut to `frames` frames at BENCH_FPS."""
     import dataclasses
 
     from pipeline.scenes.suite import DEFAULT_SCENE, get_scene

@@ -1,4 +1,4 @@
-"""The tracker on the observation simulator (pipeline.scenes.sim): ID switches at the seam,
+"""The tracker on the observation simulator (pipeline.scenes.observation_sim): ID switches at the seam,
 target proxies of the paper's metrics, timing. Used by `panotrack bench-track` and the tests.
 
 Matching a person to a track uses the scorer's gate (pipeline.scoring.matching.Gate: bearing

@@ -39,7 +39,7 @@ from pipeline.io.tracks_jsonl import TrackLog, read_tracks
 
 from .annotation_store import AnnotationStore, VersionConflict
 from .deps import get_panel, get_settings
-from .frame_jpegs import VideoFrames, VideoInfo
+from .frame_jpegs import FrameJpegs, VideoInfo
 from .paths import PathNotAllowed, resolve_data_path
 from .settings import Settings
 from .track_job import TrackJob
@@ -55,7 +55,7 @@ class PanelState:
     """Per-app state of the panel's routes (kept on app.state.panel, never a module global)."""
 
     store: AnnotationStore
-    frames: VideoFrames = field(default_factory=VideoFrames)
+    frames: FrameJpegs = field(default_factory=FrameJpegs)
     tracks_cache: dict = field(default_factory=dict)  # path -> (mtime, TrackLog)
     tracks_lock: threading.Lock = field(default_factory=threading.Lock)
     jobs: dict = field(default_factory=dict)  # video stem -> TrackJob

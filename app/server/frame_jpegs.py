@@ -56,7 +56,7 @@ class _Capture:
             self.cap.release()
 
 
-class VideoFrames:
+class FrameJpegs:
     """Frame metadata and JPEG frames of videos by path; safe to use from several threads."""
 
     def __init__(self, max_open: int = 4, max_cached_jpegs: int = 64, jpeg_quality: int = 92):

@@ -48,7 +48,7 @@ def downscale(image: np.ndarray, width: int, height: int) -> np.ndarray:
     for the rest (< 2x).
 
     OpenCV's INTER_AREA has a fast path for exact halving only; at 1920 -> 700 px in one step it
-    took 12 ms on one core, against about 1 ms this way, which looks the same on screen."""
+    takes 12 ms on one core, against about 1 ms this way, which looks the same on screen."""
     while image.shape[1] >= 2 * width and image.shape[0] >= 2 * height:
         image = cv2.resize(image, (image.shape[1] // 2, image.shape[0] // 2), interpolation=cv2.INTER_AREA)
     if image.shape[1] != width or image.shape[0] != height:

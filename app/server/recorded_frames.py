@@ -1,4 +1,4 @@
-"""Frames of a recorded source for a session, over pipeline.sources (the detection engineer's).
+"""Frames of a recorded source for a session, over pipeline.io.sources.
 
 Two readers over the same file: `read_next()` walks it in order (what the tracker consumes) and
 `image_at(frame)` fetches a frame again for display after a seek back, from a second reader, so

@@ -29,7 +29,7 @@ log = logging.getLogger("panotrack.server")
 
 # Images of the last frames shown stay in memory: a browser asks for the panorama of the frame
 # /ws/tracks told it about, and by then the tracker has usually moved on by a frame or two.
-# Without them that request decoded the frame from the file again (a seek, on the event loop).
+# Without them that request would decode the frame from the file again (a seek, on the event loop).
 RECENT_IMAGES = 4
 
 

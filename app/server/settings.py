@@ -33,7 +33,7 @@ class Settings:
     token: str | None = None  # required (query ?token= or header X-Panotrack-Token) when not loopback
     data_dirs: tuple[Path, ...] = field(default_factory=lambda: (Path.cwd(),))
     annotations_dir: Path = field(default_factory=lambda: Path("annotations"))
-    cache_dir: Path | None = None  # rendered default scene; None = pipeline.model_store default (~/.cache/panotrack)
+    cache_dir: Path | None = None  # rendered default scene; None = pipeline.detection.model_store's default (~/.cache/panotrack)
     model_path: str | None = None  # None = $PANOTRACK_MODEL, else the cache
     default_strategy: str = "tiles"
     source: str | None = None  # the session opened at start-up (None = the default scene)

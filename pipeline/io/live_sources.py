@@ -57,7 +57,7 @@ def open_cv2_capture(spec: str, timeout_s: float = 5.0) -> Capture | None:
         cap = cv2.VideoCapture(int(m.group(1)) if m else int(s), cv2.CAP_V4L2)
     else:
         if s.lower().startswith("rtsp"):
-            # TCP: UDP RTSP drops whole frames on a busy network (FACTS.md)
+            # TCP: UDP RTSP drops whole frames on a busy network
             os.environ.setdefault("OPENCV_FFMPEG_CAPTURE_OPTIONS", "rtsp_transport;tcp")
         ms = int(timeout_s * 1000)
         cap = cv2.VideoCapture(s, cv2.CAP_FFMPEG, [cv2.CAP_PROP_OPEN_TIMEOUT_MSEC, ms, cv2.CAP_PROP_READ_TIMEOUT_MSEC, ms])

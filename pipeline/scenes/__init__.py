@@ -2,11 +2,11 @@
 
 script.py     scene description (walks, robot motion) and the per-frame ground truth
 suite.py      the named scene suite: SUITE, get_scene, DEFAULT_SCENE
-sim.py        observation-level simulator: noisy COCO-17 detections, no rendering
+observation_sim.py  observation-level simulator: noisy COCO-17 detections, no rendering
 occlusion.py  who hides whom (bearing overlap)
 people.py     cut-outs of real people from the provisioned sample photo (cached), variants
 textures.py   procedural textures; background.py: the world ray-cast into the panorama
 render.py     people as billboards ray-cast into the panorama; SceneRenderer
 video.py      mp4 + annotation + odometry files; cache.py: ensure_scene
-recall.py     detector recall per distance band on rendered frames
+photo_panoramas.py  panoramas made from the sample photos (`panotrack detect`'s default input)
 """

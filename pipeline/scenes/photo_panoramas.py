@@ -11,8 +11,7 @@ bearing `bearing_deg` (DESIGN.md convention: 0 = forward, positive to the left) 
 A smaller hfov makes smaller (farther-looking) people. `anchor_x` puts that photo column, rather
 than the centre, at the bearing: a person can be stood exactly on the 0/360 seam. The forward map
 `PlacedPhoto.to_panorama` carries photo keypoints into the panorama (reference positions for
-recall measurements). Until the scene engineer's rendered scenes exist, this is the default input
-of `panotrack detect` / `bench-detect`.
+recall measurements). This is the default input of `panotrack detect` and `bench-detect`.
 """
 from __future__ import annotations
 

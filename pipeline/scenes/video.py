@@ -2,7 +2,7 @@
 
 The mp4 is written under a temporary name and renamed when complete (atomic.AtomicOutput): a
 crash or Ctrl-C never leaves a half-written video under the final name. The annotation file
-(pipeline.annotations) has every frame and every person: neck, left ankle, right ankle pixels
+(pipeline.io.annotations) has every frame and every person: neck, left ankle, right ankle pixels
 (visibility 2, or 1 when the person is mostly hidden behind a nearer one), the exact `position`
 and `neck_height`, and the target marked by `is_target` and `target_track_id`.
 """

@@ -126,3 +126,37 @@ def test_m3_on_common_frames(tmp_path, video):
     assert res["mplt"]["average"]["M3_common_frames"] == 3
     assert [res[s]["average"]["M3_common"] for s in procs] == [pytest.approx(0.1, abs=1e-3), pytest.approx(0.2, abs=1e-3), pytest.approx(0.3, abs=1e-3)]
     assert paper_ordering(res)[2]["claim"].startswith("M3 on the frames all three tracked") and paper_ordering(res)[2]["holds"]
+
+
+def test_bench_json_holds_no_machine_paths_and_rescores_from_them(tmp_path, monkeypatch, capsys):
+    cache = tmp_path / "cache"
+    monkeypatch.setenv("PANOTRACK_CACHE", str(cache))
+    scene = BenchVideo("clip", cache / "scenes" / "clip.avi", cache / "scenes" / "clip.json")
+    scene.video.parent.mkdir(parents=True)
+    wr = cv2.VideoWriter(str(scene.video), cv2.VideoWriter_fourcc(*"MJPG"), 10.0, (W, H))
+    for _ in PATH:
+        wr.write(np.full((H, W, 3), 90, np.uint8))
+    wr.release()
+    write_annotations(scene.annotations, [person(f, 1, x, y, target=True, cam=CAM) for f, (x, y) in enumerate(PATH)],
+                      range(len(PATH)), size=(W, H))
+    procs = {"roi": oracle(0.05)}
+    monkeypatch.setattr(bench_cmd, "_processor_factory", lambda model: (lambda s, v: procs[s]))
+    out = tmp_path / "b"
+    assert main(["bench", "--video", str(scene.video), str(scene.annotations), "--strategies", "roi", "--out", str(out),
+                 "--gt-source", "exact", "--json"]) == 0
+    first = json.loads(capsys.readouterr().out)
+    doc = json.loads((out / "bench.json").read_text())
+    assert doc["videos"] == [{"name": "clip", "video": "<cache>/scenes/clip.avi", "annotations": "<cache>/scenes/clip.json"}]
+    assert doc["runs"][0]["tracks"] == "tracks/clip.roi.jsonl"
+    assert str(tmp_path) not in (out / "bench.json").read_text()
+    assert main(["bench", "--rescore", str(out), "--gt-source", "exact", "--json"]) == 0
+    assert json.loads(capsys.readouterr().out)["results"]["roi"]["clip"]["M3"] == pytest.approx(first["results"]["roi"]["clip"]["M3"])
+
+
+def test_committed_results_hold_no_machine_paths():
+    from pathlib import Path
+
+    docs = Path(__file__).resolve().parents[3] / "docs"
+    for f in sorted(docs.rglob("*.json")):
+        text = f.read_text()
+        assert not any(s in text for s in ('"/root', '"/home', '"/tmp', '"/work', '"/Users')), f.name

@@ -1,4 +1,4 @@
-"""The benchmark's viewer-alone control (app/server/bench_viewer.py): a real headless Chromium
+"""The benchmark's viewer-alone control (app/bench/viewer.py): a real headless Chromium
 plays a `.viser` recording of tracker results from static files, with no panotrack server, and
 the counters see it draw; the recording is long enough to outlast any baseline; "steady" needs
 several good seconds in a row."""

@@ -1,4 +1,4 @@
-"""pipeline/annotation_tools.py: interpolation between keyframes, prefill, exports (pure)."""
+"""pipeline/io/annotation_tools.py: interpolation between keyframes, prefill, exports (pure)."""
 from __future__ import annotations
 
 import numpy as np
