@@ -13,15 +13,16 @@ from typing import Literal
 from fastapi import APIRouter, Depends, HTTPException, Query, Response
 from pydantic import BaseModel, Field
 
+from pipeline.config import STRATEGY_NAMES, PanotrackConfig, StrategyName, apply_params, tunable_params
 from pipeline.errors import InputError
+from pipeline.io.tracks_jsonl import tracks_text
 
 from . import recording
 from .deps import get_sessions, get_settings
-from .frame_store import IMAGE_EXT, VIDEO_EXT
-from .overlays import render_overlay
-from .processing import apply_params, tunable_params
-from .sessions import Session, SessionManager, result_jsonl
-from .settings import STRATEGIES, Settings
+from .panorama_jpeg import render_overlay
+from .recorded_frames import IMAGE_EXT, VIDEO_EXT
+from .sessions import Session, SessionManager
+from .settings import Settings
 
 router = APIRouter(tags=["sessions"])
 MAX_LISTED = 500
@@ -31,7 +32,7 @@ FILES_DEPTH = 3
 class SessionCreate(BaseModel):
     source: str | None = Field(None, description="file or folder under a data dir, camera index, /dev/videoN or stream URL; "
                                                  "null = the default scene")
-    strategy: Literal["full", "tiles", "roi"] | None = None
+    strategy: StrategyName | None = None
     params: dict[str, float | int | str | bool] = Field(default_factory=dict)
     autoplay: bool = True
     realtime: bool = Field(True, description="pace recorded sources at their fps x speed (false: as fast as processing allows)")
@@ -43,7 +44,7 @@ class SessionControl(BaseModel):
 
 
 class SessionConfig(BaseModel):
-    strategy: Literal["full", "tiles", "roi"] | None = None
+    strategy: StrategyName | None = None
     params: dict[str, float | int | str | bool] = Field(default_factory=dict)
 
 
@@ -66,7 +67,7 @@ def server_info(settings: Settings = Depends(get_settings), sessions: SessionMan
     return {
         "active_session": sessions.active_id,
         "startup_error": sessions.startup_error,
-        "strategies": list(STRATEGIES),
+        "strategies": list(STRATEGY_NAMES),
         "params": sorted(tunable_params()),
         "viser": sessions.scene is not None,
         "token_required": settings.token_required,
@@ -108,8 +109,6 @@ def create_session(body: SessionCreate, settings: Settings = Depends(get_setting
 
 
 def apply_params_check(params: dict) -> None:
-    from pipeline.config import PanotrackConfig
-
     apply_params(PanotrackConfig(), params)  # raises InputError naming a bad parameter
 
 
@@ -193,7 +192,7 @@ def _panorama_jpeg(s: Session, index: int | None, width: int, quality: int, over
 @router.get("/sessions/{session_id}/tracks.jsonl", response_class=Response)
 def export_tracks(s: Session = Depends(get_session)):
     """All processed frames as tracks JSONL (DESIGN.md schema)."""
-    return Response(result_jsonl(s.results()), media_type="application/x-ndjson",
+    return Response(tracks_text(s.results()), media_type="application/x-ndjson",
                     headers={"Content-Disposition": f'attachment; filename="{_stem(s)}.tracks.jsonl"'})
 
 

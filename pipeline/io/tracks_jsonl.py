@@ -1,0 +1,251 @@
+"""The tracks JSONL contract (DESIGN.md): its one writer, its one reader, and the loop that
+produces it.
+
+One JSON object per processed frame (`FrameResult.to_json`): `frame` (int >= 0), `t`,
+`image_size` [W, H], `strategy`, `target_id`, `tracks` (each with `id`, `x`, `y`, `confirmed`,
+`is_target`, `height`, `vx`, `vy`, `neck`, `ankle`, `box`, `keypoints`, ...) and `timing_ms`.
+
+- `TracksWriter(path)`: each result one line, into a temp file beside `path` that takes the
+  name only when the block ends without an exception (fsync, rename): a reader never sees half
+  a run, and a failed run leaves any earlier file as it was. `tracks_text(results)`: the same
+  lines as one string (a session's export).
+- `read_tracks(path)` -> TrackLog: every line validated (only `frame`, `image_size`, `tracks`
+  and each track's `id`, `x`, `y` are required); every problem an InputError naming the file,
+  the line and the field. Lines become the shared `FrameResult` / `TrackOutput` values again.
+- `run_video(pipeline, source, on_frame)`: every frame of a source through a pipeline, in order.
+"""
+from __future__ import annotations
+
+import json
+import math
+import os
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Callable, Iterable
+
+import numpy as np
+
+from ..errors import InputError, read_user_text
+from ..types import FrameResult, Processor, TrackOutput
+from .atomic import AtomicOutput
+from .sources import Frame
+
+
+def track_line(result: FrameResult, with_detections: bool = False) -> str:
+    """One result as its line (newline included)."""
+    return json.dumps(result.to_json(with_detections=with_detections)) + "\n"
+
+
+def tracks_text(results: Iterable[FrameResult]) -> str:
+    return "".join(track_line(r) for r in results)
+
+
+class TracksWriter:
+    """`with TracksWriter(path) as out: out.write(result) ...`: the file appears at the end."""
+
+    def __init__(self, path: str | os.PathLike, with_detections: bool = False):
+        self.path = Path(path)
+        self.with_detections = with_detections
+        self.frames = 0
+        self._out: AtomicOutput | None = None
+        self._fh = None
+
+    def __enter__(self) -> "TracksWriter":
+        self._out = AtomicOutput(self.path)
+        self._fh = open(self._out.tmp, "w", encoding="utf-8")
+        return self
+
+    def write(self, result: FrameResult) -> None:
+        self._fh.write(track_line(result, self.with_detections))
+        self.frames += 1
+
+    def __exit__(self, exc_type, exc, tb) -> None:
+        try:
+            if exc_type is None:
+                self._fh.flush()
+                os.fsync(self._fh.fileno())
+        finally:
+            self._fh.close()
+            self._out.__exit__(exc_type, exc, tb)  # an exception removes the temp file
+        if exc_type is None:
+            self._out.commit()
+
+
+def run_video(pipeline: Processor, source: Iterable[Frame], on_frame: Callable[[FrameResult], None] | None = None,
+              max_frames: int | None = None) -> int:
+    """Feed the source's frames to `pipeline.process` in order, handing each result to `on_frame`
+    (which may raise to stop: the writer around the loop then keeps nothing); at most
+    `max_frames` frames. -> the number of frames processed."""
+    n = 0
+    for frame in source:
+        result = pipeline.process(frame.image, frame.index, frame.t)
+        n += 1
+        if on_frame is not None:
+            on_frame(result)
+        if max_frames is not None and n >= max_frames:
+            break
+    return n
+
+
+@dataclass
+class TrackLog:
+    """A whole tracks file: frame index -> FrameResult, and where each frame was read."""
+
+    path: str
+    frames: dict[int, FrameResult]
+    lines: dict[int, int] = field(default_factory=dict)  # frame -> 1-based line number
+    image_size: tuple[int, int] = (0, 0)
+
+    @property
+    def strategy(self) -> str:
+        for fr in self.frames.values():
+            return fr.strategy
+        return ""
+
+
+def read_tracks(path: str | Path, keypoints: bool = False) -> TrackLog:
+    """Read and validate a tracks JSONL file. keypoints: also keep each track's `keypoints` (the
+    panel's prefill needs them; scoring does not)."""
+    path = Path(path)
+    text = read_user_text(path, "tracks file")
+    return parse_tracks(text.splitlines(), str(path), keypoints)
+
+
+def parse_tracks(lines, where: str = "tracks", keypoints: bool = False) -> TrackLog:
+    frames: dict[int, FrameResult] = {}
+    line_of: dict[int, int] = {}
+    size: tuple[int, int] | None = None
+    for n, line in enumerate(lines, start=1):
+        if not line.strip():
+            continue
+        f = f"{where}: line {n}"
+        try:
+            obj = json.loads(line)
+        except json.JSONDecodeError as exc:
+            raise InputError(f"{f}: not valid JSON ({exc.msg})") from None
+        fr = _frame(obj, f, keypoints)
+        if fr.frame in frames:
+            raise InputError(f"{f}: frame {fr.frame} already given on line {line_of[fr.frame]}")
+        if size is None:
+            size = fr.image_size
+        elif fr.image_size != size:
+            raise InputError(
+                f"{f}: field 'image_size' is {fr.image_size[0]}x{fr.image_size[1]} but earlier lines say {size[0]}x{size[1]}"
+            )
+        frames[fr.frame] = fr
+        line_of[fr.frame] = n
+    if not frames:
+        raise InputError(f"{where}: tracks file is empty (no frames)")
+    return TrackLog(where, frames, line_of, size)
+
+
+# -- one line -----------------------------------------------------------------------------
+
+
+def _frame(obj, f: str, keypoints: bool) -> FrameResult:
+    if not isinstance(obj, dict):
+        raise InputError(f"{f}: each line must be a JSON object")
+    frame = _int(obj, "frame", f)
+    if frame < 0:
+        raise InputError(f"{f}: field 'frame' must be >= 0")
+    size = obj.get("image_size")
+    if size is None:
+        raise InputError(f"{f}: missing field 'image_size'")
+    if (
+        not isinstance(size, list)
+        or len(size) != 2
+        or not all(isinstance(s, int) and not isinstance(s, bool) and s > 0 for s in size)
+    ):
+        raise InputError(f"{f}: field 'image_size' must be [width, height] in pixels")
+    tracks = obj.get("tracks")
+    if tracks is None:
+        raise InputError(f"{f}: missing field 'tracks'")
+    if not isinstance(tracks, list):
+        raise InputError(f"{f}: field 'tracks' must be a list")
+    target_id = obj.get("target_id")
+    if target_id is not None and (isinstance(target_id, bool) or not isinstance(target_id, int)):
+        raise InputError(f"{f}: field 'target_id' must be an integer or null")
+    t = obj.get("t", 0.0)
+    if not _is_num(t):
+        raise InputError(f"{f}: field 't' must be a number")
+    timing = obj.get("timing_ms") or {}
+    if not isinstance(timing, dict) or not all(_is_num(v) for v in timing.values()):
+        raise InputError(f"{f}: field 'timing_ms' must map stage names to numbers")
+    outs: list[TrackOutput] = []
+    seen: set[int] = set()
+    for i, tr in enumerate(tracks):
+        tf = f"{f}: tracks[{i}]"
+        if not isinstance(tr, dict):
+            raise InputError(f"{tf} must be an object")
+        tid = _int(tr, "id", tf)
+        if tid in seen:
+            raise InputError(f"{tf}: track id {tid} appears twice in the frame")
+        seen.add(tid)
+        x, y = _num(tr, "x", tf), _num(tr, "y", tf)
+        for key in ("is_target", "confirmed"):
+            if key in tr and not isinstance(tr[key], bool):
+                raise InputError(f"{tf}: field '{key}' must be true or false")
+        outs.append(
+            TrackOutput(
+                id=tid,
+                confirmed=bool(tr.get("confirmed", True)),
+                is_target=bool(tr.get("is_target", False)),
+                x=x,
+                y=y,
+                height=_opt(tr.get("height")),
+                vx=_opt(tr.get("vx")),
+                vy=_opt(tr.get("vy")),
+                neck=_opt_px(tr.get("neck")),
+                ankle=_opt_px(tr.get("ankle")),
+                box=tuple(tr["box"]) if isinstance(tr.get("box"), list) and len(tr["box"]) == 4 else None,
+                keypoints=_opt_keypoints(tr.get("keypoints")) if keypoints else None,
+            )
+        )
+    return FrameResult(
+        frame=frame,
+        t=float(t),
+        image_size=(size[0], size[1]),
+        strategy=str(obj.get("strategy", "")),
+        target_id=target_id,
+        tracks=outs,
+        timing_ms={k: float(v) for k, v in timing.items()},
+    )
+
+
+def _is_num(v) -> bool:
+    return isinstance(v, (int, float)) and not isinstance(v, bool)
+
+
+def _int(obj: dict, key: str, f: str) -> int:
+    if key not in obj:
+        raise InputError(f"{f}: missing field '{key}'")
+    v = obj[key]
+    if not _is_num(v) or (isinstance(v, float) and not v.is_integer()):
+        raise InputError(f"{f}: field '{key}' must be an integer")
+    return int(v)
+
+
+def _num(obj: dict, key: str, f: str) -> float:
+    if key not in obj:
+        raise InputError(f"{f}: missing field '{key}'")
+    v = obj[key]
+    if not _is_num(v) or not math.isfinite(v):
+        raise InputError(f"{f}: field '{key}' must be a finite number (metres)")
+    return float(v)
+
+
+def _opt(v) -> float:
+    return float(v) if _is_num(v) else float("nan")
+
+
+def _opt_px(v):
+    if isinstance(v, list) and len(v) == 2 and all(_is_num(c) for c in v):
+        return (float(v[0]), float(v[1]))
+    return None
+
+
+def _opt_keypoints(v) -> np.ndarray | None:
+    """[[u, v, score] x 17] -> (17, 3) array; anything else (null, malformed) -> None."""
+    if isinstance(v, list) and len(v) == 17 and all(isinstance(k, list) and len(k) == 3 and all(_is_num(c) for c in k) for k in v):
+        return np.array(v, dtype=float)
+    return None
