@@ -39,6 +39,8 @@ def create_app(settings: Settings | None = None, processor_factory=None) -> Fast
 
     @asynccontextmanager
     async def lifespan(app: FastAPI):
+        from .annotation_store import AnnotationStore
+        from .annotations_api import PanelState
         from .sessions import SessionManager
 
         scene = None
@@ -48,13 +50,14 @@ def create_app(settings: Settings | None = None, processor_factory=None) -> Fast
             scene = SceneView(settings)
         app.state.scene = scene
         app.state.sessions = SessionManager(settings, scene, processor_factory)
+        # the panel annotates the data folders' videos and those the sessions play
+        app.state.panel = PanelState(AnnotationStore(settings.annotations_dir), app.state.sessions)
         try:
             if settings.open_default_session:
                 app.state.sessions.open_startup_session()
             yield
         finally:
-            if getattr(app.state, "panel", None) is not None:  # annotation panel: jobs, open videos
-                app.state.panel.close()
+            app.state.panel.close()  # the panel's tracking jobs and open videos
             app.state.sessions.close_all()
             if scene is not None:
                 scene.stop()
@@ -71,6 +74,7 @@ def create_app(settings: Settings | None = None, processor_factory=None) -> Fast
     app.state.settings = settings
     app.state.sessions = None
     app.state.scene = None
+    app.state.panel = None
 
     @app.exception_handler(PanotrackError)
     async def user_error(request: Request, exc: PanotrackError) -> JSONResponse:

@@ -15,7 +15,7 @@ from functools import lru_cache
 
 from pipeline.config import PanotrackConfig
 
-from .processing import tunable_params
+from pipeline.config import tunable_params
 
 
 def field_comments(cls) -> dict[str, str]:

@@ -16,7 +16,7 @@ import numpy as np
 from pipeline.errors import InputError
 from pipeline.types import FrameResult
 
-from .frame_store import VIDEO_EXT
+from .recorded_frames import VIDEO_EXT
 from .session import ProcessorFactory, Session, Shown
 
 MAX_SPEED = 16.0
@@ -36,7 +36,7 @@ class RecordedSession(Session):
     def __init__(self, source: str, frames, processor_factory: ProcessorFactory, strategy: str, params=None,
                  *, autoplay: bool = True, speed: float = 1.0, realtime: bool = True, **kw):
         super().__init__(source, processor_factory, strategy, params, **kw)
-        self.frames = frames  # frame_store.RecordedFrames (read_next, image_at, frame_count, fps)
+        self.frames = frames  # recorded_frames.RecordedFrames (read_next, image_at, frame_count, fps)
         self._results: list[FrameResult] = []
         self._index: list[int] = []  # source frame index of each cached result (increasing)
         self._pos = -1  # position in the cache of the frame shown

@@ -15,28 +15,22 @@ import time
 import uuid
 from collections import deque
 from dataclasses import dataclass
-from typing import Callable, Protocol
+from typing import Callable
 
 import numpy as np
 
+from pipeline.config import STRATEGY_NAMES
 from pipeline.errors import InputError, PanotrackError
-from pipeline.types import FrameResult
+from pipeline.types import FrameResult, Processor
 
 from .broadcast import Broadcaster
-from .settings import STRATEGIES
 
 log = logging.getLogger("panotrack.server")
 
 # Images of the last frames shown stay in memory: a browser asks for the panorama of the frame
 # /ws/tracks told it about, and by then the tracker has usually moved on by a frame or two.
-# Without them that request decoded the frame from the file again (a seek, on the event loop).
+# Without them that request would decode the frame from the file again (a seek, on the event loop).
 RECENT_IMAGES = 4
-
-
-class Processor(Protocol):
-    """The per-frame work: pipeline.runner.TrackingPipeline has this shape."""
-
-    def process(self, frame: np.ndarray, index: int, t: float) -> FrameResult: ...
 
 
 ProcessorFactory = Callable[[str, dict], Processor]  # (strategy, params) -> processor
@@ -96,8 +90,8 @@ class Session:
         on_frame: Callable[["Session", Shown], None] | None = None,
         label: str | None = None,
     ):
-        if strategy not in STRATEGIES:
-            raise InputError(f"strategy must be one of {', '.join(STRATEGIES)}, not {strategy!r}")
+        if strategy not in STRATEGY_NAMES:
+            raise InputError(f"strategy must be one of {', '.join(STRATEGY_NAMES)}, not {strategy!r}")
         self.id = uuid.uuid4().hex[:8]
         self.source = source
         self.label = label or source
@@ -161,8 +155,8 @@ class Session:
     # -- control (any thread) -------------------------------------------------------------------
     def configure(self, strategy: str | None = None, params: dict | None = None) -> None:
         """Change the strategy and/or main parameters; applied before the next processed frame."""
-        if strategy is not None and strategy not in STRATEGIES:
-            raise InputError(f"strategy must be one of {', '.join(STRATEGIES)}, not {strategy!r}")
+        if strategy is not None and strategy not in STRATEGY_NAMES:
+            raise InputError(f"strategy must be one of {', '.join(STRATEGY_NAMES)}, not {strategy!r}")
         with self._cond:
             if strategy is not None:
                 self.strategy = strategy

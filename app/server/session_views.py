@@ -13,7 +13,7 @@ from __future__ import annotations
 
 import math
 
-from pipeline.annotations import AnnotationSet
+from pipeline.io.annotations import AnnotationSet
 from pipeline.types import FrameResult
 
 

@@ -1,20 +1,18 @@
-"""The server's sessions (create / find / activate / delete) and the tracks JSONL export.
+"""The server's sessions (create / find / activate / delete).
 
 Recorded and live sessions live in recorded_session.py and live_session.py, their shared base in
 session.py; the names are re-exported here for callers that only need "a session".
 """
 from __future__ import annotations
 
-import json
 import logging
 import threading
 
 from pipeline.errors import InputError, PanotrackError
-from pipeline.types import FrameResult
 
 from .live_session import LiveSession
 from .recorded_session import RecordedSession
-from .session import Processor, ProcessorFactory, Session, SessionStats, Shown  # noqa: F401  (re-exported)
+from .session import ProcessorFactory, Session, SessionStats, Shown  # noqa: F401  (re-exported)
 from .settings import Settings
 
 log = logging.getLogger("panotrack.server")
@@ -123,8 +121,3 @@ def _close_opened(opened) -> None:
         opened.frames.close()
     if opened.live is not None:
         opened.live.close()
-
-
-def result_jsonl(results: list[FrameResult]) -> str:
-    """Tracks JSONL (DESIGN.md): one frame result per line."""
-    return "".join(json.dumps(r.to_json()) + "\n" for r in results)

@@ -5,15 +5,15 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from ..annotations import load_annotations
 from ..config import ScorerConfig
 from ..errors import InputError
+from ..io.annotations import AnnotationSet, load_annotations
+from ..io.tracks_jsonl import TrackLog, read_tracks
 from .ground_truth import GroundTruth, build_ground_truth
 from .matching import Gate
 from .mot import mot_metrics
 from .paper_metrics import VideoScore, score_video
 from .sanity import pair_problem, suspicions
-from .tracks_io import TrackLog, check_same_video, load_tracks
 
 
 @dataclass
@@ -63,7 +63,7 @@ def evaluate_files(
     if problem:
         raise InputError(problem)
     ann = load_annotations(annotations_path)
-    log = load_tracks(tracks_path)
+    log = read_tracks(tracks_path)
     where = str(annotations_path)
     check_same_video(log, ann, where)
     gt = build_ground_truth(ann, gt_source, where)
@@ -86,3 +86,15 @@ def evaluate_files(
     ev = evaluate(log, gt, config, name or Path(tracks_path).stem)
     ev.warnings = suspicions(tracks_path, ann.video, frames, sorted(log.frames), ev.score.lost_reasons, ev.score.tracked_frames)
     return ev
+
+
+def check_same_video(log: TrackLog, ann: AnnotationSet, ann_where: str) -> None:
+    """InputError when the tracks come from a video of another size than the annotated images."""
+    W, H = log.image_size
+    for frame, info in sorted(ann.images.items()):
+        if (info.width, info.height) != (W, H):
+            line = log.lines.get(frame, min(log.lines.values()))
+            raise InputError(
+                f"{log.path}: line {line}: field 'image_size' is {W}x{H} but {ann_where} image {frame} is "
+                f"{info.width}x{info.height}: tracks from a video of another size"
+            )
