@@ -6,11 +6,19 @@ call it):
 
 `TrackingPipeline.process(frame, index, t)` returns the FrameResult of the tracks JSONL contract
 (DESIGN.md): positions in the robot frame at that instant, velocities in the robot's axes; the
-ground-frame position, the robot pose and the target's confidence ride in `extra`. `timing_ms`
-holds the detection sub-stages (as the strategy reports them) plus egomotion, track, reid, total.
+ground-frame position, the robot pose and the target's confidence ride in `extra`, and each
+track's position covariance in the robot's axes as `cov` [[σxx, σxy], [σxy, σyy]] (m²):
+C_robot = Rᵀ C_ground R with R the robot's yaw. `timing_ms` holds the detection sub-stages (as
+the strategy reports them) plus egomotion, track, reid, total.
+
+`hand_over(track_id)` gives the target to another track (an operator's choice) before the next
+frame, which then carries `target_handover` {"from", "to"}; `snapshot()` / `restore()` copy the
+whole state between frames (the pose model is shared, never copied), so a session can go back
+and track again from an earlier frame.
 """
 from __future__ import annotations
 
+import copy
 import time
 import typing
 from dataclasses import replace
@@ -67,6 +75,7 @@ class TrackingPipeline:
         self.odometry_misses = 0
         self._last_boxes: list = []
         self._protected: set[int] = set()  # the target's track: the tracker keeps it longer while unseen
+        self._handover: dict | None = None  # the hand-over the next frame reports
 
     def _build_strategy(self, name: str) -> None:
         """The named strategy on the shared estimator, and ROI's bootstrap strategy."""
@@ -104,6 +113,26 @@ class TrackingPipeline:
             self.tracker.reconfigure(new.tracker)
         if self.target is not None:
             self.target.reconfigure(new.target)
+
+    def hand_over(self, track_id: int | None) -> None:
+        """The target is `track_id` from the next frame on (None: released; see
+        tracking/target.py); InputError when no frame was tracked yet or that track is gone."""
+        if self.target is None:
+            raise InputError("no frame has been tracked yet: nobody to hand the target to")
+        if track_id is not None and track_id not in {t.id for t in self.tracker.tracks}:
+            raise InputError(f"track_id: {track_id} is not tracked (any more)")
+        old = self.target.target_id
+        self.target.hand_over(track_id)
+        self._protected = {track_id} if track_id is not None else set()
+        self._handover = {"from": old, "to": track_id}
+
+    def snapshot(self) -> "TrackingPipeline":
+        """A copy of the whole state between frames; the pose model (and odometry) are shared."""
+        return copy.deepcopy(self, memo={id(self.estimator): self.estimator, id(self.odometry): self.odometry})
+
+    def restore(self, snap: "TrackingPipeline") -> None:
+        """Continue from a snapshot's state (the snapshot stays usable for another restore)."""
+        self.__dict__.update(snap.snapshot().__dict__)
 
     # ------------------------------------------------------------------------------------------
     def _setup(self, width: int, height: int) -> None:
@@ -159,6 +188,8 @@ class TrackingPipeline:
         timing["total"] = (time.perf_counter() - t_start) * 1e3
         self.frames += 1
         extra = {"robot_pose": self.pose.to_list(), "bootstrap": bool(booting), **{k: v for k, v in status.to_json().items() if k != "target_id"}}
+        if self._handover is not None:
+            extra["target_handover"], self._handover = self._handover, None
         return FrameResult(
             frame=index, t=t, image_size=(self.camera.width, self.camera.height), strategy=self.strategy_name,
             target_id=status.target_id, tracks=outputs, timing_ms=timing, detections=det.detections,
@@ -183,9 +214,13 @@ class TrackingPipeline:
         nu, nv, au, av = self.tracker.project(tr, self.pose)
         det = tr.detection if tr.misses == 0 else None
         is_target = status.target_id is not None and tr.id == status.target_id
+        c, s_ = np.cos(self.pose.yaw), np.sin(self.pose.yaw)
+        rot = np.array([[c, -s_], [s_, c]])  # robot axes -> ground axes
+        cov = rot.T @ tr.P[:2, :2] @ rot
         extra = {
             "world": [round(float(tr.x[0]), 4), round(float(tr.x[1]), 4)],
             "pos_var": round(float(tr.P[0, 0] + tr.P[1, 1]), 5),
+            "cov": [[round(float(cov[0, 0]), 5), round(float(cov[0, 1]), 5)], [round(float(cov[1, 0]), 5), round(float(cov[1, 1]), 5)]],
             "misses": int(tr.misses),
             "age": int(tr.age),
         }

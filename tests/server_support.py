@@ -3,6 +3,8 @@
 from __future__ import annotations
 
 import contextlib
+import copy
+import dataclasses
 import json
 import os
 import signal
@@ -75,13 +77,53 @@ class FakeProcessor:
                            tracks=[track], timing_ms={"detect": 1.0, "track": 0.1})
 
 
+class HandOverFake(FakeProcessor):
+    """FakeProcessor with a second person (id 2, standing behind the robot), a target that an
+    operator can hand over, and snapshots. `steps` counts the frames in its state's history: after
+    a going back it shows that the state was restored, not merely carried on."""
+
+    def __init__(self, strategy: str, params: dict, delay_s: float = 0.0):
+        super().__init__(strategy, params, delay_s)
+        self.target: int | None = 1
+        self.steps = 0
+        self._handover = None
+
+    def hand_over(self, track_id):
+        from pipeline.errors import InputError
+
+        if track_id not in (None, 1, 2):
+            raise InputError(f"track_id: {track_id} is not tracked (any more)")
+        self._handover, self.target = {"from": self.target, "to": track_id}, track_id
+
+    _STATE = ("target", "steps", "_handover", "strategy", "params")
+
+    def snapshot(self):
+        return copy.deepcopy({k: getattr(self, k) for k in self._STATE})
+
+    def restore(self, snap) -> None:
+        self.__dict__.update(copy.deepcopy(snap))
+
+    def process(self, frame: np.ndarray, index: int, t: float) -> FrameResult:
+        r = super().process(frame, index, t)
+        self.steps += 1
+        first = r.tracks[0]
+        second = dataclasses.replace(first, id=2, x=-2.0, y=-1.0, keypoints=None, box=None)
+        r.tracks = [dataclasses.replace(tr, is_target=tr.id == self.target) for tr in (first, second)]
+        r.target_id = self.target
+        r.extra["steps"] = self.steps
+        if self._handover is not None:
+            r.extra["target_handover"], self._handover = self._handover, None
+        return r
+
+
 class FakeFactory:
-    def __init__(self, delay_s: float = 0.0):
+    def __init__(self, delay_s: float = 0.0, kind=FakeProcessor):
         self.delay_s = delay_s
+        self.kind = kind
         self.made: list[FakeProcessor] = []
 
     def __call__(self, strategy, params):
-        p = FakeProcessor(strategy, params, self.delay_s)
+        p = self.kind(strategy, params, self.delay_s)
         self.made.append(p)
         return p
 

@@ -15,8 +15,9 @@ from .settings import Settings
 
 
 class SessionPipeline:
-    """TrackingPipeline under the session's protocol (`configure`, `process`), with the analysed
-    regions in each result's `extra` (the page draws them; tracks JSONL carries them as `regions`)."""
+    """TrackingPipeline under the session's protocol (`configure`, `process`, `hand_over`,
+    `snapshot` / `restore`), with the analysed regions in each result's `extra` (the page draws
+    them; tracks JSONL carries them as `regions`)."""
 
     def __init__(self, strategy: str, params: dict, model_path: str | None = None):
         from pipeline.runner import TrackingPipeline
@@ -30,6 +31,15 @@ class SessionPipeline:
 
     def configure(self, strategy: str | None = None, **params) -> None:
         self.pipeline.reconfigure(strategy, **params)
+
+    def hand_over(self, track_id: int | None) -> None:
+        self.pipeline.hand_over(track_id)
+
+    def snapshot(self):
+        return self.pipeline.snapshot()
+
+    def restore(self, snap) -> None:
+        self.pipeline.restore(snap)
 
     def process(self, frame, index: int, t: float) -> FrameResult:
         r = self.pipeline.process(frame, index, t)

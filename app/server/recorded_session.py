@@ -5,11 +5,23 @@ Seeking past the last processed frame processes the frames in between first (wit
 A session made with autoplay=False waits on its first frame (processed and shown, so the 3D view
 and the panorama are not empty) until someone asks it to play: `serve` opens its start-up video
 that way, and the page starts it, so nobody arrives in the middle of the video. `played` says
-whether it was ever asked; `loop` plays it again from the start (from the cache) at the end."""
+whether it was ever asked; `loop` plays it again from the start (from the cache) at the end.
+
+New settings or a target hand-over act on the frame shown, even one shown again from the cache:
+the session goes back (state "retracking") to the tracker's state after the frame before it
+(settings: the shown frame itself is tracked again with them) or after it (a hand-over), drops
+the results after that point and tracks those frames again as they are played or sought. The
+state is restored from a checkpoint (`snapshot()` of the processor, one every CHECKPOINT_EVERY
+frames, at most MAX_CHECKPOINTS kept besides the one before the first frame) and the frames from
+the checkpoint on are run again with the settings and hand-overs they had. So the 3D view, the
+overlays and the controls agree on the frame shown; earlier frames keep the settings they were
+tracked with, and `settings_runs` says which frames those are. A processor without snapshots
+applies changes from the next new frame on and says so."""
 from __future__ import annotations
 
 import bisect
 import time
+from collections import deque
 
 import numpy as np
 
@@ -21,6 +33,8 @@ from .session import ProcessorFactory, Session, Shown
 
 MAX_SPEED = 16.0
 MIN_SPEED = 1.0 / 16.0
+CHECKPOINT_EVERY = 25  # frames between two checkpoints: going back replays at most this many
+MAX_CHECKPOINTS = 400  # ~70 kB each (the visual-yaw keyframe dominates): ~28 MB for 10 000 frames
 
 
 class RecordedSession(Session):
@@ -49,6 +63,10 @@ class RecordedSession(Session):
         self._ended = False
         if not autoplay:
             self._target = 0  # show the first frame, then wait
+        self._revs: list[int] = []  # settings revision of each cached result
+        self._checkpoints: dict[int, object] = {}  # cache position -> processor snapshot after it (-1: before any)
+        self._redo: deque[tuple[int, float]] = deque()  # (frame, t) dropped by a going back: read again first
+        self._rewind_to: int | None = None  # cache position to go back to (worker), from configure / hand_over
 
     @property
     def video(self) -> str | None:
@@ -68,8 +86,29 @@ class RecordedSession(Session):
             "frame_count": self.frames.frame_count,
             "cached": len(self._results),
             "ended": self._ended,
+            "settings_runs": self.settings_runs(),
         })
         return d
+
+    def settings_runs(self) -> list[list[int]]:
+        """[first frame, last frame, settings revision] over the cached results."""
+        runs: list[list[int]] = []
+        for frame, rev in zip(list(self._index), list(self._revs)):
+            if runs and runs[-1][2] == rev:
+                runs[-1][1] = frame
+            else:
+                runs.append([frame, frame, rev])
+        return runs
+
+    def configure(self, strategy: str | None = None, params: dict | None = None) -> None:
+        super().configure(strategy, params)
+        with self._cond:  # the shown frame is tracked again with the new settings
+            self._rewind_to = self._pos - 1 if self._rewind_to is None else min(self._rewind_to, self._pos - 1)
+
+    def hand_over(self, track_id: int | None) -> None:
+        super().hand_over(track_id)
+        with self._cond:  # the hand-over follows the shown frame
+            self._rewind_to = self._pos if self._rewind_to is None else min(self._rewind_to, self._pos)
 
     # -- control -------------------------------------------------------------------------------
     def play(self) -> None:
@@ -152,14 +191,73 @@ class RecordedSession(Session):
 
     # -- worker --------------------------------------------------------------------------------
     def _next_new(self) -> tuple[FrameResult, np.ndarray, float] | None:
-        item = self.frames.read_next()
+        item = None
+        while self._redo and item is None:  # frames a going back dropped: the sequential reader is past them
+            index, t = self._redo.popleft()
+            image = self.frames.image_at(index)
+            item = None if image is None else (index, t, image)
+        if item is None:
+            item = self.frames.read_next()
         if item is None:
             return None
         index, t, image = item
         result, dt = self._process(image, index, t)
         self._results.append(result)
         self._index.append(index)
+        self._revs.append(self._applied_rev)
+        self._checkpoint(len(self._results) - 1)
         return result, image, dt
+
+    def _checkpoint(self, pos: int) -> None:
+        snap = getattr(self._processor, "snapshot", None)
+        if snap is None or (pos >= 0 and pos % CHECKPOINT_EVERY != CHECKPOINT_EVERY - 1):
+            return
+        self._checkpoints[pos] = snap()
+        while len(self._checkpoints) > MAX_CHECKPOINTS + 1:
+            del self._checkpoints[min(k for k in self._checkpoints if k >= 0)]
+
+    def _go_back(self) -> None:
+        """Worker: the state after cache position `_rewind_to` (module docstring), if it is
+        before the last processed frame; then the shown frame again, tracked anew when it was dropped."""
+        with self._cond:
+            back, self._rewind_to = self._rewind_to, None
+        head = len(self._results) - 1
+        if back is None or back >= head or back < -1:
+            return
+        shown = self._index[self._pos] if self._pos >= 0 else None
+        base = max((k for k in self._checkpoints if k <= back), default=None)
+        if base is None:
+            self._set_state(self.state, f"cannot go back to frame {self._index[back] if back >= 0 else 0} here: "
+                                        f"the change applies from frame {self._index[head] + 1} on")
+            return
+        self._set_state("retracking", f"re-tracking from frame {self._index[back + 1]}")
+        with self._cond:
+            pending, self._pending_config = self._pending_config, False
+            handover, self._pending_handover = self._pending_handover, None
+        self._processor.restore(self._checkpoints[base])
+        self._applied_rev = self._revs[base] if base >= 0 else 0
+        for q in range(base + 1, back + 1):  # the same frames with the settings and hand-overs they had
+            if self._revs[q] != self._applied_rev:
+                self._use_revision(self._revs[q])
+            handed = self._results[q].extra.get("target_handover")
+            if handed is not None:
+                self._processor.hand_over(handed["to"])
+            image = self.frames.image_at(self._index[q])
+            if image is not None:
+                self._processor.process(image, self._index[q], self._results[q].t)
+        dropped = [(self._index[q], self._results[q].t) for q in range(back + 1, head + 1)]
+        self._redo = deque(dropped + list(self._redo))
+        del self._results[back + 1:], self._index[back + 1:], self._revs[back + 1:]
+        for k in [k for k in self._checkpoints if k > back]:
+            del self._checkpoints[k]
+        self._ended = False
+        with self._cond:
+            self._pending_config = self._pending_config or pending
+            if handover is not None and self._pending_handover is None:
+                self._pending_handover = handover
+        self._pos = min(self._pos, back)
+        if shown is not None:
+            self._go_to(shown)  # the shown frame, when dropped, is tracked again now
 
     def _show_pos(self, pos: int, image: np.ndarray | None, process_s: float | None) -> None:
         self._pos = pos
@@ -205,8 +303,12 @@ class RecordedSession(Session):
 
     def _run(self) -> None:
         self._set_state("playing" if self.playing else "paused")
+        self._checkpoint(-1)
         next_due = time.perf_counter()
         while not self._stop.is_set():
+            if self._rewind_to is not None:
+                self._go_back()
+                self._set_state("playing" if self.playing else "paused")
             with self._cond:
                 target, self._target = self._target, None
                 playing, speed = self.playing, self.speed

@@ -8,7 +8,12 @@ reaches it only through the FastAPI proxy at /viser/ (same origin, the share tun
 returns a `.viser` recording.
 
 Scene tree names (tests look for these): /robot, /ground/grid, /ground/rings,
-/tracks/<id>/body|label|trail|velocity|skeleton, /detections, /ground_truth/<id>/marker|error, /status/frame (text "frame <n> · <strategy>").
+/tracks/<id>/body|label|trail|velocity|skeleton|ellipse, /detections, /ground_truth/<id>/marker|error, /status/frame (text "frame <n> · <strategy>").
+
+Each track's ground ellipse is its 2σ position uncertainty (95 % of the mass for a 2-D Gaussian
+is at 2.45σ; 2σ holds 86 %): the covariance C = V diag(λ1, λ2) Vᵀ from the track's `cov` drawn as
+p(a) = V diag(2√λ1, 2√λ2) (cos a, sin a). A click on a person's box in the live view selects them
+in the page (`on_select`).
 """
 from __future__ import annotations
 
@@ -34,6 +39,10 @@ HEAD_M = 0.25  # person-height marker = neck height + head
 BODY_W = 0.35
 RING_MAX_M = 10
 GT_MATCH_M = 2.0  # a ground-truth person's error line goes to the nearest track within this
+ELLIPSE_SIGMAS = 2.0
+ELLIPSE_STEPS = 48
+_UNIT_CIRCLE = np.stack([np.cos(np.linspace(0, 2 * np.pi, ELLIPSE_STEPS + 1)),
+                         np.sin(np.linspace(0, 2 * np.pi, ELLIPSE_STEPS + 1))])  # (2, steps + 1)
 COLORS = {
     "target": (235, 90, 30),
     "track": (40, 120, 230),
@@ -58,6 +67,7 @@ class _TrackNodes:
     trail: object
     velocity: object
     skeleton: object
+    ellipse: object
     positions: deque
     kind: str = ""
     top: float = 0.0
@@ -66,7 +76,7 @@ class _TrackNodes:
     skel_visible: bool = True
 
     def handles(self) -> tuple:
-        return (self.body, self.label, self.trail, self.velocity, self.skeleton, self.root)
+        return (self.body, self.label, self.trail, self.velocity, self.skeleton, self.ellipse, self.root)
 
 
 def _circle(r: float, n: int = 72) -> np.ndarray:
@@ -75,9 +85,18 @@ def _circle(r: float, n: int = 72) -> np.ndarray:
     return np.stack([p[:-1], p[1:]], axis=1)
 
 
+def ellipse_segments(cov, sigmas: float = ELLIPSE_SIGMAS, z: float = 0.01) -> np.ndarray:
+    """(ELLIPSE_STEPS, 2, 3) line segments of the sigmas-σ ellipse of a 2×2 covariance (module docstring)."""
+    lam, vec = np.linalg.eigh(np.asarray(cov, float))
+    pts = vec @ (sigmas * np.sqrt(np.clip(lam, 0.0, None))[:, None] * _UNIT_CIRCLE)  # (2, steps + 1)
+    p = np.concatenate([pts.T, np.full((pts.shape[1], 1), z)], axis=1).astype(np.float32)
+    return np.stack([p[:-1], p[1:]], axis=1)
+
+
 class TrackScene:
-    def __init__(self, server, camera_config: CameraConfig = CameraConfig(), trail_length: int = 30):
+    def __init__(self, server, camera_config: CameraConfig = CameraConfig(), trail_length: int = 30, on_select=None):
         self.server = server
+        self.on_select = on_select  # track id -> None, called when a person is clicked in the view
         self.camera_config = camera_config
         self.trail_length = trail_length
         self._tracks: dict[int, _TrackNodes] = {}
@@ -130,7 +149,7 @@ class TrackScene:
         sc = self.server.scene
         base = f"/tracks/{tid}"
         n_trail = max(self.trail_length - 1, 1)
-        return _TrackNodes(
+        nodes = _TrackNodes(
             root=sc.add_frame(base, show_axes=False),
             body=sc.add_box(f"{base}/body", dimensions=(BODY_W, BODY_W, top), color=color, opacity=0.55, position=(0, 0, top / 2)),
             label=sc.add_label(f"{base}/label", f"#{tid}", anchor="bottom-center", position=(0, 0, top + 0.05)),
@@ -139,8 +158,13 @@ class TrackScene:
                                    shaft_radius=0.025, head_radius=0.06, head_length=0.12),
             skeleton=sc.add_line_segments(f"{base}/skeleton", points=np.zeros((len(COCO_SKELETON), 2, 3), np.float32),
                                           colors=color, thickness=0.03),
+            ellipse=sc.add_line_segments(f"{base}/ellipse", points=np.zeros((ELLIPSE_STEPS, 2, 3), np.float32),
+                                         colors=color, thickness=0.02),
             positions=deque(maxlen=self.trail_length), top=top,
         )
+        if self.on_select is not None:
+            nodes.body.on_click(lambda _event, tid=tid: self.on_select(tid))
+        return nodes
 
     def _update_track(self, nodes: _TrackNodes, t, cam: EquirectCamera) -> None:
         kind = "target" if t.is_target else ("track" if t.confirmed else "tentative")
@@ -159,6 +183,7 @@ class TrackScene:
             nodes.body.color = color
             nodes.trail.colors = np.broadcast_to(c, nodes.trail.points.shape).copy()
             nodes.skeleton.colors = np.broadcast_to(c, nodes.skeleton.points.shape).copy()
+            nodes.ellipse.colors = np.broadcast_to(c, nodes.ellipse.points.shape).copy()
             nodes.velocity.colors = c[None].copy()
         text = f"#{t.id} target" if t.is_target else f"#{t.id}"
         if text != nodes.text:
@@ -177,6 +202,9 @@ class TrackScene:
             nodes.velocity.points = np.array([[[0, 0, 0.05], [float(t.vx), float(t.vy), 0.05]]], np.float32)
         if moving != nodes.vel_visible:
             nodes.vel_visible = nodes.velocity.visible = moving
+        cov = t.extra.get("cov") if isinstance(t.extra, dict) else None
+        if cov is not None:
+            nodes.ellipse.points = ellipse_segments(cov)
         has_skel = t.keypoints is not None
         if has_skel:
             pts = lift_keypoints(t.keypoints, cam, x, y) - np.array([x, y, 0.0])
@@ -286,13 +314,21 @@ class SceneView:
         self.server = _new_server(settings.viser_port)
         self.port = self.server.get_port()  # viser moves on silently when a port is taken
         self._lock = threading.Lock()
-        self.scene = TrackScene(self.server, trail_length=settings.trail_length)
+        self.scene = TrackScene(self.server, trail_length=settings.trail_length, on_select=self._select)
         self._status = self.server.gui.add_markdown("waiting for a session")
         self.session_id: str | None = None
+        self._session = None
+
+    def _select(self, track_id: int) -> None:
+        """A person clicked in the 3D view: the pages showing this session select them too."""
+        s = self._session
+        if s is not None:
+            s.broadcaster.publish(("select", track_id))
 
     def reset(self, session) -> None:
         with self._lock:
             self.session_id = session.id
+            self._session = session
             self.scene.reset()
             self._status.content = f"**{session.label}**"
 

@@ -6,6 +6,10 @@ session records the message and its state ("error", "ended", "reconnecting") ins
 
 All control calls are thread-safe: they set a request under the session's condition variable
 and the worker applies it between frames, so the processor is only ever touched by the worker.
+
+Settings are kept as revisions (`settings`: each strategy + parameters, and the first frame
+tracked with it), so the page can say which settings produced the frame it shows. A target
+hand-over (`hand_over`) is applied before the next frame; the frame carries `target_handover`.
 """
 from __future__ import annotations
 
@@ -100,6 +104,10 @@ class Session:
         self._factory = processor_factory
         self._processor: Processor | None = None
         self._pending_config = False
+        self._pending_handover: tuple[int | None] | None = None  # (track id or None,) until applied
+        # settings revisions: {"strategy", "params", "from_frame"}; the processor runs _applied_rev
+        self.revisions: list[dict] = [{"strategy": strategy, "params": dict(self.params), "from_frame": None}]
+        self._applied_rev = 0
         self.on_frame = on_frame
         self.state = "starting"
         self.message = ""
@@ -165,6 +173,12 @@ class Session:
             self._pending_config = True
             self._cond.notify_all()
 
+    def hand_over(self, track_id: int | None) -> None:
+        """Make track `track_id` the target (None: release it) before the next frame."""
+        with self._cond:
+            self._pending_handover = (track_id,)
+            self._cond.notify_all()
+
     def _apply_config(self) -> None:
         """Worker thread: hand the new strategy/params to the processor (keeping tracker state)."""
         with self._cond:
@@ -172,14 +186,38 @@ class Session:
                 return
             self._pending_config = False
             strategy, params = self.strategy, dict(self.params)
+        self.revisions.append({"strategy": strategy, "params": params, "from_frame": None})
+        self._use_revision(len(self.revisions) - 1)
+
+    def _use_revision(self, rev: int) -> None:
+        """Worker thread: run the processor with settings revision `rev`."""
+        r = self.revisions[rev]
         proc = self._processor
         if hasattr(proc, "configure"):
-            proc.configure(strategy=strategy, **params)
+            proc.configure(strategy=r["strategy"], **r["params"])
         else:
-            self._processor = self._factory(strategy, params)
+            self._processor = self._factory(r["strategy"], r["params"])
+        self._applied_rev = rev
+
+    def _apply_handover(self) -> None:
+        """Worker thread: a requested hand-over, or the reason it could not be made."""
+        with self._cond:
+            req, self._pending_handover = self._pending_handover, None
+        if req is None:
+            return
+        if not hasattr(self._processor, "hand_over"):
+            self._set_state(self.state, "this processor cannot hand the target over")
+            return
+        try:
+            self._processor.hand_over(req[0])
+        except InputError as exc:  # the track left between the request and this frame
+            self._set_state(self.state, f"target not handed over: {exc}")
 
     def _process(self, image: np.ndarray, index: int, t: float) -> tuple[FrameResult, float]:
         self._apply_config()
+        self._apply_handover()
+        if self.revisions[self._applied_rev]["from_frame"] is None:
+            self.revisions[self._applied_rev]["from_frame"] = int(index)
         t0 = time.perf_counter()
         result = self._processor.process(image, index, t)
         return result, time.perf_counter() - t0
@@ -242,6 +280,7 @@ class Session:
             "message": self.message,
             "strategy": self.strategy,
             "params": dict(self.params),
+            "settings": [dict(r) for r in self.revisions],
             "frame": None if self.shown is None else self.shown.index,
             "processed": s.processed,
             "dropped": s.dropped,

@@ -57,6 +57,13 @@ class SessionControl(BaseModel):
                                                   "loop: 1 on, 0 off")
 
 
+class TargetHandover(BaseModel):
+    """An operator's "follow this one": the target goes to this track of the frame shown."""
+
+    track_id: int | None = Field(..., description="a track of the frame shown, or null to release the target "
+                                                  "(nobody is followed until the next hand-over)")
+
+
 class SessionConfig(BaseModel):
     strategy: StrategyName | None = None
     params: dict[str, float | int | str | bool] = Field(default_factory=dict)
@@ -182,6 +189,23 @@ def frame_result(index: int, detections: bool = True, s: Session = Depends(get_s
     if r is None:
         raise HTTPException(404, f"frame {index} of session {s.id} is not processed (yet)")
     return r.to_json(with_detections=detections)
+
+
+@router.post("/sessions/{session_id}/target")
+def hand_over_target(body: TargetHandover, s: Session = Depends(get_session),
+                     sessions: SessionManager = Depends(get_sessions)) -> dict:
+    """Hand the target to a track of the frame shown (null: release it). The re-id model learns
+    the new target from scratch; the next frame carries `target_handover` {"from", "to"} (also in
+    /ws/tracks and the tracks JSONL). A recorded session shown at an earlier frame tracks again from there."""
+    shown = s.shown
+    if shown is None:
+        raise HTTPException(409, "no frame has been tracked yet: nobody to hand the target to")
+    ids = sorted(t.id for t in shown.result.tracks)
+    if body.track_id is not None and body.track_id not in ids:
+        raise HTTPException(422, f"track_id: {body.track_id} is not in the frame shown (frame {shown.index} has "
+                                 f"{', '.join(map(str, ids)) or 'nobody'})")
+    s.hand_over(body.track_id)
+    return {**_info(s, sessions), "handover": {"track_id": body.track_id, "after_frame": shown.index}}
 
 
 @router.get("/sessions/{session_id}/timeline")

@@ -3,7 +3,8 @@
 Messages are JSON objects. `{"type": "frame", "session": id, ...}` carries one frame result with
 exactly the tracks JSONL fields (DESIGN.md; `detections` too with `?detections=1`);
 `{"type": "status", ...}` carries the session's state when it changes (`?status=0` turns them
-off); `{"type": "error", "detail": ...}` precedes a close. Query `?session=<id>` picks a session
+off); `{"type": "error", "detail": ...}` precedes a close. With `?ui=1` (the live page) also
+`{"type": "select", "track_id": N}` when someone clicks a person in the 3D view. Query `?session=<id>` picks a session
 (default: the active one). A slow client skips frames (newest wins) and never slows the tracker;
 a client that goes away is simply unsubscribed.
 """
@@ -25,7 +26,8 @@ def frame_message(session_id: str, result, with_detections: bool) -> str:
 
 
 @router.websocket("/ws/tracks")
-async def ws_tracks(ws: WebSocket, session: str | None = None, detections: bool = False, status: bool = True):
+async def ws_tracks(ws: WebSocket, session: str | None = None, detections: bool = False, status: bool = True,
+                    ui: bool = False):
     sessions = ws.app.state.sessions
     await ws.accept()
     s = None
@@ -59,6 +61,8 @@ async def ws_tracks(ws: WebSocket, session: str | None = None, detections: bool 
                 await ws.send_text(frame_message(s.id, payload, detections))
             elif kind == "status" and status:
                 await ws.send_text(json.dumps({"type": "status", **payload}))
+            elif kind == "select" and ui:
+                await ws.send_text(json.dumps({"type": "select", "track_id": payload}))
             elif kind == "closed":
                 await ws.send_text(json.dumps({"type": "error", "detail": f"session {s.id} was closed"}))
                 await ws.close(code=1001)

@@ -22,6 +22,12 @@ seen beside the target that still looks like itself (a look-alike) -- but a trac
 tracker swapped onto the target (it no longer looks like its old self) can inherit it. Before the model is trained, a lost target is chosen again by the rule among
 tracks never seen together with it. Confidence: the appearance similarity of the latest crop (1.0
 while untrained), times 0.9^misses while the track coasts; 0 when lost.
+
+Hand-over (an operator's "follow this one", `hand_over`): the target moves to the chosen track and
+the appearance model starts again, learning the new person from their own crops; what was
+learnt of the previous target is kept as one of the "other people" (they are someone else now).
+Handing over to nobody releases the target: no rule chooses one and no re-id hands one back until
+the next hand-over (state "released").
 """
 from __future__ import annotations
 
@@ -53,7 +59,7 @@ OTHERS_EVERY = 4  # other people's looks change slowly: learn them every 4th fra
 class TargetStatus:
     target_id: int | None
     confidence: float
-    state: str  # "none" (not chosen yet), "tracking", "coasting", "lost"
+    state: str  # "none" (not chosen yet), "tracking", "coasting", "lost", "released" (by an operator)
     similarity: float | None = None
     changes: int = 0  # times the target moved to a different track id
     reacquired: bool = False  # this frame the target was given to another track by re-id
@@ -88,11 +94,29 @@ class TargetManager:
         self._last_sim: float | None = None
         self._frame = 0
         self._settle_until: float | None = None  # end of the provisional "first" choice (track time)
+        self.handovers = 0
+        self._released = False  # an operator released the target: nobody is chosen until a hand-over
 
     def reconfigure(self, config: TargetConfig) -> None:
         """New tunables (between frames): the target and what was learnt about it are kept."""
         self._rule = by_name(TARGET_RULES, config.rule, "target rule")
         self.config = config
+
+    def hand_over(self, track_id: int | None) -> None:
+        """Make `track_id` the target at once (None: release it); see the module docstring."""
+        old = self.target_id
+        if old is not None and old != track_id and self.model.samples:
+            self.others[old] = _TrackLook(self.model)  # the old target is someone else from now on
+        self.model = AppearanceModel(self.config.reid_train_samples, self.config.reid_learning_rate)
+        self.target_id = track_id
+        self._released = track_id is None
+        self._ever = True
+        self._settle_until = None
+        self._last_sim = None
+        self.handovers += 1
+        if track_id is not None:
+            self.others.pop(track_id, None)
+            self.candidates.pop(track_id, None)
 
     # ------------------------------------------------------------------------------------------
     def update(
@@ -105,6 +129,8 @@ class TargetManager:
         searching = self.target_id is not None and (target is None or target.misses >= self.config.lost_after_misses)
         feats = self._features(tracks, image, every_frame=searching)
         reacquired = False
+        if self._released:
+            return TargetStatus(None, 0.0, "released", changes=self.changes)
         if self.target_id is None and not self._ever:
             choice = self._choose(tracks, pose, exclude=set())
             if choice is not None:

@@ -156,3 +156,71 @@ def test_roi_boots_with_tiles_until_the_target_is_chosen(turning_video):
     assert all(boot[: chosen + 1]) and not any(boot[chosen + 1:])
     assert chosen < len(results) - 1
     assert results[-1].strategy == "roi" and results[-1].target_id == results[chosen].target_id
+
+
+def _crowd(frames=60):
+    scene = get_scene("crowd_five")
+    sim = simulate(scene, seed=2, frames=range(frames))
+    cam = scene.camera()
+    bg = textured_background(cam.width, cam.height)
+    return sim, [paint_people(bg, f.truth, cam) for f in sim]
+
+
+def test_an_operator_hands_the_target_over_and_reid_learns_the_new_person():
+    sim, images = _crowd()
+    pipe = TrackingPipeline(PanotrackConfig(), strategy=SimStrategy(sim), egomotion="none")
+    results = [pipe.process(images[i], f.frame, f.t) for i, f in enumerate(sim[:40])]
+    before = results[-1]
+    assert before.target_id is not None and pipe.target.model.samples > 0
+    other = next(t.id for t in before.tracks if t.confirmed and t.id != before.target_id)
+    pipe.hand_over(other)
+    r = pipe.process(images[40], sim[40].frame, sim[40].t)
+    assert r.target_id == other and r.extra["target_handover"] == {"from": before.target_id, "to": other}
+    assert [t.id for t in r.tracks if t.is_target] == [other]
+    assert before.target_id in pipe.target.others  # the old target is someone else now
+    assert pipe.target.model.samples == 1  # learning the new person from their own crops, from scratch
+    later = [pipe.process(images[i], sim[i].frame, sim[i].t) for i in range(41, 50)]
+    assert all(x.target_id == other for x in later) and "target_handover" not in later[-1].extra
+    assert pipe.target.model.samples == 10 and pipe.target.handovers == 1
+    # released: nobody is the target, and no rule or re-id chooses one again
+    pipe.hand_over(None)
+    released = [pipe.process(images[i], sim[i].frame, sim[i].t) for i in range(50, 60)]
+    assert released[0].extra["target_handover"] == {"from": other, "to": None}
+    assert all(x.target_id is None and x.extra["target_state"] == "released" for x in released)
+    with pytest.raises(Exception, match="track_id: 999 is not tracked"):
+        pipe.hand_over(999)
+
+
+def test_a_snapshot_restores_the_whole_state_and_shares_the_model():
+    sim, images = _crowd(50)
+    estimator = object()
+    pipe = TrackingPipeline(PanotrackConfig(), strategy=SimStrategy(sim), egomotion="visual")
+    pipe.estimator = estimator
+    for i in range(25):
+        pipe.process(images[i], sim[i].frame, sim[i].t)
+    snap = pipe.snapshot()
+    assert snap.estimator is estimator and snap.tracker is not pipe.tracker
+    first = [pipe.process(images[i], sim[i].frame, sim[i].t).to_json() for i in range(25, 50)]
+    pipe.restore(snap)
+    again = [pipe.process(images[i], sim[i].frame, sim[i].t).to_json() for i in range(25, 50)]
+    for a, b in zip(first, again):
+        a.pop("timing_ms"), b.pop("timing_ms")
+    assert again == first
+    pipe.restore(snap)  # a snapshot can be used twice
+    assert pipe.process(images[25], sim[25].frame, sim[25].t).target_id == first[0]["target_id"]
+
+
+def test_each_track_reports_its_position_covariance_in_the_robots_axes():
+    from pipeline.tracking.ground_frame import Pose2D
+
+    sim, images = _crowd(12)
+    pipe = TrackingPipeline(PanotrackConfig(), strategy=SimStrategy(sim), egomotion="none")
+    for i in range(12):
+        r = pipe.process(images[i], sim[i].frame, sim[i].t)
+    tr = pipe.tracker.tracks[0]
+    out = next(t for t in r.tracks if t.id == tr.id)
+    assert np.ravel(out.extra["cov"]) == pytest.approx(tr.P[:2, :2].ravel(), abs=1e-5)  # no turn: the ground's axes
+    pipe.pose = Pose2D(0.0, 0.0, math.pi / 2)  # turned left by 90°: x_robot = y_ground, y_robot = -x_ground
+    turned = pipe._output(tr, pipe.target._status(None, True, False)).extra["cov"]
+    p = tr.P[:2, :2]
+    assert np.ravel(turned) == pytest.approx([p[1, 1], -p[0, 1], -p[1, 0], p[0, 0]], abs=1e-5)

@@ -1,7 +1,7 @@
 // The live view's status: the banner, the session's figures and the per-stage timings.
 
 import { readout } from "./timeline.js";
-import { sceneSentence, stageName } from "./words.js";
+import { sceneSentence, settingsNote, stageName } from "./words.js";
 
 export const $ = (id) => document.getElementById(id);
 
@@ -38,6 +38,14 @@ export function showInfo(state, info) {
   }
   if (!state.seeking) $("frame-no").textContent = readout(info.frame, info.frame_count, info.fps_source);
   if (document.activeElement !== $("strategy")) $("strategy").value = info.strategy;
+  showSettingsNote(state);
+}
+
+/** Say plainly when the frame shown came from other settings than the controls show. */
+export function showSettingsNote(state) {
+  const text = settingsNote(state.info, state.lastFrame ? state.lastFrame.frame : null);
+  $("settings-note").hidden = !text;
+  $("settings-note").textContent = text;
 }
 
 export function showTimings(timing) {

@@ -4,7 +4,7 @@
 import { showInspector, select } from "./inspector.js";
 import { FIRST_RETRY_MS, nextRetry } from "./pacing.js";
 import { keepResult, requestImage } from "./panorama.js";
-import { $, banner, showInfo, showTimings } from "./status.js";
+import { $, banner, showInfo, showSettingsNote, showTimings } from "./status.js";
 import { readout } from "./timeline.js";
 
 export function connectStream(app) {
@@ -41,6 +41,7 @@ function onFrame(app, m) {
   const target = m.tracks.find((t) => t.is_target);
   $("tracks").textContent = `${m.tracks.length} · ${target ? "#" + target.id : "none"}`;
   showTimings(m.timing_ms);
+  showSettingsNote(state);
   showInspector(app);
   requestImage(app, m.frame);
 }

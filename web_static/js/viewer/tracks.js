@@ -81,7 +81,7 @@ export function describe(t) {
   if (t.cov) {
     const e = covarianceAxes(t.cov);
     rows.push(["position σ", `${f(e.major)} × ${f(e.minor)} m at ${f(e.angle, 0)}°`,
-      "1σ axes of the position covariance; the 3D view draws the 2σ ellipse (95 %)"]);
+      "1σ axes of the position covariance; the 3D view draws the 2σ ellipse (86 % of the probability)"]);
   } else if (t.pos_var != null) {
     rows.push(["position σ", `${f(Math.sqrt(t.pos_var / 2))} m`, "√(trace of the position covariance / 2)"]);
   }
