@@ -56,11 +56,12 @@ def test_serve_shows_robot_tracks_skeletons_and_advancing_frames(tmp_path):
                 errors = []
                 page.on("pageerror", lambda e: errors.append(str(e)))
                 page.goto(url)
+                # the server waited on the first frame; the page started it: it plays to the end
                 page.wait_for_function("window.__panotrack && window.__panotrack.framesSeen >= 1"
-                                       " && window.__panotrack.info", timeout=60_000)
+                                       " && window.__panotrack.info && window.__panotrack.info.played"
+                                       " && window.__panotrack.info.state === 'ended'", timeout=60_000)
                 n1, f1 = page.evaluate("[window.__panotrack.framesSeen, window.__panotrack.lastFrame.frame]")
-                if page.evaluate("window.__panotrack.info.state") == "ended":
-                    page.click("#btn-play")  # the short scene is over already: play it again (from the cache)
+                page.click("#btn-play")  # again from the start (from the cache)
                 page.wait_for_function(f"window.__panotrack.framesSeen >= {n1 + 2}"
                                        f" && window.__panotrack.lastFrame.frame != {f1}", timeout=30_000)
                 page.wait_for_function("window.__panotrack.imagesShown >= 1", timeout=30_000)
