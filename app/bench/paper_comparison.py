@@ -73,7 +73,8 @@ def read_video(path: Path, max_frames: int | None = None, stride: int = 1) -> It
 
 def compare_on_video(video: BenchVideo, strategies: list[str], make_processor: Callable[[str, BenchVideo], ProcessFrame],
                      out_dir: Path, max_frames: int | None, gt_source: str, config: ScorerConfig, stride: int = 1,
-                     log: Callable[[str], None] = lambda s: None) -> list[RunResult]:
+                     log: Callable[[str], None] = lambda s: None,
+                     progress: Callable[[int], None] = lambda n: None) -> list[RunResult]:
     """All strategies on one video, interleaved frame by frame: each frame is decoded once and
     given to every system in turn (the order rotating), so a change in the machine's load
     slows every system alike and the FPS stay comparable."""
@@ -91,8 +92,7 @@ def compare_on_video(video: BenchVideo, strategies: list[str], make_processor: C
                 result = procs[s](frame, index, t)
                 times[s].append((time.perf_counter() - t0) * 1000.0)
                 writers[s].write(result)
-            if len(done) % 50 == 0:
-                log(f"{video.name}: {len(done)} frames")
+            progress(1)
         if not done:
             raise InputError(f"{video.video}: no frames could be read")
     runs = []
@@ -105,11 +105,13 @@ def compare_on_video(video: BenchVideo, strategies: list[str], make_processor: C
 def run_bench(videos: list[BenchVideo], strategies: list[str], make_processor: Callable[[str, BenchVideo], ProcessFrame],
               out_dir: Path, max_frames: int | None = None, gt_source: str = "keypoints",
               config: ScorerConfig = ScorerConfig(), log: Callable[[str], None] = lambda s: None,
-              stride: int = 1) -> list[RunResult]:
+              stride: int = 1, progress: Callable[[int], None] = lambda n: None) -> list[RunResult]:
+    """Every video with every strategy (compare_on_video); `progress(n)` after each frame all
+    strategies have seen, `log(line)` for each video's scores."""
     runs = []
     for v in videos:
         log(f"{v.name}: {', '.join(strategies)} ...")
-        for r in compare_on_video(v, strategies, make_processor, out_dir, max_frames, gt_source, config, stride, log):
+        for r in compare_on_video(v, strategies, make_processor, out_dir, max_frames, gt_source, config, stride, log, progress):
             sc = r.evaluation.score
             log(f"{v.name}: {r.strategy}: M1 {sc.m1:.3f}  M2 {sc.m2:.3f}  M3 {'-' if sc.m3 is None else f'{sc.m3:.3f}'}  {r.fps:.2f} fps")
             runs.append(r)

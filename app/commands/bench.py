@@ -2,33 +2,43 @@
 Table 1 (M1, M2, M3 per video and average, frames per second), Markdown + JSON + PNG plots."""
 from __future__ import annotations
 
+import argparse
 import time
 from pathlib import Path
 
 from pipeline.config import STRATEGY_NAMES, ScorerConfig
+from pipeline.io.sources import open_source
 from pipeline.errors import InputError
 from pipeline.scoring.ground_truth import GT_SOURCES
 from pipeline.scoring.report import ordering_markdown, table1_markdown
 
 from ..bench.paper_comparison import BenchVideo, machine, rescore, run_bench, write_report
-from ._common import add_json_flag, add_model_flag, print_json
+from ._common import add_json_flag, add_model_flag, print_json, progress_bar
 
 STRATEGIES = (*STRATEGY_NAMES, "mplt")
 DEFAULT_STRATEGIES = ",".join(STRATEGIES)
 
 
 def register(sub) -> None:
-    p = sub.add_parser("bench", help="run FULL, TILES, ROI and the MPLT baseline on videos and score them (paper Table 1)")
+    p = sub.add_parser(
+        "bench", help="run FULL, TILES, ROI and the MPLT baseline on videos and score them (paper Table 1)",
+        description="The paper's comparison: each strategy (FULL, TILES, ROI) and the MPLT-style baseline tracks the "
+                    "same videos -- the rendered scene suite by default, or your own with --video -- and is scored "
+                    "against the ground truth: M1 (tracked time), M2 (ID changes), M3 (position error) per video and "
+                    "on average, and frames per second, in the layout of the paper's Table 1. Writes bench.md, "
+                    "bench.json, plots and every run's tracks JSONL to --out. A progress bar shows the frames done, "
+                    "the total and the time left.",
+        formatter_class=argparse.ArgumentDefaultsHelpFormatter)
     p.add_argument("--scenes", default=None, metavar="A,B,...",
-                   help="rendered scenes of the suite to run (default: the whole suite, unless --video is given)")
+                   help="rendered scenes of the suite to run (none given: the whole suite, unless --video is given)")
     p.add_argument("--video", nargs=2, action="append", default=[], metavar=("VIDEO", "ANNOTATIONS"),
                    help="a recorded video and its annotation file (repeatable); a VIDEO_STEM.odometry.csv beside "
                         "the video is given to the main pipeline (the MPLT baseline has no odometry)")
     p.add_argument("--strategies", default=DEFAULT_STRATEGIES, metavar="S,...", help=f"subset of {','.join(STRATEGIES)}")
     p.add_argument("--out", default="bench_out", metavar="DIR", help="where bench.md, bench.json, plots and tracks go")
-    p.add_argument("--max-frames", type=int, default=None, metavar="N", help="process only the first N frames of each video")
+    p.add_argument("--max-frames", type=int, default=None, metavar="N", help="process only the first N frames of each video (None: all)")
     p.add_argument("--stride", type=int, default=1, metavar="K",
-                   help="process every K-th frame only (a slower-than-real-time system dropping frames); default 1")
+                   help="process every K-th frame only (a slower-than-real-time system dropping frames)")
     p.add_argument("--gt-source", choices=GT_SOURCES, default="keypoints", help="ground truth: annotated keypoints (paper) or exact positions")
     p.add_argument("--rescore", metavar="DIR", default=None,
                    help="score the tracks of an earlier bench in DIR again (no tracking; its FPS are kept)")
@@ -106,11 +116,26 @@ def _run(args) -> int:
     out = Path(args.out)
     videos = _videos(args, log)
     t0 = time.time()
-    runs = run_bench(videos, strategies, _processor_factory(args.model), out, args.max_frames, args.gt_source,
-                     ScorerConfig(), log, args.stride)
+    with progress_bar(_frames_to_do(videos, args.max_frames, args.stride), "bench", quiet=args.json) as bar:
+        runs = run_bench(videos, strategies, _processor_factory(args.model), out, args.max_frames, args.gt_source,
+                         ScorerConfig(), bar.write if not args.json else log, args.stride, bar.update)
     meta = {"max_frames": args.max_frames, "stride": args.stride, "gt_source": args.gt_source, "machine": machine(),
             "wall_s": round(time.time() - t0, 1)}
     return _report(out, videos, strategies, runs, meta, args.json)
+
+
+def _frames_to_do(videos: list[BenchVideo], max_frames: int | None, stride: int) -> int | None:
+    """Frames the bench will process (each seen by every strategy), for the progress bar's total;
+    None when a video does not say how long it is."""
+    total = 0
+    for v in videos:
+        with open_source(v.video) as src:
+            n = src.frame_count
+        if n is None:
+            return None
+        n = min(n, max_frames) if max_frames else n
+        total += (n + stride - 1) // stride
+    return total
 
 
 def _report(out: Path, videos, strategies, runs, meta: dict, as_json: bool) -> int:

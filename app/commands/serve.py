@@ -29,7 +29,10 @@ def register(sub) -> None:
     p.add_argument("--data-dir", action="append", default=None, metavar="DIR",
                    help="folder whose files the API may open (repeatable; default: the current folder)")
     p.add_argument("--annotations", default="annotations", metavar="DIR", help="ground-truth folder (default ./annotations)")
-    p.add_argument("--strategy", default="tiles", choices=STRATEGY_NAMES, help="detection strategy (default tiles)")
+    p.add_argument("--strategy", default="tiles", choices=STRATEGY_NAMES,
+                   help="detection strategy (default: tiles, which shows everyone around the robot at full resolution, "
+                        "for watching; `track` defaults to roi, the best at keeping the target and the fastest; "
+                        "switch at run time in the page)")
     p.add_argument("--play", action="store_true",
                    help="play a recorded SOURCE at once (default: wait on its first frame until the page, or a "
                         "client's play request, starts it)")

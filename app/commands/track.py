@@ -15,13 +15,15 @@ from pipeline.errors import InputError
 from pipeline.io.sources import open_source
 from pipeline.io.tracks_jsonl import TracksWriter, run_video
 
-from ._common import add_json_flag, add_model_flag, print_json
+from ._common import add_json_flag, add_model_flag, print_json, progress_bar
 
 
 def register(sub) -> None:
     p = sub.add_parser("track", help="track people in an equirectangular video and write tracks JSONL")
     p.add_argument("input", metavar="VIDEO", help="video file or folder of frames")
-    p.add_argument("--strategy", choices=STRATEGY_NAMES, default="roi", help="detection strategy (default: roi)")
+    p.add_argument("--strategy", choices=STRATEGY_NAMES, default="roi",
+                   help="detection strategy (default: roi, the best at keeping the target and the fastest; "
+                        "`serve` defaults to tiles, which shows everyone around the robot at full resolution)")
     p.add_argument("--out", metavar="FILE", required=True, help="tracks JSONL to write (atomically, at the end)")
     p.add_argument("--odometry", metavar="CSV", default=None,
                    help="robot odometry CSV with columns t,x,y,yaw (s, m, m, rad); default: yaw from the panorama")
@@ -35,17 +37,6 @@ def register(sub) -> None:
     add_model_flag(p)
     add_json_flag(p)
     p.set_defaults(func=run)
-
-
-def _progress(done: int, total: int | None, t0: float) -> None:
-    fps = done / max(time.perf_counter() - t0, 1e-9)
-    if total:
-        n = 30
-        k = int(n * min(done, total) / total)
-        sys.stderr.write(f"\r[{'#' * k}{'.' * (n - k)}] {done}/{total} frames {fps:5.1f} fps")
-    else:
-        sys.stderr.write(f"\r{done} frames {fps:5.1f} fps")
-    sys.stderr.flush()
 
 
 def run(args) -> int:
@@ -70,12 +61,12 @@ def run(args) -> int:
     total = src.frame_count
     if total and args.max_frames:
         total = min(total, args.max_frames)
-    show = not args.json and sys.stderr.isatty() or os.environ.get("PANOTRACK_PROGRESS") == "1"
     timings: dict[str, list[float]] = {}
     target_ids: list[int] = []
     track_ids: set[int] = set()
     t0 = time.perf_counter()
-    with TracksWriter(args.out, with_detections=args.detections) as out, src:
+    with TracksWriter(args.out, with_detections=args.detections) as out, src, \
+            progress_bar(total, "track", quiet=args.json) as bar:
         def on_frame(res) -> None:
             out.write(res)
             for k, v in res.timing_ms.items():
@@ -83,14 +74,11 @@ def run(args) -> int:
             track_ids.update(tr.id for tr in res.tracks if tr.confirmed)
             if res.target_id is not None and (not target_ids or target_ids[-1] != res.target_id):
                 target_ids.append(res.target_id)
-            if show and (out.frames % 5 == 0 or out.frames == total):
-                _progress(out.frames, total, t0)
+            bar.update(1)
 
         n = run_video(pipe, src, on_frame, max_frames=args.max_frames)
         if n == 0:
             raise InputError(f"{args.input}: no frame could be read")
-    if show:
-        sys.stderr.write("\n")
     wall = time.perf_counter() - t0
     summary = {
         "input": str(args.input),

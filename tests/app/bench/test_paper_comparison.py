@@ -160,3 +160,37 @@ def test_committed_results_hold_no_machine_paths():
     for f in sorted(docs.rglob("*.json")):
         text = f.read_text()
         assert not any(s in text for s in ('"/root', '"/home', '"/tmp', '"/work', '"/Users')), f.name
+
+
+def test_bench_shows_a_progress_bar_with_the_total_and_the_time_left(tmp_path, video, monkeypatch, capsys):
+    procs = {"roi": oracle(0.05), "tiles": oracle(0.1)}
+    monkeypatch.setattr(bench_cmd, "_processor_factory", lambda model: (lambda s, v: procs[s]))
+    monkeypatch.setenv("PANOTRACK_PROGRESS", "1")  # as on a terminal
+    rc = main(["bench", "--video", str(video.video), str(video.annotations), "--strategies", "roi,tiles",
+               "--out", str(tmp_path / "b"), "--gt-source", "exact", "--stride", "2"])
+    assert rc == 0
+    err = capsys.readouterr().err
+    assert "bench:" in err and "4/4" in err  # 8 frames, every 2nd: the total is known before the start
+    assert "frame/s" in err and "<" in err  # a rate and the elapsed<left ETA of tqdm
+    # --json: nothing on stderr but warnings, the JSON alone on stdout
+    rc = main(["bench", "--video", str(video.video), str(video.annotations), "--strategies", "roi",
+               "--out", str(tmp_path / "c"), "--gt-source", "exact", "--json"])
+    captured = capsys.readouterr()
+    assert rc == 0 and "bench:" not in captured.err and json.loads(captured.out)["results"]
+
+
+def test_bench_help_has_a_summary_and_shows_the_defaults(capsys):
+    with pytest.raises(SystemExit):
+        main(["bench", "--help"])
+    text = " ".join(capsys.readouterr().out.split())
+    assert "The paper's comparison: each strategy" in text and "Table 1" in text
+    assert "(default: bench_out)" in text and "(default: keypoints)" in text and "(default: 1)" in text
+    assert "(default: full,tiles,roi,mplt)" in text
+
+
+def test_track_and_serve_say_why_their_default_strategies_differ(capsys):
+    for cmd, mine, other in (("track", "default: roi", "`serve` defaults to tiles"), ("serve", "default: tiles", "`track` defaults to roi")):
+        with pytest.raises(SystemExit):
+            main([cmd, "--help"])
+        text = " ".join(capsys.readouterr().out.split())
+        assert mine in text and other in text, text
