@@ -75,7 +75,7 @@ class DetectorConfig:
     # frame) is cut there: the ROI crop is shorter than a person within ~2 m (0 = off).
     cut_copy_touch_px: float = 2.0
     score_threshold: float = 0.25  # person box confidence
-    nms_iou: float = 0.45
+    nms_iou: float = 0.45  # overlap above which the pose model's duplicate boxes are suppressed (NMS)
     keypoint_threshold: float = 0.3  # a joint counts as seen above this score
     threads: int = 0  # onnxruntime intra-op threads; 0 = every core this process may use
     thread_spinning: bool = True  # busy-wait between ops (faster; False is kinder to a shared CPU)
@@ -87,11 +87,11 @@ class TrackerConfig:
 
     measurement_var_px2: float = 100.0  # R = 100 px^2
     process_var: float = 0.01  # Q per step on position and velocity
-    init_pos_var: float = 0.25
-    init_vel_var: float = 0.25
-    init_neck_var: float = 0.1
+    init_pos_var: float = 0.25  # initial variance of a new track's position (m^2, ref code)
+    init_vel_var: float = 0.25  # initial variance of a new track's velocity ((m/s)^2, ref code)
+    init_neck_var: float = 0.1  # initial variance of a new track's neck height (m^2, ref code)
     gate_px: float = 300.0  # wrapped pixel distance gate
-    gate_mahalanobis2: float = 9.0
+    gate_mahalanobis2: float = 9.0  # Mahalanobis distance^2 gate of the association (ref code)
     birth_min_px: float = 50.0  # new track only this far from every predicted measurement
     confirm_after: int = 5  # a track counts after more than this many corrections
     delete_trace: float = 3.0  # deleted when trace(P) >= this
@@ -101,8 +101,8 @@ class TrackerConfig:
     process_neck_var: float = 1e-4  # Q on the neck height per step (it barely changes)
     process_ref_dt_s: float = 1.0 / 30.0  # Q is "per step" at this frame period; scaled by dt / this
     sigma_alpha: float = 0.5  # Merwe scaled sigma points (filterpy MerweScaledSigmaPoints)
-    sigma_beta: float = 2.0
-    sigma_kappa: float = 0.0
+    sigma_beta: float = 2.0  # ... beta (2 is optimal for a Gaussian)
+    sigma_kappa: float = 0.0  # ... kappa
     association: AssociationName = "gnn"  # "gnn" (Hungarian, scipy) or "greedy" (ref code)
     distance: DistanceName = "mahalanobis"  # association cost: "mahalanobis" (d^2), "nll" (d^2 + ln det S), "pixel"
     backend: FilterBackendName = "batched"  # "batched" (vectorised UT, same maths) or "filterpy" (one UKF object per track)
@@ -119,8 +119,8 @@ class TargetConfig:
     """Target choice and re-identification."""
 
     rule: TargetRuleName = "first"  # "first" (paper) or "closest_ahead" (MonoPTrack)
-    ahead_max_range_m: float = 3.0
-    ahead_max_bearing_deg: float = 45.0
+    ahead_max_range_m: float = 3.0  # closest_ahead: the target is chosen within this range (ref code)
+    ahead_max_bearing_deg: float = 45.0  # closest_ahead: ... and within this bearing of straight ahead (ref code)
     reid_train_samples: int = 10  # ref code: classifier trains on 10 samples
     crop_height_factor: float = 1.25  # body crop height = 1.25 (ankle_v - neck_v)
     crop_width_factor: float = 0.25  # width = a quarter of the height
@@ -151,7 +151,7 @@ class EgomotionConfig:
     mode: EgomotionMode = "visual"  # "visual" (yaw from the panorama), "none" (robot frame = ground frame, paper)
     band: tuple[float, float] = (0.30, 0.50)  # rows (fractions of H) of the horizon band: walls, above people's legs
     band_width_px: int = 512  # the band is downscaled to this many columns
-    band_height_px: int = 32
+    band_height_px: int = 32  # ... and to this many rows
     min_score: float = 0.3  # normalised correlation peak below this: no reliable estimate, yaw kept
     max_step_deg: float = 30.0  # a frame-to-frame turn larger than this is rejected as a bad estimate
     keyframe_deg: float = 20.0  # new keyframe once the turn since the last one exceeds this
