@@ -1,0 +1,1 @@
+"""Reading and writing the robot's formats: ROS bags in, ROS 2 bags and live topics out."""
