@@ -12,7 +12,7 @@ import cv2
 import numpy as np
 from rosbags.rosbag1 import Writer as Writer1
 from rosbags.rosbag2 import StoragePlugin, Writer as Writer2
-from rosbags.typesys import Stores, get_typestore
+from rosbags.typesys import Stores, get_types_from_msg, get_typestore
 
 FORMATS = ("mcap", "sqlite3", "rosbag1")
 T0_NS = 1_700_000_000_123_456_789  # a realistic epoch stamp, with nanoseconds
@@ -41,6 +41,9 @@ class BagBuilder:
         self.path = Path(path)
         self.fmt = fmt
         self.ts = get_typestore(Stores.ROS1_NOETIC if fmt == "rosbag1" else Stores.ROS2_HUMBLE)
+        if fmt == "rosbag1":
+            # rosbags' Noetic store has no tf2_msgs; its definition is one line
+            self.ts.register(get_types_from_msg("geometry_msgs/TransformStamped[] transforms", "tf2_msgs/msg/TFMessage"))
         self.T = self.ts.types
         self._topics: dict[str, str] = {}
         self._msgs: list[tuple[int, int, str, object]] = []  # (log_ns, order, topic, msg)
