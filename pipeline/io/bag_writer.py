@@ -1,0 +1,131 @@
+"""A rosbag2 with MCAP storage from a stream of FrameResult: what `ros2 bag play` republishes and
+Foxglove opens (the `.mcap` inside the folder) directly.
+
+ROS 2 Humble message types (plus people_msgs, registered from its definition); topics and
+contents in ros_messages.py and docs/robot.md. Each frame's messages carry the stamp
+`time_origin_ns + round(t * 1e9)` in their headers and as the bag's receive time: with a bag as
+input and its `clock.origin_ns` as the origin, these are the input images' own stamps.
+
+Atomic: the bag is written in a temporary folder beside the target and renamed onto it by
+`close()`; an error (or `abort()`) removes it, so the target never holds half a bag. An existing
+target is refused up front (InputError), before any frame is processed.
+"""
+from __future__ import annotations
+
+import os
+import shutil
+import tempfile
+from collections import Counter
+from pathlib import Path
+from typing import Callable
+
+import cv2
+import numpy as np
+from rosbags.rosbag2 import StoragePlugin, Writer
+
+from ..config import CameraConfig
+from ..errors import InputError
+from ..types import FrameResult
+from .people_msgs import ros2_typestore
+from .ros_messages import FrameMessages, RosTopics
+
+ROSBAG2_VERSION = 9
+JPEG_QUALITY = 80
+
+Overlay = Callable[[np.ndarray, FrameResult], np.ndarray]
+
+
+def encode_jpeg(image: np.ndarray, quality: int = JPEG_QUALITY) -> bytes:
+    ok, buf = cv2.imencode(".jpg", image, [cv2.IMWRITE_JPEG_QUALITY, int(quality)])
+    if not ok:
+        raise ValueError("OpenCV could not encode the frame as JPEG")
+    return buf.tobytes()
+
+
+def frame_jpeg(image: np.ndarray | None, result: FrameResult, overlay: Overlay | None, quality: int) -> bytes | None:
+    """The frame with the overlay drawn (on a copy), as JPEG; None without an image."""
+    if image is None:
+        return None
+    return encode_jpeg(overlay(image.copy(), result) if overlay is not None else image, quality)
+
+
+class BagWriter:
+    """`write(result, image=None)` per frame, then `close()` (or use it as a context manager).
+
+    images: also write /panotrack/image (the frame passed to write, through `overlay` if given).
+    """
+
+    def __init__(self, path: str | os.PathLike, camera: CameraConfig = CameraConfig(), *, time_origin_ns: int = 0,
+                 images: bool = False, overlay: Overlay | None = None, jpeg_quality: int = JPEG_QUALITY,
+                 topics: RosTopics = RosTopics(), tf: bool = True, people_msgs: bool = True,
+                 keypoint_threshold: float = 0.3):
+        self.path = Path(path).expanduser()
+        if self.path.exists():
+            raise InputError(f"output bag {self.path} exists already; give a new folder name")
+        try:
+            self.path.parent.mkdir(parents=True, exist_ok=True)
+            self._tmp = Path(tempfile.mkdtemp(prefix=f".{self.path.name}.", suffix=".partial", dir=self.path.parent))
+        except OSError as exc:
+            raise InputError(f"output bag {self.path}: cannot write in {self.path.parent} ({exc.strerror or exc})") from None
+        self.time_origin_ns = int(time_origin_ns)
+        self.images = images
+        self.overlay = overlay
+        self.jpeg_quality = jpeg_quality
+        self.ts = ros2_typestore()
+        self.encoder = FrameMessages(self.ts, camera, topics, tf=tf, people_msgs=people_msgs,
+                                     keypoint_threshold=keypoint_threshold)
+        self.counts: Counter[str] = Counter()
+        self.frames = 0
+        self._writer: Writer | None = None
+        try:
+            # the bag keeps its final name inside the temp folder: rosbags names the storage file after it
+            self._writer = Writer(self._tmp / self.path.name, version=ROSBAG2_VERSION, storage_plugin=StoragePlugin.MCAP)
+            self._writer.open()
+            self._conns = {t.name: self._writer.add_connection(t.name, t.msgtype, typestore=self.ts)
+                           for t in self.encoder.enabled(images)}
+        except BaseException:
+            self.abort()
+            raise
+
+    def stamp_ns(self, result: FrameResult) -> int:
+        return self.time_origin_ns + round(float(result.t) * 1e9)
+
+    def write(self, result: FrameResult, image: np.ndarray | None = None) -> None:
+        stamp = self.stamp_ns(result)
+        jpeg = frame_jpeg(image, result, self.overlay, self.jpeg_quality) if self.images else None
+        for topic, msg in self.encoder.messages(result, stamp, jpeg):
+            self._writer.write(self._conns[topic.name], stamp, self.ts.serialize_cdr(msg, topic.msgtype))
+            self.counts[topic.name] += 1
+        self.frames += 1
+
+    def close(self) -> Path:
+        """Finish the bag (index, metadata.yaml) and move it onto the target path."""
+        try:
+            self._writer.close()
+            os.replace(self._tmp / self.path.name, self.path)
+        except BaseException:
+            self.abort()
+            raise
+        shutil.rmtree(self._tmp, ignore_errors=True)
+        return self.path
+
+    def abort(self) -> None:
+        """Drop everything written so far; the target is left untouched."""
+        try:
+            if self._writer is not None:
+                self._writer.abort()
+        except Exception:  # the temp folder goes below, whatever state the writer is in
+            pass
+        shutil.rmtree(self._tmp, ignore_errors=True)
+
+    def summary(self) -> dict:
+        return {"path": str(self.path), "frames": self.frames, "messages": dict(sorted(self.counts.items()))}
+
+    def __enter__(self) -> "BagWriter":
+        return self
+
+    def __exit__(self, exc_type, exc, tb) -> None:
+        if exc_type is None:
+            self.close()
+        else:
+            self.abort()
