@@ -17,48 +17,23 @@ import shutil
 import tempfile
 from collections import Counter
 from pathlib import Path
-from typing import Callable
 
-import cv2
 import numpy as np
 from rosbags.rosbag2 import StoragePlugin, Writer
 
-from ..config import CameraConfig
 from ..errors import InputError
 from ..types import FrameResult
 from .people_msgs import ros2_typestore
-from .ros_messages import FrameMessages, RosTopics
+from .ros_messages import FrameMessages, RosOutputOptions
 
 ROSBAG2_VERSION = 9
-JPEG_QUALITY = 80
-
-Overlay = Callable[[np.ndarray, FrameResult], np.ndarray]
-
-
-def encode_jpeg(image: np.ndarray, quality: int = JPEG_QUALITY) -> bytes:
-    ok, buf = cv2.imencode(".jpg", image, [cv2.IMWRITE_JPEG_QUALITY, int(quality)])
-    if not ok:
-        raise ValueError("OpenCV could not encode the frame as JPEG")
-    return buf.tobytes()
-
-
-def frame_jpeg(image: np.ndarray | None, result: FrameResult, overlay: Overlay | None, quality: int) -> bytes | None:
-    """The frame with the overlay drawn (on a copy), as JPEG; None without an image."""
-    if image is None:
-        return None
-    return encode_jpeg(overlay(image.copy(), result) if overlay is not None else image, quality)
 
 
 class BagWriter:
     """`write(result, image=None)` per frame, then `close()` (or use it as a context manager).
+    What goes in: `RosOutputOptions` (stamps, images, overlay, topics)."""
 
-    images: also write /panotrack/image (the frame passed to write, through `overlay` if given).
-    """
-
-    def __init__(self, path: str | os.PathLike, camera: CameraConfig = CameraConfig(), *, time_origin_ns: int = 0,
-                 images: bool = False, overlay: Overlay | None = None, jpeg_quality: int = JPEG_QUALITY,
-                 topics: RosTopics = RosTopics(), tf: bool = True, people_msgs: bool = True,
-                 keypoint_threshold: float = 0.3):
+    def __init__(self, path: str | os.PathLike, options: RosOutputOptions = RosOutputOptions()):
         self.path = Path(path).expanduser()
         if self.path.exists():
             raise InputError(f"output bag {self.path} exists already; give a new folder name")
@@ -67,13 +42,8 @@ class BagWriter:
             self._tmp = Path(tempfile.mkdtemp(prefix=f".{self.path.name}.", suffix=".partial", dir=self.path.parent))
         except OSError as exc:
             raise InputError(f"output bag {self.path}: cannot write in {self.path.parent} ({exc.strerror or exc})") from None
-        self.time_origin_ns = int(time_origin_ns)
-        self.images = images
-        self.overlay = overlay
-        self.jpeg_quality = jpeg_quality
         self.ts = ros2_typestore()
-        self.encoder = FrameMessages(self.ts, camera, topics, tf=tf, people_msgs=people_msgs,
-                                     keypoint_threshold=keypoint_threshold)
+        self.encoder = FrameMessages(self.ts, options)
         self.counts: Counter[str] = Counter()
         self.frames = 0
         self._writer: Writer | None = None
@@ -82,18 +52,14 @@ class BagWriter:
             self._writer = Writer(self._tmp / self.path.name, version=ROSBAG2_VERSION, storage_plugin=StoragePlugin.MCAP)
             self._writer.open()
             self._conns = {t.name: self._writer.add_connection(t.name, t.msgtype, typestore=self.ts)
-                           for t in self.encoder.enabled(images)}
+                           for t in self.encoder.enabled()}
         except BaseException:
             self.abort()
             raise
 
-    def stamp_ns(self, result: FrameResult) -> int:
-        return self.time_origin_ns + round(float(result.t) * 1e9)
-
     def write(self, result: FrameResult, image: np.ndarray | None = None) -> None:
-        stamp = self.stamp_ns(result)
-        jpeg = frame_jpeg(image, result, self.overlay, self.jpeg_quality) if self.images else None
-        for topic, msg in self.encoder.messages(result, stamp, jpeg):
+        stamp, messages = self.encoder.frame(result, image)
+        for topic, msg in messages:
             self._writer.write(self._conns[topic.name], stamp, self.ts.serialize_cdr(msg, topic.msgtype))
             self.counts[topic.name] += 1
         self.frames += 1

@@ -23,8 +23,10 @@ the robot pose (FrameResult.extra["robot_pose"], ground frame). Only confirmed t
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, field
+from typing import Callable
 
+import cv2
 import numpy as np
 
 from ..camera import EquirectCamera
@@ -45,7 +47,9 @@ PERSON_RGBA = (0.2, 0.6, 1.0, 0.6)
 TARGET_RGBA = (1.0, 0.45, 0.0, 0.9)
 SKELETON_RGBA = (0.95, 0.95, 0.95, 1.0)
 TEXT_RGBA = (1.0, 1.0, 1.0, 1.0)
-MARKER_NAMESPACES = ("person", "label", "skeleton")
+JPEG_QUALITY = 80
+
+Overlay = Callable[[np.ndarray, FrameResult], np.ndarray]
 
 
 @dataclass(frozen=True)
@@ -65,6 +69,29 @@ class RosTopics:
     tf: Topic = Topic("/tf", "tf2_msgs/msg/TFMessage")
     # the topic social navigation layers subscribe to by default
     people_msgs: Topic = Topic("/people", PEOPLE)
+
+
+@dataclass(frozen=True)
+class RosOutputOptions:
+    """What the bag writer and the rosbridge publisher send, and how.
+
+    Stamps: time_origin_ns + round(t * 1e9) (a bag's `clock.origin_ns` gives back its stamps).
+    images: also /panotrack/image, the frame through `overlay` (drawn on a copy) scaled down to
+    at most `image_width`, as JPEG (a full 1920x960 frame costs ~7 ms and ~0.13 MB)."""
+
+    camera: CameraConfig = field(default_factory=CameraConfig)
+    time_origin_ns: int = 0
+    images: bool = False
+    overlay: Overlay | None = None
+    jpeg_quality: int = JPEG_QUALITY
+    image_width: int | None = None
+    topics: RosTopics = field(default_factory=RosTopics)
+    tf: bool = True
+    people_msgs: bool = True
+    keypoint_threshold: float = 0.3
+
+    def stamp_ns(self, result: FrameResult) -> int:
+        return int(self.time_origin_ns) + round(float(result.t) * 1e9)
 
 
 # -- message parts --------------------------------------------------------------------------------
@@ -145,6 +172,22 @@ def people_msg(ts, result: FrameResult, stamp_ns: int):
     return T[PEOPLE](header=header(ts, stamp_ns, ROBOT_FRAME), people=people)
 
 
+def encode_jpeg(image: np.ndarray, quality: int = JPEG_QUALITY) -> bytes:
+    ok, buf = cv2.imencode(".jpg", image, [cv2.IMWRITE_JPEG_QUALITY, int(quality)])
+    if not ok:
+        raise ValueError("OpenCV could not encode the frame as JPEG")
+    return buf.tobytes()
+
+
+def frame_jpeg(image: np.ndarray, result: FrameResult, options: RosOutputOptions) -> bytes:
+    """The frame with the overlay drawn (on a copy), no wider than options.image_width, as JPEG."""
+    img = options.overlay(image.copy(), result) if options.overlay is not None else image
+    width = options.image_width
+    if width is not None and img.shape[1] > width:
+        img = cv2.resize(img, (int(width), max(1, round(img.shape[0] * width / img.shape[1]))), interpolation=cv2.INTER_AREA)
+    return encode_jpeg(img, options.jpeg_quality)
+
+
 def compressed_image(ts, jpeg: bytes, stamp_ns: int):
     return ts.types["sensor_msgs/msg/CompressedImage"](header=header(ts, stamp_ns, CAMERA_FRAME), format="jpeg",
                                                        data=np.frombuffer(jpeg, np.uint8))
@@ -219,44 +262,42 @@ def track_markers(ts, result: FrameResult, stamp_ns: int, camera: EquirectCamera
 # -- a frame's worth ------------------------------------------------------------------------------
 
 class FrameMessages:
-    """FrameResult -> [(Topic, message)] for one frame, in RosTopics order. Remembers the markers
-    it showed (to delete them later) and the camera for the frame size; nothing else."""
+    """FrameResult -> (stamp, [(Topic, message)]) for one frame, in RosTopics order. Remembers the
+    markers it showed (to delete them later) and the camera for the frame size; nothing else."""
 
-    def __init__(self, typestore, camera: CameraConfig = CameraConfig(), topics: RosTopics = RosTopics(), *,
-                 tf: bool = True, people_msgs: bool = True, keypoint_threshold: float = 0.3):
+    def __init__(self, typestore, options: RosOutputOptions = RosOutputOptions()):
         self.ts = typestore
-        self.camera_config = camera
-        self.topics = topics
-        self.tf = tf
-        self.people_msgs = people_msgs
-        self.keypoint_threshold = keypoint_threshold
+        self.options = options
         self._camera: EquirectCamera | None = None
         self._shown: frozenset = frozenset()
 
-    def enabled(self, images: bool) -> list[Topic]:
+    def enabled(self) -> list[Topic]:
         """The topics this encoder can produce."""
-        t = self.topics
-        out = [t.people, t.target, t.markers]
-        out += [t.image] if images else []
-        out += [t.tf] if self.tf else []
-        out += [t.people_msgs] if self.people_msgs else []
-        return out
+        o, t = self.options, self.options.topics
+        return [t.people, t.target, t.markers] + [t.image] * o.images + [t.tf] * o.tf + [t.people_msgs] * o.people_msgs
 
     def camera(self, size: tuple[int, int]) -> EquirectCamera:
         if self._camera is None or (self._camera.width, self._camera.height) != tuple(size):
-            self._camera = EquirectCamera.for_frame(int(size[0]), int(size[1]), self.camera_config)
+            self._camera = EquirectCamera.for_frame(int(size[0]), int(size[1]), self.options.camera)
         return self._camera
 
+    def frame(self, result: FrameResult, image: np.ndarray | None = None) -> tuple[int, list[tuple[Topic, object]]]:
+        """The frame's stamp and messages; the image is used only with options.images."""
+        o = self.options
+        stamp = o.stamp_ns(result)
+        jpeg = frame_jpeg(image, result, o) if o.images and image is not None else None
+        return stamp, self.messages(result, stamp, jpeg)
+
     def messages(self, result: FrameResult, stamp_ns: int, jpeg: bytes | None = None) -> list[tuple[Topic, object]]:
-        ts, t = self.ts, self.topics
+        ts, o, t = self.ts, self.options, self.options.topics
         markers, self._shown = track_markers(ts, result, stamp_ns, self.camera(result.image_size), self._shown,
-                                             self.keypoint_threshold)
+                                             o.keypoint_threshold)
         out = [(t.people, people_poses(ts, result, stamp_ns)), (t.target, target_point(ts, result, stamp_ns)),
                (t.markers, markers)]
         if jpeg is not None:
             out.append((t.image, compressed_image(ts, jpeg, stamp_ns)))
-        if self.tf:
+        if o.tf:
             out.append((t.tf, odom_transform(ts, result, stamp_ns)))
-        if self.people_msgs:
+        if o.people_msgs:
             out.append((t.people_msgs, people_msg(ts, result, stamp_ns)))
         return [(topic, msg) for topic, msg in out if msg is not None]

@@ -22,12 +22,10 @@ import numpy as np
 import roslibpy
 from twisted.internet import reactor
 
-from ..config import CameraConfig
 from ..errors import InputError
 from ..types import FrameResult
-from .bag_writer import JPEG_QUALITY, Overlay, frame_jpeg
 from .people_msgs import ros2_typestore
-from .ros_messages import FrameMessages, RosTopics, Topic
+from .ros_messages import FrameMessages, RosOutputOptions, Topic
 
 CONNECT_WAIT_S = 0.5  # first connection: how long the publisher thread waits before it starts dropping
 
@@ -68,23 +66,15 @@ class _SendWindow:
 class RosbridgePublisher:
     """Publishes FrameResults to a rosbridge server from its own thread (module docstring)."""
 
-    def __init__(self, url: str, camera: CameraConfig = CameraConfig(), *, time_origin_ns: int = 0,
-                 images: bool = False, overlay: Overlay | None = None, jpeg_quality: int = JPEG_QUALITY,
-                 topics: RosTopics = RosTopics(), tf: bool = True, people_msgs: bool = True,
-                 queue_size: int = 2, initial_delay_s: float = 0.5, max_delay_s: float = 10.0,
-                 keypoint_threshold: float = 0.3):
+    def __init__(self, url: str, options: RosOutputOptions = RosOutputOptions(), *, queue_size: int = 2,
+                 initial_delay_s: float = 0.5, max_delay_s: float = 10.0):
         if not url.startswith(("ws://", "wss://")):
             raise InputError(f"rosbridge address {url!r} must be a WebSocket URL such as ws://robot:9090")
         if not 1 <= queue_size <= 2:
             raise InputError(f"rosbridge queue size must be 1 or 2, not {queue_size}")
         self.url = url
-        self.time_origin_ns = int(time_origin_ns)
-        self.images = images
-        self.overlay = overlay
-        self.jpeg_quality = jpeg_quality
         self.ts = ros2_typestore()
-        self.encoder = FrameMessages(self.ts, camera, topics, tf=tf, people_msgs=people_msgs,
-                                     keypoint_threshold=keypoint_threshold)
+        self.encoder = FrameMessages(self.ts, options)
         self.counts = {"queued": 0, "published": 0, "dropped_queue": 0, "dropped_disconnected": 0,
                        "dropped_slow": 0, "connects": 0, "disconnects": 0, "errors": 0}
         self.last_error: str | None = None
@@ -102,7 +92,7 @@ class RosbridgePublisher:
         f.on("close", self._on_close)
         self._topics: dict[str, roslibpy.Topic] = {
             t.name: roslibpy.Topic(self.ros, t.name, t.msgtype, queue_size=1, reconnect_on_close=False)
-            for t in self.encoder.enabled(images)
+            for t in self.encoder.enabled()
         }
         self._thread = threading.Thread(target=self._run, name="rosbridge-publisher", daemon=True)
         self._thread.start()
@@ -177,9 +167,8 @@ class RosbridgePublisher:
 
     def _send(self, result: FrameResult, image: np.ndarray | None) -> None:
         try:
-            stamp = self.time_origin_ns + round(float(result.t) * 1e9)
-            jpeg = frame_jpeg(image, result, self.overlay, self.jpeg_quality) if self.images else None
-            for topic, msg in self.encoder.messages(result, stamp, jpeg):
+            _, messages = self.encoder.frame(result, image)
+            for topic, msg in messages:
                 self._publish(topic, msg)
             self.counts["published"] += 1
         except Exception as exc:  # a bad frame must not end the thread; it is counted and shown

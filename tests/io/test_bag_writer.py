@@ -19,7 +19,7 @@ from pipeline.errors import InputError
 from pipeline.io.bag_source import BagSource
 from pipeline.io.bag_writer import BagWriter
 from pipeline.io.people_msgs import ros2_typestore
-from pipeline.io.ros_messages import RosTopics
+from pipeline.io.ros_messages import RosOutputOptions, RosTopics
 
 TOPICS = RosTopics()
 STANDARD = get_typestore(Stores.ROS2_HUMBLE)
@@ -45,7 +45,7 @@ def written(tmp_path_factory):
                                      for r in results[110:]]
     out = tmp_path_factory.mktemp("out") / "run_tracks"
     frame = np.full((960, 1920, 3), 90, np.uint8)
-    with BagWriter(out, time_origin_ns=ORIGIN, images=True, overlay=mark_corner) as w:
+    with BagWriter(out, RosOutputOptions(time_origin_ns=ORIGIN, images=True, overlay=mark_corner)) as w:
         for i, r in enumerate(results):
             w.write(r, frame if i % 10 == 0 else None)
     return out, results, w.summary()
@@ -117,7 +117,7 @@ def test_output_stamps_are_the_input_bag_stamps(tmp_path):
     path, stamps, _ = image_bag(tmp_path, "mcap", n=5)
     template = simulated_results("robot_turning", 120)[50]
     out = tmp_path / "tracks"
-    with BagSource(path) as src, BagWriter(out, time_origin_ns=src.clock.origin_ns) as w:
+    with BagSource(path) as src, BagWriter(out, RosOutputOptions(time_origin_ns=src.clock.origin_ns)) as w:
         for f in src:
             w.write(replace(template, frame=f.index, t=f.t))
     with AnyReader([out]) as reader:
@@ -143,7 +143,7 @@ def test_a_failure_leaves_no_bag_and_an_existing_target_is_refused(tmp_path):
 
 def test_a_bag_without_images_tf_or_people_msgs(tmp_path):
     out = tmp_path / "small"
-    with BagWriter(out, tf=False, people_msgs=False) as w:
+    with BagWriter(out, RosOutputOptions(tf=False, people_msgs=False)) as w:
         for r in simulated_results("robot_turning", 120)[:20]:
             w.write(r, np.zeros((960, 1920, 3), np.uint8))  # images=False: the frame is not written
     with AnyReader([Path(out)]) as reader:

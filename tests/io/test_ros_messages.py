@@ -4,6 +4,7 @@ from __future__ import annotations
 import dataclasses
 import math
 
+import cv2
 import numpy as np
 import pytest
 from results import simulated_results
@@ -11,8 +12,8 @@ from results import simulated_results
 from pipeline.camera import EquirectCamera
 from pipeline.io.people_msgs import ros2_typestore
 from pipeline.io.ros_messages import (
-    NECK_OVER_STATURE, PERSON_RGBA, TARGET_RGBA, FrameMessages, RosTopics, lift_keypoints, odom_transform,
-    people_msg, people_poses, skeleton_segments, target_point, track_markers,
+    NECK_OVER_STATURE, PERSON_RGBA, TARGET_RGBA, FrameMessages, RosOutputOptions, RosTopics, frame_jpeg, lift_keypoints,
+    odom_transform, people_msg, people_poses, skeleton_segments, target_point, track_markers,
 )
 from pipeline.types import COCO_SKELETON, FrameResult, TrackOutput
 
@@ -134,3 +135,20 @@ def test_a_frame_of_the_real_pipeline_gives_every_topic():
     # the robot_turning robot has turned: /tf carries the pose the tracker used
     tr = msgs[topics.tf.name][1].transforms[0]
     assert 2 * math.atan2(tr.transform.rotation.z, tr.transform.rotation.w) == pytest.approx(r.extra["robot_pose"][2], abs=1e-4)
+
+
+def test_the_image_is_drawn_on_a_copy_scaled_down_and_stamped_like_the_rest():
+    frame = np.full((960, 1920, 3), 90, np.uint8)
+
+    def overlay(img, res):
+        img[:100, :100] = 255
+        return img
+
+    opts = RosOutputOptions(time_origin_ns=STAMP, images=True, overlay=overlay, image_width=960)
+    out = cv2.imdecode(np.frombuffer(frame_jpeg(frame, result([]), opts), np.uint8), cv2.IMREAD_COLOR)
+    assert out.shape == (480, 960, 3) and out[:40, :40].min() > 240 and frame.max() == 90
+    stamp, msgs = FrameMessages(TS, opts).frame(result([track(1, 2.0, 0.0)]), frame)
+    assert stamp == STAMP + 100_000_000  # t = 0.1 s
+    image = next(m for t, m in msgs if t.name == "/panotrack/image")
+    assert (image.header.stamp.sec, image.header.stamp.nanosec) == divmod(stamp, 10**9)
+    assert all(t.name != "/panotrack/image" for t, _ in FrameMessages(TS, RosOutputOptions()).frame(result([]), frame)[1])

@@ -13,7 +13,7 @@ from rosbridge_stub import RosbridgeStub
 
 from pipeline.errors import InputError
 from pipeline.io.people_msgs import ros2_typestore
-from pipeline.io.ros_messages import RosTopics, people_poses
+from pipeline.io.ros_messages import RosOutputOptions, RosTopics, people_poses
 from pipeline.io.rosbridge import RosbridgePublisher, to_rosbridge
 
 TOPICS = RosTopics()
@@ -44,7 +44,7 @@ def results_with_target():
 def test_topics_are_advertised_then_published_with_the_frame_contents(stub):
     frames = results_with_target()[:5]
     image = np.full((128, 256, 3), 60, np.uint8)
-    with RosbridgePublisher(f"ws://127.0.0.1:{stub.port}", time_origin_ns=ORIGIN, images=True) as pub:
+    with RosbridgePublisher(f"ws://127.0.0.1:{stub.port}", RosOutputOptions(time_origin_ns=ORIGIN, images=True)) as pub:
         wait_for(lambda: pub.connected, what="the first connection")
         for r in frames:
             pub.publish(r, image)
@@ -78,7 +78,8 @@ def test_topics_are_advertised_then_published_with_the_frame_contents(stub):
 def test_reconnects_after_the_bridge_restarts_and_advertises_again(stub):
     frames = results_with_target()
     port = stub.port
-    with RosbridgePublisher(f"ws://127.0.0.1:{port}", initial_delay_s=0.1, max_delay_s=0.5, people_msgs=False) as pub:
+    with RosbridgePublisher(f"ws://127.0.0.1:{port}", RosOutputOptions(people_msgs=False), initial_delay_s=0.1,
+                            max_delay_s=0.5) as pub:
         wait_for(lambda: pub.connected, what="the first connection")
         pub.publish(frames[0])
         wait_for(lambda: stub.ops_of("publish", 1), what="a publish on the first connection")
@@ -127,7 +128,7 @@ def test_a_slow_bridge_makes_the_publisher_drop_not_pile_up(stub):
     rng = np.random.default_rng(0)
     noise = rng.integers(0, 256, (960, 1920, 3), dtype=np.uint8)  # ~2 MB per JPEG: buffers fill fast
     frames = results_with_target()
-    with RosbridgePublisher(f"ws://127.0.0.1:{stub.port}", images=True, people_msgs=False) as pub:
+    with RosbridgePublisher(f"ws://127.0.0.1:{stub.port}", RosOutputOptions(images=True, people_msgs=False)) as pub:
         wait_for(lambda: pub.connected, what="the first connection")
         stub.reading.clear()
         for r in frames[:40]:
