@@ -102,6 +102,7 @@ def main() -> None:
                 fps["mp4"].append(track_fps(lambda: open_source(mp4), args.track, args.frames))
                 fps["bag mcap"].append(track_fps(lambda: BagSource(bags["mcap"]), args.track, args.frames))
             out[f"track_{args.track}_fps"] = {k: round(statistics.median(v), 2) for k, v in fps.items()}
+            out[f"track_{args.track}_fps_runs"] = {k: [round(x, 2) for x in v] for k, v in fps.items()}
 
         results = simulated_results("robot_turning", 300)
         writes = {}
