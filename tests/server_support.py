@@ -2,7 +2,6 @@
 `panotrack serve` started and stopped as a real process."""
 from __future__ import annotations
 
-import contextlib
 import copy
 import dataclasses
 import json
@@ -17,6 +16,7 @@ from pathlib import Path
 import cv2
 import numpy as np
 
+from app.bench.local_server import serve_in_thread  # noqa: F401  (re-exported for the tests)
 from pipeline.camera import EquirectCamera
 from pipeline.types import FrameResult, TrackOutput
 
@@ -149,25 +149,6 @@ def extra_threads(before: set) -> list[str]:
     return [t.name for t in left]
 
 
-@contextlib.contextmanager
-def serve_in_thread(app):
-    """uvicorn on 127.0.0.1 (any free port) in a thread: yields the base URL; stops and joins it."""
-    import uvicorn
-
-    srv = uvicorn.Server(uvicorn.Config(app, host="127.0.0.1", port=0, log_level="warning", lifespan="on"))
-    th = threading.Thread(target=srv.run, daemon=True)
-    th.start()
-    deadline = time.time() + 20
-    while not srv.started and time.time() < deadline and th.is_alive():
-        time.sleep(0.05)
-    assert srv.started, "uvicorn did not start"
-    port = srv.servers[0].sockets[0].getsockname()[1]
-    try:
-        yield f"http://127.0.0.1:{port}"
-    finally:
-        srv.should_exit = True
-        th.join(10)
-        assert not th.is_alive(), "uvicorn did not stop"
 
 
 def start_serve(args: list[str], cwd: Path) -> tuple[subprocess.Popen, dict]:
