@@ -32,6 +32,13 @@ def short_scene(out: Path) -> tuple[Path, Path]:
     return r.video, r.annotations
 
 
+def js_errors(page) -> list[str]:
+    """The page's JavaScript errors, as they happen."""
+    errors: list[str] = []
+    page.on("pageerror", lambda e: errors.append(str(e)))
+    return errors
+
+
 def scene_nodes(page) -> list[str]:
     frame = next(f for f in page.frames if "/viser/" in f.url)
     return frame.evaluate("() => window.__viserSceneTree ? Object.keys(window.__viserSceneTree.getState()) : []")
@@ -53,8 +60,7 @@ def test_serve_shows_robot_tracks_skeletons_and_advancing_frames(tmp_path):
             browser = pw.chromium.launch(executable_path=CHROMIUM, args=CHROMIUM_ARGS)
             try:
                 page = browser.new_page(viewport={"width": 1400, "height": 800})
-                errors = []
-                page.on("pageerror", lambda e: errors.append(str(e)))
+                errors = js_errors(page)
                 page.goto(url)
                 # the server waited on the first frame; the page started it: it plays to the end
                 page.wait_for_function("window.__panotrack && window.__panotrack.framesSeen >= 1"
@@ -124,8 +130,7 @@ def test_click_a_person_in_the_panorama_and_make_them_the_target(tmp_path):
             browser = pw.chromium.launch(executable_path=CHROMIUM, args=CHROMIUM_ARGS)
             try:
                 page = browser.new_page(viewport={"width": 1400, "height": 800})
-                errors = []
-                page.on("pageerror", lambda e: errors.append(str(e)))
+                errors = js_errors(page)
                 page.goto(url)
                 page.wait_for_function("window.__panotrack.info && window.__panotrack.info.state === 'ended'", timeout=90_000)
                 sid = page.evaluate("window.__panotrack.session")

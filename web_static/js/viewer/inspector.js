@@ -2,6 +2,7 @@
 // around them in the panorama. A person is selected by a click in the panorama or the 3D view,
 // or with Tab.
 
+import { fitCanvas } from "./canvas.js";
 import { drawPanoramaMarks, imageRect, shownResult } from "./panorama.js";
 import { $, banner } from "./status.js";
 import { describe, trackAt, trackKind } from "./tracks.js";
@@ -86,12 +87,7 @@ function drawHistory(state) {
 
 // a line over frames, orange where the track was the target, with the shown frame marked
 function plot(c, xs, ys, shown, target) {
-  const dpr = window.devicePixelRatio || 1;
-  const w = c.clientWidth || 260, hgt = c.clientHeight || 70;
-  c.width = w * dpr; c.height = hgt * dpr;
-  const g = c.getContext("2d");
-  g.setTransform(dpr, 0, 0, dpr, 0, 0);
-  g.clearRect(0, 0, w, hgt);
+  const { g, w, h: hgt } = fitCanvas(c, 260, 70);
   if (!xs.length) return;
   const x0 = xs[0], x1 = Math.max(xs[xs.length - 1], x0 + 1);
   let lo = Math.min(...ys), hi = Math.max(...ys);

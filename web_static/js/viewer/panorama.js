@@ -1,6 +1,7 @@
 // The panorama beside the 3D view, pulled from the server at the pace pacing.js sets, and the
 // canvas over it that rings the selected person.
 
+import { fitCanvas } from "./canvas.js";
 import { panoramaWait } from "./pacing.js";
 import { $ } from "./status.js";
 
@@ -45,12 +46,8 @@ export function imageRect(img) {
 /** Ring the selected person on the canvas over the image. */
 export function drawPanoramaMarks(app) {
   const { state } = app;
-  const c = $("pano-marks"), img = $("pano");
-  const dpr = window.devicePixelRatio || 1;
-  c.width = c.clientWidth * dpr; c.height = c.clientHeight * dpr;
-  const g = c.getContext("2d");
-  g.setTransform(dpr, 0, 0, dpr, 0, 0);
-  g.clearRect(0, 0, c.clientWidth, c.clientHeight);
+  const img = $("pano");
+  const { g } = fitCanvas($("pano-marks"));
   const r = shownResult(state);
   if (state.selected == null || !r || !img.naturalWidth) return;
   const t = r.tracks.find((x) => x.id === state.selected);

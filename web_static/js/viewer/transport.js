@@ -1,6 +1,7 @@
 // The transport bar: play / step / loop / speed, the seek bar with its marks (target lost, ID
 // changes, hand-overs, annotated keyframes) and the frame / time readout.
 
+import { fitCanvas } from "./canvas.js";
 import { $, banner, showInfo } from "./status.js";
 import { marks, readout } from "./timeline.js";
 
@@ -46,14 +47,8 @@ export async function refreshTimeline(app) {
 
 /** The strip under the seek bar: the processed part, then one tick per mark. */
 export function drawMarks(state) {
-  const c = $("seek-marks");
-  const w = c.clientWidth, h = c.clientHeight;
-  if (!w) return;
-  const dpr = window.devicePixelRatio || 1;
-  c.width = w * dpr; c.height = h * dpr;
-  const g = c.getContext("2d");
-  g.setTransform(dpr, 0, 0, dpr, 0, 0);
-  g.clearRect(0, 0, w, h);
+  if (!$("seek-marks").clientWidth) return;
+  const { g, w } = fitCanvas($("seek-marks"));
   const tl = state.timeline;
   if (!tl) return;
   const n = Math.max(tl.frame_count || (tl.processed ? tl.processed[1] + 1 : 1), 1);
