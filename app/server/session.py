@@ -170,6 +170,11 @@ class Session:
                 self.strategy = strategy
             if params:
                 self.params.update(params)
+            rev = {"strategy": self.strategy, "params": dict(self.params), "from_frame": None}
+            if len(self.revisions) > 1 and self.revisions[-1]["from_frame"] is None:
+                self.revisions[-1] = rev  # the last change was never used: this one replaces it
+            else:
+                self.revisions.append(rev)
             self._pending_config = True
             self._cond.notify_all()
 
@@ -185,9 +190,8 @@ class Session:
             if not self._pending_config:
                 return
             self._pending_config = False
-            strategy, params = self.strategy, dict(self.params)
-        self.revisions.append({"strategy": strategy, "params": params, "from_frame": None})
-        self._use_revision(len(self.revisions) - 1)
+            rev = len(self.revisions) - 1
+        self._use_revision(rev)
 
     def _use_revision(self, rev: int) -> None:
         """Worker thread: run the processor with settings revision `rev`."""

@@ -78,3 +78,34 @@ def test_the_live_view_draws_no_shadow_maps():
         assert lights and lights[-1].enabled and not lights[-1].cast_shadow
     finally:
         _stop_server(server)
+
+
+def test_the_2_sigma_ground_ellipse_of_a_covariance():
+    from app.server.scene_view import ELLIPSE_STEPS, ellipse_segments
+
+    seg = ellipse_segments([[4.0, 0.0], [0.0, 1.0]])  # σx 2 m, σy 1 m
+    assert seg.shape == (ELLIPSE_STEPS, 2, 3)
+    pts = seg[:, 0, :2]
+    assert np.abs(pts[:, 0]).max() == pytest.approx(4.0, abs=1e-5) and np.abs(pts[:, 1]).max() == pytest.approx(2.0, rel=1e-2)
+    tilted = ellipse_segments([[2.5, 1.5], [1.5, 2.5]])[:, 0, :2]  # eigenvalues 4 and 1 along ±45°
+    r = np.hypot(tilted[:, 0], tilted[:, 1])
+    assert r.max() == pytest.approx(4.0, abs=1e-3) and r.min() == pytest.approx(2.0, abs=1e-2)
+    far = tilted[np.argmax(r)]
+    assert abs(abs(far[0]) - abs(far[1])) < 1e-2  # the long axis on the diagonal
+
+
+def test_each_track_has_its_ellipse_and_a_click_on_its_box_selects_it():
+    server = _new_server(0)
+    picked: list[int] = []
+    try:
+        scene = TrackScene(server, trail_length=5, on_select=picked.append)
+        t = track(3, 2.0, 1.0)
+        t.extra["cov"] = [[0.09, 0.0], [0.0, 0.04]]
+        scene.update(result(0, [t]))
+        nodes = scene._tracks[3]
+        assert np.abs(nodes.ellipse.points[:, 0, 0]).max() == pytest.approx(0.6, abs=1e-4)  # 2σ of σx = 0.3 m
+        [entry] = nodes.body._impl.click_cb  # viser runs this when the box is clicked in a browser
+        entry.callback(None)
+        assert picked == [3]
+    finally:
+        _stop_server(server)

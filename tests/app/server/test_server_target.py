@@ -114,3 +114,17 @@ def test_hand_over_mistakes_are_422_naming_the_field(client):
         assert "track_id" in r.text
     assert "frame 0 has 1, 2" in c.post(f"/api/sessions/{sid}/target", json={"track_id": 7}).json()["detail"]
     assert c.post("/api/sessions/nope/target", json={"track_id": 1}).status_code == 404
+
+
+def test_a_person_clicked_in_the_3d_view_reaches_the_pages_not_the_robots(client):
+    c, _ = client
+    sid = c.post("/api/sessions", json={"source": "walk.avi", "autoplay": False}).json()["id"]
+    info_when(c, sid, lambda j: j["frame"] == 0, "first frame")
+    session = c.app.state.sessions.get(sid)
+    with c.websocket_connect(f"/ws/tracks?session={sid}&ui=1&status=0") as page, \
+            c.websocket_connect(f"/ws/tracks?session={sid}&status=0") as robot:
+        assert page.receive_json()["type"] == "frame" and robot.receive_json()["type"] == "frame"  # the frame shown
+        session.broadcaster.publish(("select", 2))  # what SceneView does on a click
+        session.broadcaster.publish(("closed", None))
+        assert page.receive_json() == {"type": "select", "track_id": 2}
+        assert robot.receive_json()["type"] == "error"  # the close: no select message before it

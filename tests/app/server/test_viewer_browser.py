@@ -215,6 +215,25 @@ def test_click_a_person_in_the_panorama_to_inspect_them(server, page):
     assert not page.locator("#inspector").is_visible()
 
 
+def test_the_page_says_which_settings_made_the_frame_shown(server, page):
+    """A processor without snapshots cannot go back: the change applies to new frames, and the
+    page says in a sentence that the frame shown came from the earlier settings."""
+    base, app = server
+    page.goto(base + "/")
+    page.wait_for_function("window.__panotrack.info && window.__panotrack.info.cached === %d" % FRAMES, timeout=20_000)
+    sid = page.evaluate("window.__panotrack.session")
+    page.evaluate(f"""fetch('/api/sessions/{sid}/control', {{method: 'POST', headers: {{'Content-Type': 'application/json'}},
+        body: JSON.stringify({{action: 'seek', value: 5}})}})""")
+    page.wait_for_function("window.__panotrack.lastFrame.frame === 5")
+    assert not page.locator("#settings-note").is_visible()
+    page.select_option("#strategy", "roi")
+    page.wait_for_function("!document.getElementById('settings-note').hidden", timeout=10_000)
+    note = page.locator("#settings-note").inner_text()
+    assert note.startswith("Frame 5 was tracked with tiles, defaults. Your settings (roi, defaults) apply"), note
+    events = session_of(app).info()["events"]
+    assert any(f"the change applies from frame {FRAMES} on" in e["message"] for e in events), events
+
+
 def test_the_api_docs_load_with_the_network_off(server, browser):
     base, _ = server
     ctx = browser.new_context()
