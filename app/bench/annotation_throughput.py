@@ -6,11 +6,12 @@ driven through Playwright with every key press, click and drag counted (`panotra
     prefill    go to each keyframe (V), P, (G to the target's proposal), Enter; drag what is off; then I
                -- the tools the panel had before issue 15
     assisted   P, (G), Shift+Enter: the tracker's target track accepted every `every` frames at once
-               (again where the tracker lost it); review by playing the video (space, at 2x) and
-               drag what is off; then I
+               (again where the tracker lost it); review by playing the video (space, at 2x), then
+               Home and ] from keyframe to keyframe to those that are off, and drag; then I
 
 The annotator is an oracle: it knows the exact pixels (the rendered scene's ground truth) and
-drags a joint only when the accepted one is more than FIX_PX (at 1920 px wide) away from them.
+drags a joint only when the accepted one is more than `fix_px` (at 1920 px wide; FIX_PX by
+default) away from them.
 Seconds are given twice: the scripted run's wall time (the machine, not a person), and a
 keystroke-level-model estimate of a person's time (Card, Moran & Newell: K 0.28 s per key, P 1.1 s
 to point + B 0.2 s per click, a drag two of those, M 1.35 s to decide at each keyframe visited or
@@ -146,11 +147,11 @@ def truth_of(truth: AnnotationSet) -> dict[int, np.ndarray]:
 
 
 def run_workflow(page, base: str, video: str, workflow: str, truth: dict[int, np.ndarray], frames: int, every: int,
-                 width: int, fps: float) -> Tally:
+                 width: int, fps: float, fix_px: float = FIX_PX) -> Tally:
     """One workflow on a fresh annotation file (the caller removes the old one)."""
     tally = Tally(workflow)
     user = PanelUser(page, tally, width)
-    tol = FIX_PX * width / 1920.0
+    tol = fix_px * width / 1920.0
     slots = [f for f in range(0, frames, every) if f in truth]
     page.goto(f"{base}/annotate.html?video={video}&frame={slots[0]}")
     page.wait_for_function(f"window.panel && window.panel.ready && window.panel.state.imgFrame === {slots[0]}", timeout=30000)
@@ -194,13 +195,15 @@ def run_workflow(page, base: str, video: str, workflow: str, truth: dict[int, np
         user.wait("window.panel.state.playing")
         user.wait("!window.panel.state.playing", timeout=600000)
         tally.review_s = frames / (fps * REVIEW_SPEED)
+        user.key("Home")
+        user.wait("window.panel.state.frame === 0")
         for f in slots:
             ann = page.evaluate(f"window.panel.state.doc.annotations.find(a => a.image_id === {f} && a.track_id === {track})")
             off = [j for j in range(3) if _px_dist(ann["keypoints"][3 * j: 3 * j + 2], truth[f][j, :2], width) > tol]
             if off:
-                page.evaluate(f"window.panel.goFrame({f})")  # a click on the frame in the list of keyframes
-                tally.clicks += 1
-                user.wait(f"window.panel.state.imgFrame === {f}")
+                while user.state("frame") < f:  # ] : the next keyframe of this person
+                    user.key("]")
+                    user.wait(f"window.panel.state.imgFrame === window.panel.state.frame")
                 tally.decisions += 1
                 user.fix(f, track, truth[f], tol)
     page.evaluate("window.panel.idle()")
@@ -219,7 +222,7 @@ def run_workflow(page, base: str, video: str, workflow: str, truth: dict[int, np
 
 
 def measure(browser, base: str, video: str, truth: AnnotationSet, frames: int, every: int, width: int, fps: float,
-            reset, workflows=WORKFLOWS) -> list[Tally]:
+            reset, workflows=WORKFLOWS, fix_px: float = FIX_PX) -> list[Tally]:
     """Every workflow in turn on a fresh annotation file; `reset()` removes the previous one."""
     gt = truth_of(truth)
     out = []
@@ -230,7 +233,7 @@ def measure(browser, base: str, video: str, truth: AnnotationSet, frames: int, e
         errors: list[str] = []
         page.on("pageerror", lambda e: errors.append(str(e)))
         try:
-            tally = run_workflow(page, base, video, wf, gt, frames, every, width, fps)
+            tally = run_workflow(page, base, video, wf, gt, frames, every, width, fps, fix_px)
         finally:
             ctx.close()
         if errors:
@@ -239,7 +242,8 @@ def measure(browser, base: str, video: str, truth: AnnotationSet, frames: int, e
     return out
 
 
-def bench_annotate(video, truth_path, tracks_path, every: int, out_dir, frames: int | None = None) -> dict:
+def bench_annotate(video, truth_path, tracks_path, every: int, out_dir, frames: int | None = None,
+                   fix_px: float = FIX_PX) -> dict:
     """The three workflows on `video` (its target's truth in `truth_path`, the tracker's output in
     `tracks_path`) in the panel of a server of our own, in headless Chromium."""
     import shutil
@@ -272,10 +276,10 @@ def bench_annotate(video, truth_path, tracks_path, every: int, out_dir, frames: 
     with serve_in_thread(create_app(settings)) as base, sync_playwright() as pw:
         browser = pw.chromium.launch(executable_path=CHROMIUM, args=CHROMIUM_ARGS)
         try:
-            tallies = measure(browser, base, video.name, truth, frames, every, width, fps, reset)
+            tallies = measure(browser, base, video.name, truth, frames, every, width, fps, reset, fix_px=fix_px)
         finally:
             browser.close()
     reset()
     return {"video": video.name, "frames": frames, "every": every, "fps": fps, "width": width,
-            "klm_s_per": KLM_S, "fix_px_at_1920": FIX_PX, "review_speed": REVIEW_SPEED,
+            "klm_s_per": KLM_S, "fix_px_at_1920": fix_px, "review_speed": REVIEW_SPEED,
             "workflows": [t.to_json() for t in tallies]}

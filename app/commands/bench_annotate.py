@@ -26,6 +26,8 @@ def register(sub) -> None:
                    help="the tracker's output for the video (None: run the tracker, ROI, once; kept in --out)")
     p.add_argument("--every", type=int, default=15, help="frames between keyframes (the paper: 10-20)")
     p.add_argument("--frames", type=int, default=None, help="only the first N frames (None: all)")
+    p.add_argument("--fix-px", type=float, default=6.0,
+                   help="the annotator drags an accepted joint this far (px at 1920 wide) from the truth")
     p.add_argument("--out", default="bench_annotate_out", metavar="DIR", help="work folder (tracks, annotations)")
     add_model_flag(p)
     add_json_flag(p)
@@ -66,12 +68,12 @@ def run(args) -> int:
 
         video, truth = (Path(p) for p in ensure_scene(args.scene))
     tracks = Path(args.tracks) if args.tracks else _tracks(video, out, args.model, args.json)
-    result = bench_annotate(video, truth, tracks, args.every, out, args.frames)
+    result = bench_annotate(video, truth, tracks, args.every, out, args.frames, args.fix_px)
     if args.json:
         print_json(result)
         return 0
-    print(f"{result['video']}: {result['frames']} frames, a keyframe every {result['every']} "
-          f"(seconds: scripted run / keystroke-level estimate of a person)")
+    print(f"{result['video']}: {result['frames']} frames, a keyframe every {result['every']}, joints more than "
+          f"{result['fix_px_at_1920']:g} px off dragged (seconds: scripted run / keystroke-level estimate of a person)")
     print(f"{'workflow':<10} {'keyframes':>9} {'keys':>5} {'clicks':>6} {'drags':>5} {'actions':>7} {'run s':>6} "
           f"{'person s':>8} {'joint err px':>12}")
     for w in result["workflows"]:

@@ -37,8 +37,8 @@ def test_each_workflow_counts_what_the_protocol_takes(tmp_path, capsys):
     assert (by["manual"]["keys"], by["manual"]["clicks"], by["manual"]["drags"]) == (3, 9, 0)
     # prefill: V V, P and Enter at each keyframe, I; the one ankle that is off is dragged
     assert (by["prefill"]["keys"], by["prefill"]["clicks"], by["prefill"]["drags"]) == (9, 0, 1)
-    # assisted: P, Shift+Enter, Home, space (review), I; one click to go to frame 20, one drag
-    assert (by["assisted"]["keys"], by["assisted"]["clicks"], by["assisted"]["drags"]) == (5, 1, 1)
+    # assisted: P, Shift+Enter, Home, space (review), Home, ] ] to frame 20, I; one drag
+    assert (by["assisted"]["keys"], by["assisted"]["clicks"], by["assisted"]["drags"]) == (8, 0, 1)
     assert by["assisted"]["review_s"] == pytest.approx(21 / (10.0 * 2))
     for w in by.values():
         assert w["keyframes"] == 3 and w["annotated_frames"] == 21, w

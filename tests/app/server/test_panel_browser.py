@@ -429,3 +429,24 @@ def test_no_video_says_how_to_give_one_in_the_page(browser, tmp_path):
         assert "--data-dir" in text and str(settings.data_dirs[0]) in text
         assert "error" not in (page.locator("#save-status").get_attribute("class") or "")
         ctx.close()
+
+
+def test_a_right_ankle_next_to_the_left_one_is_placed_not_grabbed(server, page):
+    """Feet together (or a far person): the third click lands within the left ankle's grab radius
+    and must place the right ankle, as the annotator meant; a drag from there still moves it."""
+    base, settings = server
+    box, view = open_panel(page, base, "clip.mp4", frame=7)
+    pts = [(500, 250), (496, 500), (502, 500)]  # 6 screen px between the ankles: inside the 9 px grab radius
+    for sx, sy in pts:
+        click(page, box, sx, sy)
+    page.evaluate("window.panel.idle()")
+    kp = joints_of(saved(settings, "clip"), 7, page.evaluate("window.panel.state.track"))
+    tol = 0.5 / view.scale + 0.01
+    for j, (sx, sy) in enumerate(pts):
+        assert kp[j][:2] == pytest.approx(view.image(sx, sy), abs=tol) and kp[j][2] == 2
+    assert page.evaluate("window.panel.state.joint") == -1
+    # with all three placed, a press-and-drag on the right ankle moves it
+    drag(page, box, 502, 500, 0, 12)
+    page.evaluate("window.panel.idle()")
+    moved = joints_of(saved(settings, "clip"), 7, page.evaluate("window.panel.state.track"))[2]
+    assert moved[:2] == pytest.approx(view.image(502, 512), abs=tol)

@@ -1,5 +1,7 @@
 // Pointer and keyboard. On the canvas a click places the next joint, a drag on a joint moves it
-// (saved once, on release), a drag elsewhere pans and the wheel zooms at the cursor. Keys go
+// (saved once, on release), a drag elsewhere pans and the wheel zooms at the cursor. A click on a
+// joint selects it only when no joint is waiting to be placed: a right ankle close to the left
+// one (feet together, a far person) is placed, not mistaken for grabbing the left. Keys go
 // through keymap.js unless the user is typing in a field.
 
 import { clone, findAnn, nextJointAfter, round2, setAnn, visibility } from "./document.js";
@@ -18,21 +20,24 @@ import { canvasSize, fitView, imageAt, screenAt, zoomAt } from "./viewport.js";
 const HIT_PX = 9; // grab radius of a joint handle
 const DRAG_PX = 4; // movement that turns a press into a drag
 
-/** The joint under screen point (sx, sy): the current person's first, then anybody's in this
- *  frame, on any copy of the tiling. */
+/** The joint under screen point (sx, sy): the nearest within the grab radius, the current
+ *  person's before anybody else's in this frame, on any copy of the tiling. */
 function jointAt(S, canvas, sx, sy) {
   if (!S.doc || !S.meta) return null;
   const anns = S.doc.annotations.filter((a) => a.image_id === S.frame && !a.out_of_view)
     .sort((a, b) => (b.track_id === S.track) - (a.track_id === S.track));
   const [k0, k1] = tileRange(S.view, S.meta.width, canvasSize(canvas).w);
   for (const a of anns) {
+    let best = null, bestD = HIT_PX;
     for (let j = 0; j < 3; j++) {
       if (visibility(a, j) === 0) continue;
       for (let k = k0 - 1; k <= k1 + 1; k++) {
         const p = screenAt(S, a.keypoints[j * 3], a.keypoints[j * 3 + 1], k);
-        if (Math.hypot(p.x - sx, p.y - sy) <= HIT_PX) return { track: a.track_id, joint: j, k };
+        const d = Math.hypot(p.x - sx, p.y - sy);
+        if (d <= bestD) { best = { track: a.track_id, joint: j, k }; bestD = d; }
       }
     }
+    if (best) return best;
   }
   return null;
 }
@@ -52,13 +57,15 @@ export function bindPointer(app) {
     const p = pos(e);
     const hit = e.button === 0 ? jointAt(S, canvas, p.x, p.y) : null;
     S.pointer = { start: p, last: p, moved: false, hit, button: e.button, before: null };
-    if (hit) {
-      if (hit.track !== S.track) selectTrack(app, hit.track);
-      S.selJoint = hit.joint;
-      S.pointer.before = clone(findAnn(S.doc, S.frame, hit.track));
-      app.render();
-    }
+    if (hit) S.pointer.before = clone(findAnn(S.doc, S.frame, hit.track));
   });
+
+  // the joint under a press becomes the selected one (and its person the current one)
+  const grab = (hit) => {
+    if (hit.track !== S.track) selectTrack(app, hit.track);
+    S.selJoint = hit.joint;
+    app.render();
+  };
 
   canvas.addEventListener("pointermove", (e) => {
     if (!S.meta) return;
@@ -70,7 +77,10 @@ export function bindPointer(app) {
       canvas.classList.toggle("over-joint", !!jointAt(S, canvas, p.x, p.y));
       return;
     }
-    if (!ptr.moved && Math.hypot(p.x - ptr.start.x, p.y - ptr.start.y) >= DRAG_PX) ptr.moved = true;
+    if (!ptr.moved && Math.hypot(p.x - ptr.start.x, p.y - ptr.start.y) >= DRAG_PX) {
+      ptr.moved = true;
+      if (ptr.hit) grab(ptr.hit);
+    }
     if (!ptr.moved) return;
     if (ptr.hit) {
       // the joint follows live in the document without saving; the save happens once, on release
@@ -99,7 +109,8 @@ export function bindPointer(app) {
       commit(app, op);
       return;
     }
-    if (ptr.moved || ptr.button !== 0 || ptr.hit) return;
+    if (ptr.moved || ptr.button !== 0) return;
+    if (ptr.hit && S.joint < 0) return grab(ptr.hit);
     if (ip.v < 0 || ip.v > S.meta.height) return hint(S, "outside the image");
     if (S.joint < 0) return hint(S, "all three joints placed: press 1, 2 or 3 to place one again, or drag it");
     const j = S.joint;
