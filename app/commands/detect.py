@@ -15,10 +15,11 @@ from pipeline.detection.pose import PoseEstimator
 from pipeline.detection.strategies import make_strategy
 from pipeline.errors import InputError
 from pipeline.io.atomic import atomic_write_bytes, atomic_write_json
-from pipeline.io.sources import Frame, open_source
+from pipeline.io.sources import Frame
 from pipeline.types import DetectionResult
 
 from ._common import add_json_flag, add_model_flag, print_json
+from ._robot_io import add_bag_input_flags, open_input
 
 SAMPLE_NAME = "sample panorama (bus.jpg and zidane.jpg reprojected, one person on the seam)"
 
@@ -26,7 +27,7 @@ SAMPLE_NAME = "sample panorama (bus.jpg and zidane.jpg reprojected, one person o
 def register(sub) -> None:
     p = sub.add_parser("detect", help="detect people in an equirectangular image, video or folder of frames")
     p.add_argument("input", nargs="?", default=None, metavar="IMAGE_OR_VIDEO",
-                   help="image, video file or folder of frames (default: the project's sample panorama)")
+                   help="image, video file, folder of frames or ROS bag (default: the project's sample panorama)")
     p.add_argument("--strategy", choices=STRATEGY_NAMES, default="tiles", help="detection strategy (default: tiles)")
     p.add_argument("--out", metavar="FILE", default=None, help="write the detections as JSON to FILE (atomically)")
     p.add_argument("--overlay", metavar="IMAGE", default=None, help="save the last frame with detections drawn on it")
@@ -36,6 +37,7 @@ def register(sub) -> None:
     p.add_argument("--tile-input", default=None, metavar="WxH", help="model input size for each tile (multiples of 32)")
     p.add_argument("--no-spinning", action="store_true",
                    help="idle onnxruntime threads sleep instead of busy-waiting (slower alone, faster on a busy CPU)")
+    add_bag_input_flags(p, odometry=False)
     add_model_flag(p)
     add_json_flag(p)
     p.set_defaults(func=run)
@@ -56,8 +58,10 @@ def frames_of(args):
     if args.input is None:
         from pipeline.scenes.photo_panoramas import default_sample
 
+        if args.image_topic is not None:
+            raise InputError("--image-topic needs a ROS bag as input")
         return iter([Frame(0, 0.0, default_sample().image)]), SAMPLE_NAME, None
-    src = open_source(args.input)
+    src = open_input(args, args.input)
     return src, str(args.input), src
 
 

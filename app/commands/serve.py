@@ -16,12 +16,13 @@ from pipeline.config import STRATEGY_NAMES
 from pipeline.errors import InputError
 
 from ._common import add_json_flag, add_model_flag, print_json
+from ._robot_io import add_bag_input_flags, add_robot_output_flags
 
 
 def register(sub) -> None:
     p = sub.add_parser("serve", help="run the tracker on a video, folder, camera or stream and serve the live 3D view")
     p.add_argument("source", nargs="?", default=None, metavar="SOURCE",
-                   help="video file, folder of frames, camera (/dev/videoN or an index) or RTSP/HTTP URL "
+                   help="video file, folder of frames, ROS bag, camera (/dev/videoN or an index) or RTSP/HTTP URL "
                         "(default: the built-in demo scene)")
     p.add_argument("--host", default="127.0.0.1", help="address to bind (default 127.0.0.1; anything else needs --token)")
     p.add_argument("--port", type=int, default=8000, help="port (default 8000; 0 = any free port)")
@@ -32,6 +33,11 @@ def register(sub) -> None:
     p.add_argument("--strategy", default="tiles", choices=STRATEGY_NAMES, help="detection strategy (default tiles)")
     p.add_argument("--viser-port", type=int, default=0, help="internal port of the 3D view on 127.0.0.1 (default: any free)")
     p.add_argument("--log-level", default="warning", choices=("debug", "info", "warning", "error"))
+    p.add_argument("--foxglove-port", type=int, default=None, metavar="PORT",
+                   help="also run a Foxglove WebSocket server on PORT (loopback only: it cannot check a token) "
+                        "with the shown session's scene, transforms, panorama and 2D overlays")
+    add_bag_input_flags(p)
+    add_robot_output_flags(p, bag=False)
     add_model_flag(p)
     add_json_flag(p)
     p.set_defaults(func=_serve)
@@ -77,12 +83,23 @@ def _serve(args) -> int:
         data_dirs=tuple(args.data_dir) if args.data_dir else None,
         annotations_dir=args.annotations, model_path=args.model, default_strategy=args.strategy,
         source=args.source, viser_port=args.viser_port,
+        image_topic=args.image_topic, odom_topic=args.odom_topic, odom_frame=args.odom_frame, base_frame=args.base_frame,
+        foxglove_port=args.foxglove_port, rosbridge=args.rosbridge,
     )
     say = (lambda s: None) if args.json else (lambda s: print(s, flush=True))
     # cheap checks first, each a one-line error: the SOURCE, the port, the model; then the scene
     opened = open_source_spec(args.source, settings, trusted=True) if args.source is not None else None
     if opened is not None and opened.frames is not None:
         opened.frames.close()
+    if settings.foxglove_port is not None:
+        from app.server.robot_outputs import foxglove_host
+
+        try:  # free now, or a one-line error before anything starts
+            bind_socket(foxglove_host(settings), settings.foxglove_port).close()
+        except InputError as exc:
+            raise InputError(f"--foxglove-port {settings.foxglove_port}: {str(exc).split(': ', 1)[-1]}") from None
+    if settings.rosbridge and not settings.rosbridge.startswith(("ws://", "wss://")):
+        raise InputError(f"--rosbridge {settings.rosbridge!r} must be a WebSocket URL such as ws://robot:9090")
     sock = bind_socket(settings.host, settings.port)
     try:
         model_store.check_model(settings.model_path)
@@ -106,6 +123,9 @@ def _serve(args) -> int:
         where = "" if is_loopback(settings.host) else "  (reachable from the network: keep the token secret)"
         say(f"panotrack: serving {opened.label}")
         say(f"panotrack: open {url}{where}")
+        if settings.foxglove_port:
+            say(f"panotrack: Foxglove: open ws://{settings.host}:{settings.foxglove_port} "
+                "(layout: docs/foxglove/panotrack_layout.json)")
     try:
         server.run(sockets=[sock])
     except KeyboardInterrupt:

@@ -12,19 +12,21 @@ import numpy as np
 
 from pipeline.config import STRATEGY_NAMES, AssociationName, EgomotionMode, PanotrackConfig, TargetRuleName
 from pipeline.errors import InputError
-from pipeline.io.sources import open_source
 from pipeline.io.tracks_jsonl import TracksWriter, run_video
 
 from ._common import add_json_flag, add_model_flag, print_json
+from ._robot_io import (ImageKeeper, add_bag_input_flags, add_robot_output_flags, input_odometry, input_summary,
+                        open_input, robot_outputs)
 
 
 def register(sub) -> None:
     p = sub.add_parser("track", help="track people in an equirectangular video and write tracks JSONL")
-    p.add_argument("input", metavar="VIDEO", help="video file or folder of frames")
+    p.add_argument("input", metavar="VIDEO", help="video file, folder of frames or ROS bag (rosbag2 folder, .mcap, .db3, .bag)")
     p.add_argument("--strategy", choices=STRATEGY_NAMES, default="roi", help="detection strategy (default: roi)")
     p.add_argument("--out", metavar="FILE", required=True, help="tracks JSONL to write (atomically, at the end)")
     p.add_argument("--odometry", metavar="CSV", default=None,
-                   help="robot odometry CSV with columns t,x,y,yaw (s, m, m, rad); default: yaw from the panorama")
+                   help="robot odometry CSV with columns t,x,y,yaw (s, m, m, rad); wins over a bag's own odometry; "
+                        "default: a bag's odometry, else yaw from the panorama")
     p.add_argument("--egomotion", choices=typing.get_args(EgomotionMode), default=None,
                    help="without --odometry: estimate the yaw from the panorama (visual, default) or not at all (none)")
     p.add_argument("--association", choices=typing.get_args(AssociationName), default=None, help="data association (default: gnn)")
@@ -32,6 +34,8 @@ def register(sub) -> None:
                    help="who becomes the target (default: first person detected, as in the paper)")
     p.add_argument("--max-frames", type=int, default=None, metavar="N", help="stop after N frames")
     p.add_argument("--detections", action="store_true", help="also write each frame's raw detections")
+    add_bag_input_flags(p)
+    add_robot_output_flags(p)
     add_model_flag(p)
     add_json_flag(p)
     p.set_defaults(func=run)
@@ -51,7 +55,6 @@ def _progress(done: int, total: int | None, t0: float) -> None:
 def run(args) -> int:
     from pipeline.detection.pose import PoseEstimator
     from pipeline.runner import TrackingPipeline
-    from pipeline.tracking.odometry import CsvOdometry
 
     if args.max_frames is not None and args.max_frames <= 0:
         raise InputError("--max-frames must be a positive number of frames")
@@ -60,12 +63,18 @@ def run(args) -> int:
         config = replace(config, tracker=replace(config.tracker, association=args.association))
     if args.target_rule:
         config = replace(config, target=replace(config.target, rule=args.target_rule))
-    odometry = CsvOdometry(args.odometry) if args.odometry else None
-    if odometry is not None and odometry.skipped_rows:
-        print(f"panotrack: warning: {odometry.summary()}; first: {odometry.messages[0]}", file=sys.stderr)
     os.environ.setdefault("OPENCV_FFMPEG_LOGLEVEL", "-8")
-    src = open_source(args.input)
-    estimator = PoseEstimator(args.model, config.detector)
+    src = open_input(args, args.input)
+    try:
+        odo = input_odometry(args, src)
+        odometry = odo.odometry
+        if odometry is not None and odometry.skipped_rows:
+            print(f"panotrack: warning: {odometry.summary()}; first: {odometry.messages[0]}", file=sys.stderr)
+        estimator = PoseEstimator(args.model, config.detector)
+        outputs = robot_outputs(args, src)  # an existing --out-bag is refused before any frame
+    except BaseException:
+        src.close()
+        raise
     pipe = TrackingPipeline(config, estimator, args.strategy, odometry=odometry, egomotion=args.egomotion)
     total = src.frame_count
     if total and args.max_frames:
@@ -74,21 +83,29 @@ def run(args) -> int:
     timings: dict[str, list[float]] = {}
     target_ids: list[int] = []
     track_ids: set[int] = set()
+    frames = ImageKeeper(src, outputs.wants_images)
     t0 = time.perf_counter()
-    with TracksWriter(args.out, with_detections=args.detections) as out, src:
-        def on_frame(res) -> None:
-            out.write(res)
-            for k, v in res.timing_ms.items():
-                timings.setdefault(k, []).append(v)
-            track_ids.update(tr.id for tr in res.tracks if tr.confirmed)
-            if res.target_id is not None and (not target_ids or target_ids[-1] != res.target_id):
-                target_ids.append(res.target_id)
-            if show and (out.frames % 5 == 0 or out.frames == total):
-                _progress(out.frames, total, t0)
+    ok = False
+    try:
+        with TracksWriter(args.out, with_detections=args.detections) as out, src:
+            def on_frame(res) -> None:
+                out.write(res)
+                outputs.send(res, frames.pop(res.frame))
+                for k, v in res.timing_ms.items():
+                    timings.setdefault(k, []).append(v)
+                track_ids.update(tr.id for tr in res.tracks if tr.confirmed)
+                if res.target_id is not None and (not target_ids or target_ids[-1] != res.target_id):
+                    target_ids.append(res.target_id)
+                if show and (out.frames % 5 == 0 or out.frames == total):
+                    _progress(out.frames, total, t0)
 
-        n = run_video(pipe, src, on_frame, max_frames=args.max_frames)
-        if n == 0:
-            raise InputError(f"{args.input}: no frame could be read")
+            n = run_video(pipe, frames, on_frame, max_frames=args.max_frames)
+            if n == 0:
+                raise InputError(f"{args.input}: no frame could be read")
+            outputs.close()  # the bag is finished (and renamed) before the tracks file
+            ok = True
+    finally:
+        outputs.close(ok)
     if show:
         sys.stderr.write("\n")
     wall = time.perf_counter() - t0
@@ -104,10 +121,15 @@ def run(args) -> int:
         "fps": round(n / wall, 2),
         "timing_ms_median": {k: round(float(np.median(v)), 3) for k, v in timings.items()},
         **{k: v for k, v in pipe.summary().items() if k != "frames"},
+        **input_summary(src),
+        **odo.to_json(),
+        **outputs.summary(),
     }
     if args.json:
         print_json(summary)
     else:
         print(f"{args.input}: {n} frames, {len(track_ids)} confirmed tracks, target ids {target_ids}, "
               f"{summary['fps']} fps [{args.strategy}]; tracks written to {os.path.abspath(args.out)}")
+        if "out_bag" in summary:
+            print(f"ROS 2 bag written to {os.path.abspath(summary['out_bag']['path'])}")
     return 0

@@ -1,6 +1,6 @@
 """REST routes of the annotation panel (web_static/annotate.html), mounted under /api.
 
-    GET  /api/videos                              videos in the data folders
+    GET  /api/videos                              videos and ROS bags in the data folders
     GET  /api/videos/{name}                       frame count, fps, size; annotation / tracks present
     GET  /api/videos/{name}/frames/{i}.jpg        frame i (0-based) as JPEG at full resolution
     GET  /api/annotations/{name}                  the annotation document (version 0 if none yet)
@@ -14,7 +14,9 @@
     POST /api/videos/{name}/track?strategy=roi    run the tracker over the video in the background
     GET  /api/videos/{name}/track                 that job's progress (DELETE cancels it)
 
-`name` is a file name in one of the data folders (no '/' or '..': 400); its annotations live in
+`name` is a file name in one of the data folders (no '/' or '..': 400), or a rosbag2 folder's
+name; a bag is shown like a video, its frames the messages of its image topic in order (the
+annotation file keys frames by that message index). Its annotations live in
 `annotations_dir/<stem>.json`, its tracker output in `<stem>.tracks.jsonl` in the annotations
 folder or beside the video (`panotrack track VIDEO --out annotations/<stem>.tracks.jsonl`).
 A bad body never reaches the file: 413 when too large, 422 naming the field when invalid.
@@ -35,6 +37,7 @@ from pipeline.config import STRATEGY_NAMES
 from pipeline.errors import InputError
 from pipeline.io.annotation_tools import interpolate_annotations, prefill_from_frame_result, to_coco, to_csv
 from pipeline.io.annotations import AnnotationSet, parse_annotations
+from pipeline.io.bag_source import BAG_SUFFIXES, is_bag
 from pipeline.io.tracks_jsonl import TrackLog, read_tracks
 
 from .annotation_store import AnnotationStore, VersionConflict
@@ -89,9 +92,20 @@ def _video(name: str, settings: Settings) -> Video:
         raise HTTPException(400, str(exc)) from None
     except InputError as exc:
         raise HTTPException(404, str(exc)) from None
-    if not path.is_file():
-        raise HTTPException(404, f"video: {name!r} is not a file")
+    if not path.is_file() and not is_bag(path):
+        raise HTTPException(404, f"video: {name!r} is not a file (nor a rosbag2 folder)")
     return Video(name, path, Path(name).stem)
+
+
+def _listed(p: Path) -> bool:
+    """A video file, a bag file or a rosbag2 folder: what the panel opens like a video."""
+    if p.is_file():
+        return p.suffix.lower() in VIDEO_SUFFIXES or p.suffix.lower() in BAG_SUFFIXES
+    return p.is_dir() and is_bag(p)
+
+
+def _size(p: Path) -> int:
+    return sum(f.stat().st_size for f in p.iterdir() if f.is_file()) if p.is_dir() else p.stat().st_size
 
 
 def _info(panel: PanelState, video: Video) -> VideoInfo:
@@ -146,12 +160,12 @@ def list_videos(settings: Settings = Depends(get_settings), panel: PanelState = 
     seen: dict[str, dict] = {}
     for root in settings.data_dirs:
         for p in sorted(root.iterdir()):
-            if p.name in seen or p.name.startswith(".") or not p.is_file() or p.suffix.lower() not in VIDEO_SUFFIXES:
+            if p.name in seen or p.name.startswith(".") or not _listed(p):
                 continue
             v = Video(p.name, p, p.stem)
             seen[p.name] = {
                 "name": p.name,
-                "bytes": p.stat().st_size,
+                "bytes": _size(p),
                 "annotated": panel.store.exists(v.stem),
                 "tracks": _tracks_path(v, settings) is not None,
             }
@@ -319,7 +333,7 @@ def start_tracking(
         job = panel.jobs.get(v.stem)
         if job is None or not job.running:
             out = settings.annotations_dir / f"{v.stem}{TRACKS_SUFFIX}"
-            job = TrackJob(v.path, out, strategy, lambda s: make(s, {})).start()
+            job = TrackJob(v.path, out, strategy, lambda s, *odometry: make(s, {}, *odometry)).start()
             panel.jobs[v.stem] = job
     return job.info()
 

@@ -1,4 +1,4 @@
-"""Random access to the frames of recorded videos for the annotation panel.
+"""Random access to the frames of recorded videos (and ROS bags) for the annotation panel.
 
 One cv2.VideoCapture per video is kept open (a few, least recently used first out) because
 opening a file costs far more than a seek; a capture is not thread-safe, so each has its own
@@ -56,6 +56,39 @@ class _Capture:
             self.cap.release()
 
 
+class _BagCapture:
+    """The same for a ROS bag (pipeline.io.bag_source.BagSource): frame i is message i of its
+    image topic; a message that does not decode has no frame."""
+
+    def __init__(self, path: Path):
+        from pipeline.io.bag_source import BagSource
+
+        self.path = path
+        self.lock = threading.Lock()
+        self.src = BagSource(path)  # InputError naming the bag when it cannot be read
+        w, h = self.src.topic.size
+        self.info = VideoInfo(int(self.src.frame_count), float(self.src.fps or 0.0), int(w), int(h))
+        self.next_index = 0
+
+    def read(self, index: int) -> np.ndarray | None:
+        with self.lock:
+            if index != self.next_index:
+                self.src.seek(index)
+            frame = next(self.src, None)
+            self.next_index = -1 if frame is None else frame.index + 1
+            return frame.image if frame is not None and frame.index == index else None
+
+    def close(self) -> None:
+        with self.lock:
+            self.src.close()
+
+
+def _open_capture(path: Path):
+    from pipeline.io.bag_source import is_bag
+
+    return _BagCapture(path) if is_bag(path) else _Capture(path)
+
+
 class FrameJpegs:
     """Frame metadata and JPEG frames of videos by path; safe to use from several threads."""
 
@@ -74,7 +107,7 @@ class FrameJpegs:
             if cap is not None:
                 self._caps.move_to_end(key)
                 return cap
-        cap = _Capture(path)
+        cap = _open_capture(path)
         with self._lock:
             if key in self._caps:  # another thread opened it meanwhile
                 cap.close()

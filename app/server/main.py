@@ -5,7 +5,8 @@ Composition only (FastAPI "bigger applications"): routers per resource, shared s
 `app.state` read through the dependencies in `deps.py`, settings from `settings.py`.
 
     /                 web_static/index.html (the viewer page), /annotate.html (the panel)
-    /api/...          sessions REST API (sessions_api), annotations (annotations_api, panel's)
+    /api/...          sessions REST API (sessions_api), annotations (annotations_api, panel's),
+                      robot outputs and the ROS 2 bag export (robot_api)
     /ws/tracks        JSON WebSocket of frame results (stream_api)
     /viser/           the viser client, its WebSocket proxied at /viser/ws (same origin)
     /docs             OpenAPI docs
@@ -50,6 +51,9 @@ def create_app(settings: Settings | None = None, processor_factory=None) -> Fast
             scene = SceneView(settings)
         app.state.scene = scene
         app.state.sessions = SessionManager(settings, scene, processor_factory)
+        from .robot_outputs import close_sinks, start_sinks
+
+        app.state.sessions.sinks = start_sinks(settings)  # Foxglove, rosbridge: before the first frame
         try:
             if settings.open_default_session:
                 app.state.sessions.open_startup_session()
@@ -57,6 +61,7 @@ def create_app(settings: Settings | None = None, processor_factory=None) -> Fast
         finally:
             app.state.panel.close()  # the panel's tracking jobs and open videos
             app.state.sessions.close_all()
+            close_sinks(app.state.sessions.sinks)
             if scene is not None:
                 scene.stop()
 
@@ -78,10 +83,11 @@ def create_app(settings: Settings | None = None, processor_factory=None) -> Fast
         code = 403 if isinstance(exc, PathNotAllowed) else 404 if isinstance(exc, DataFileNotFound) else 400
         return JSONResponse({"detail": str(exc)}, status_code=code)
 
-    from . import annotations_api, sessions_api, stream_api, viser_proxy
+    from . import annotations_api, robot_api, sessions_api, stream_api, viser_proxy
 
     app.include_router(sessions_api.router, prefix="/api")
     app.include_router(annotations_api.router, prefix="/api")
+    app.include_router(robot_api.router, prefix="/api")
     app.include_router(stream_api.router)
     app.include_router(viser_proxy.router)
 

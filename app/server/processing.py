@@ -18,11 +18,11 @@ class SessionPipeline:
     """TrackingPipeline under the session's protocol (`configure`, `process`), with the analysed
     regions in each result's `extra` (the page draws them; tracks JSONL carries them as `regions`)."""
 
-    def __init__(self, strategy: str, params: dict, model_path: str | None = None):
+    def __init__(self, strategy: str, params: dict, model_path: str | None = None, odometry=None):
         from pipeline.runner import TrackingPipeline
 
         self.pipeline = TrackingPipeline(config=apply_params(PanotrackConfig(), params), strategy_name=strategy,
-                                         model_path=model_path)
+                                         model_path=model_path, odometry=odometry)
 
     @property
     def config(self) -> PanotrackConfig:
@@ -38,11 +38,12 @@ class SessionPipeline:
 
 
 def pipeline_factory(settings: Settings):
-    """(strategy, params) -> SessionPipeline; a missing model is a ModelError on the session."""
+    """(strategy, params, odometry=None) -> SessionPipeline; a missing model is a ModelError on the
+    session. odometry: a ROS bag's own (source_open.OpenedSource.odometry)."""
 
-    def make(strategy: str, params: dict):
+    def make(strategy: str, params: dict, odometry=None):
         try:
-            return SessionPipeline(strategy, params, settings.model_path)
+            return SessionPipeline(strategy, params, settings.model_path, odometry)
         except ImportError as exc:
             raise PanotrackError(f"the tracking pipeline is not available ({exc})") from exc
 

@@ -20,9 +20,10 @@ VIDEO_EXT = {".mp4", ".avi", ".mkv", ".mov", ".webm", ".m4v", ".mjpeg", ".mjpg",
 
 
 class RecordedFrames:
-    def __init__(self, path: Path):
+    def __init__(self, path: Path, image_topic: str | None = None):
         self.path = Path(path)
-        self._src = open_source(self.path)  # InputError with the file's name when it cannot be read
+        self.image_topic = image_topic  # a ROS bag's image topic (None: the bag's one panorama topic)
+        self._src = open_source(self.path, image_topic=image_topic)  # InputError naming the file when unreadable
         self.fps = float(self._src.fps or FOLDER_DEFAULT_FPS)
         self.frame_count: int | None = self._src.frame_count
         self.ended_early: str | None = None
@@ -33,6 +34,11 @@ class RecordedFrames:
     @property
     def skipped(self) -> int:
         return self._src.skipped
+
+    @property
+    def source(self):
+        """The sequential reader (a bag's has `clock`: its stamps for the robot outputs)."""
+        return self._src
 
     def read_next(self) -> tuple[int, float, np.ndarray] | None:
         """(frame index, t, image) of the next frame in order; None at the end."""
@@ -51,7 +57,7 @@ class RecordedFrames:
             return None
         with self._lock:
             if self._disp is None:
-                self._disp = open_source(self.path)
+                self._disp = open_source(self.path, image_topic=self.image_topic)
             if isinstance(self._disp, ImageSource):
                 return self._disp.image if frame == 0 else None
             if frame != self._disp_next:

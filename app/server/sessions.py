@@ -29,6 +29,9 @@ class SessionManager:
         self._lock = threading.Lock()
         self.active_id: str | None = None
         self.startup_error: str | None = None
+        # live robot outputs (robot_outputs.py): each gets the active session's shown frames,
+        # `publish(result, image)`, and must never block (they queue and drop)
+        self.sinks: list = []
 
     @property
     def factory(self) -> ProcessorFactory:
@@ -57,10 +60,14 @@ class SessionManager:
             _close_opened(opened)
             raise InputError(f"already {len(self._sessions)} sessions (the most this server runs at once); delete one first")
         kw = dict(on_frame=self._on_frame, label=opened.label)
+        factory = self.factory
+        odometry = getattr(opened, "odometry", None)
+        if odometry is not None:  # a bag's own odometry keeps its tracks in the ground frame
+            factory = lambda strategy, params, make=factory: make(strategy, params, odometry=odometry)  # noqa: E731
         if opened.live is not None:
-            s: Session = LiveSession(opened.spec, opened.live, self.factory, strategy, params, **kw)
+            s: Session = LiveSession(opened.spec, opened.live, factory, strategy, params, **kw)
         else:
-            s = RecordedSession(opened.spec, opened.frames, self.factory, strategy, params,
+            s = RecordedSession(opened.spec, opened.frames, factory, strategy, params,
                                 autoplay=autoplay, realtime=realtime, **kw)
         s.annotations = opened.annotations
         with self._lock:
@@ -111,7 +118,11 @@ class SessionManager:
             self.active_id = None
 
     def _on_frame(self, session: Session, shown: Shown) -> None:
-        if self.scene is not None and session.id == self.active_id:
+        if session.id != self.active_id:
+            return
+        for sink in self.sinks:
+            sink.publish(session, shown.result, shown.image)
+        if self.scene is not None:
             self.scene.update(session, shown)
 
 

@@ -36,6 +36,8 @@ class SessionCreate(BaseModel):
     params: dict[str, float | int | str | bool] = Field(default_factory=dict)
     autoplay: bool = True
     realtime: bool = Field(True, description="pace recorded sources at their fps x speed (false: as fast as processing allows)")
+    image_topic: str | None = Field(None, description="a ROS bag's image topic (default: its one panorama topic)")
+    odom_topic: str | None = Field(None, description="a ROS bag's odometry topic or /tf (default: its one Odometry topic, else tf)")
 
 
 class SessionControl(BaseModel):
@@ -76,17 +78,25 @@ def server_info(settings: Settings = Depends(get_settings), sessions: SessionMan
 
 @router.get("/files")
 def list_files(settings: Settings = Depends(get_settings)) -> dict:
-    """Videos and frame folders under the data dirs (names usable as `source`); at most
+    """Videos, frame folders and ROS bags under the data dirs (names usable as `source`); at most
     MAX_LISTED entries, FILES_DEPTH folders deep, hidden folders skipped."""
+    from pipeline.io.bag_source import BAG_SUFFIXES, is_bag
+
     out: list[dict] = []
     for root in settings.data_dirs:
         for here, dirs, files in os.walk(root):
             rel = Path(here).relative_to(root)
+            if rel.parts and is_bag(here):  # a rosbag2 folder is one source, not a folder of files
+                out.append({"name": rel.as_posix(), "kind": "bag"})
+                dirs[:] = []
+                continue
             dirs[:] = sorted(d for d in dirs if not d.startswith(".")) if len(rel.parts) < FILES_DEPTH else []
             if rel.parts and any(Path(f).suffix.lower() in IMAGE_EXT for f in files):
                 out.append({"name": rel.as_posix(), "kind": "frames"})
             out += [{"name": (rel / f).as_posix(), "kind": "video"} for f in sorted(files)
                     if Path(f).suffix.lower() in VIDEO_EXT and not f.startswith(".")]
+            out += [{"name": (rel / f).as_posix(), "kind": "bag"} for f in sorted(files)
+                    if Path(f).suffix.lower() in BAG_SUFFIXES and not f.startswith(".")]
             if len(out) >= MAX_LISTED:
                 return {"files": out[:MAX_LISTED], "truncated": True}
     return {"files": out, "truncated": False}
@@ -103,7 +113,7 @@ def create_session(body: SessionCreate, settings: Settings = Depends(get_setting
     from .source_open import open_source_spec
 
     apply_params_check(body.params)
-    opened = open_source_spec(body.source, settings, trusted=False)
+    opened = open_source_spec(body.source, settings, trusted=False, image_topic=body.image_topic, odom_topic=body.odom_topic)
     s = sessions.create(opened, strategy=body.strategy, params=body.params, autoplay=body.autoplay, realtime=body.realtime)
     return _info(s, sessions)
 

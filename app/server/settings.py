@@ -48,6 +48,14 @@ class Settings:
     # permessage-deflate on the WebSockets (3D relay, /ws/tracks): off, because zlib on every
     # frame's messages costs the robot's CPU and a LAN has the bandwidth (on for slow links)
     ws_compression: bool = False
+    # a ROS bag as SOURCE (docs/robot.md): its image topic and odometry (None: chosen from the bag)
+    image_topic: str | None = None
+    odom_topic: str | None = None
+    odom_frame: str = "odom"
+    base_frame: str = "base_link"
+    # live robot outputs of the shown session: a Foxglove WebSocket server, a rosbridge client
+    foxglove_port: int | None = None
+    rosbridge: str | None = None
 
     def __post_init__(self) -> None:
         if self.default_strategy not in STRATEGY_NAMES:
@@ -58,6 +66,8 @@ class Settings:
             raise InputError(
                 f"--host {self.host} is not loopback: a --token is required (or set PANOTRACK_TOKEN)"
             )
+        if self.foxglove_port is not None and not (0 <= int(self.foxglove_port) <= 65535):
+            raise InputError(f"--foxglove-port must be 0..65535, not {self.foxglove_port}")
         object.__setattr__(self, "data_dirs", tuple(Path(d).resolve() for d in self.data_dirs))
         object.__setattr__(self, "annotations_dir", Path(self.annotations_dir).resolve())
         for d in self.data_dirs:

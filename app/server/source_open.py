@@ -33,6 +33,7 @@ class OpenedSource:
     live: LiveSource | None = None
     annotations: AnnotationSet | None = None
     annotation_path: Path | None = None
+    odometry: object | None = None  # a bag's own odometry (pipeline.io.bag_odometry), for the session's pipeline
 
 
 def default_scene(cache: Path | None = None) -> tuple[Path, Path | None]:
@@ -46,7 +47,10 @@ def default_scene(cache: Path | None = None) -> tuple[Path, Path | None]:
     return Path(video), (Path(ann) if ann else None)
 
 
-def open_source_spec(spec: str | None, settings: Settings, *, trusted: bool = False, live_kwargs: dict | None = None) -> OpenedSource:
+def open_source_spec(spec: str | None, settings: Settings, *, trusted: bool = False, live_kwargs: dict | None = None,
+                     image_topic: str | None = None, odom_topic: str | None = None) -> OpenedSource:
+    """A bag's image and odometry topics: the arguments, else (the command line's SOURCE) the
+    settings', else chosen from the bag."""
     if spec is None or str(spec).strip() == "":
         video, ann = default_scene(settings.cache_dir)
         return _recorded(video, settings, label=f"default scene ({video.name})", annotation=ann)
@@ -60,11 +64,19 @@ def open_source_spec(spec: str | None, settings: Settings, *, trusted: bool = Fa
             raise InputError(f"SOURCE {spec}: no such file or folder (nor a camera index, /dev/videoN or URL)")
     else:
         path = resolve_data_path(spec, settings, field="source")
-    return _recorded(path, settings, label=path.name)
+    if trusted:
+        image_topic, odom_topic = image_topic or settings.image_topic, odom_topic or settings.odom_topic
+    return _recorded(path, settings, label=path.name, image_topic=image_topic, odom_topic=odom_topic)
 
 
-def _recorded(path: Path, settings: Settings, label: str, annotation: Path | None = None) -> OpenedSource:
-    frames = RecordedFrames(path)
+def _recorded(path: Path, settings: Settings, label: str, annotation: Path | None = None,
+              image_topic: str | None = None, odom_topic: str | None = None) -> OpenedSource:
+    frames = RecordedFrames(path, image_topic)
+    try:
+        odometry = _bag_odometry(frames, settings, odom_topic)
+    except BaseException:
+        frames.close()
+        raise
     ann_path = annotation
     own = settings.annotations_dir / f"{path.stem}.json"
     if own.is_file():
@@ -76,4 +88,17 @@ def _recorded(path: Path, settings: Settings, label: str, annotation: Path | Non
         except PanotrackError as exc:
             log.warning("ground truth %s not used: %s", ann_path, exc)
             ann_path = None
-    return OpenedSource(spec=str(path), label=label, frames=frames, annotations=anns, annotation_path=ann_path)
+    return OpenedSource(spec=str(path), label=label, frames=frames, annotations=anns, annotation_path=ann_path,
+                        odometry=odometry)
+
+
+def _bag_odometry(frames: RecordedFrames, settings: Settings, odom_topic: str | None):
+    src = frames.source
+    if src.kind != "bag":
+        if odom_topic is not None:
+            raise InputError(f"odom_topic {odom_topic}: source {frames.path.name} is not a ROS bag")
+        return None
+    from pipeline.io.bag_odometry import read_bag_odometry
+
+    return read_bag_odometry(src.path, src.clock, odom_topic=odom_topic, odom_frame=settings.odom_frame,
+                             base_frame=settings.base_frame)

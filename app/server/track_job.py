@@ -53,7 +53,12 @@ class TrackJob:
         try:
             src = open_source(self.video)
             self._set(total=src.frame_count)
-            pipe = self._make(self.strategy)
+            odometry = None
+            if src.kind == "bag":  # its own odometry keeps the tracks in the ground frame, as `track BAG`
+                from pipeline.io.bag_odometry import read_bag_odometry
+
+                odometry = read_bag_odometry(src.path, src.clock)
+            pipe = self._make(self.strategy) if odometry is None else self._make(self.strategy, odometry)
             with TracksWriter(self.out) as out, src:
                 def on_frame(result) -> None:
                     out.write(result)

@@ -59,6 +59,14 @@ class BagWriter:
 
     def write(self, result: FrameResult, image: np.ndarray | None = None) -> None:
         stamp, messages = self.encoder.frame(result, image)
+        self._write(stamp, messages)
+
+    def write_jpeg(self, result: FrameResult, jpeg: bytes | None) -> None:
+        """Like write(), with the frame's /panotrack/image already encoded (or None: no image)."""
+        stamp = self.encoder.options.stamp_ns(result)
+        self._write(stamp, self.encoder.messages(result, stamp, jpeg))
+
+    def _write(self, stamp: int, messages) -> None:
         for topic, msg in messages:
             self._writer.write(self._conns[topic.name], stamp, self.ts.serialize_cdr(msg, topic.msgtype))
             self.counts[topic.name] += 1

@@ -213,11 +213,19 @@ class VideoSource(FrameSource):
         self.cap.release()
 
 
-def open_source(path: str | os.PathLike, fps: float | None = None) -> FrameSource:
-    """An image, a folder of images or a video file; InputError when it cannot be one."""
+def open_source(path: str | os.PathLike, fps: float | None = None, image_topic: str | None = None) -> FrameSource:
+    """An image, a folder of images, a video file or a ROS bag (bag_source.BagSource: a rosbag2
+    folder, .mcap, .db3 or ROS 1 .bag, frames from `image_topic` or the one panorama topic);
+    InputError when it cannot be one. `image_topic` is refused for anything but a bag."""
+    from .bag_source import BagSource, is_bag  # rosbags loads only when a path needs it
+
     p = Path(path).expanduser()
     if not p.exists():
         raise InputError(f"input {p} not found")
+    if is_bag(p):
+        return BagSource(p, image_topic)
+    if image_topic is not None:
+        raise InputError(f"--image-topic {image_topic}: input {p} is not a ROS bag (a rosbag2 folder, .mcap, .db3 or .bag)")
     if p.is_dir():
         return FolderSource(p, fps)
     try:

@@ -30,7 +30,8 @@ export function selectSession(app, id) {
   if (state.session === id) return;
   state.session = id;
   state.lastFrame = null;
-  for (const [el, ext] of [["export-jsonl", "tracks.jsonl"], ["export-viser", "recording.viser"], ["export-html", "recording.html"]]) {
+  for (const [el, ext] of [["export-jsonl", "tracks.jsonl"], ["export-viser", "recording.viser"], ["export-html", "recording.html"],
+    ["export-rosbag", "rosbag.zip"]]) {
     $(el).href = app.withToken(`/api/sessions/${id}/${ext}`);
   }
   $("play-recording").href = "/viser/?playbackPath=" + encodeURIComponent(app.withToken(`/api/sessions/${id}/recording.viser`));
