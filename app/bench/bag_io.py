@@ -1,127 +1,228 @@
-"""Bag read/write costs against MP4 (docs/robot.md, "Measured"). Run under the CPU lock:
+"""`panotrack bench-bag`: what the robot formats cost the tracker (docs/robot.md, "Measured").
 
-    flock /tmp/panotrack-cpu.lock .venv/bin/python -m app.bench.bag_io [--frames 150]
+The input is a rendered scene of the suite (default robot_turning: two people, the robot
+turning, its odometry) at full size, cached like every scene, and the same frames as a robot
+would record them: JPEG CompressedImage messages and /odom in a rosbag2 MCAP, a rosbag2 sqlite3
+and a ROS 1 bag (pipeline.io.camera_bag.video_to_bag).
 
-The same frames (the project's sample panorama, 1920x960, turning 6 px a frame) as an mp4v MP4
-read by cv2.VideoCapture (VideoSource) and as JPEG CompressedImage messages in a rosbag2 MCAP,
-a rosbag2 sqlite3 and a ROS 1 bag read by BagSource; ms per frame is the median of `--repeats`
-full passes. Then BagWriter.write per frame on pipeline results (simulated detections, robot
-turning) without and with /panotrack/image, and the output bag's size per minute at 30 fps.
-With `--track STRATEGY`, frames/s of the whole pipeline (the real pose model) reading the MP4
-and the MCAP bag, alternating, `--repeats` times each.
+1. Reading alone, ms per frame (median of `repeats` passes): the MP4 through cv2.VideoCapture
+   against each bag through BagSource.
+2. The whole pipeline (the real pose model, `strategy`), frames/s over the first `frames` frames,
+   in these configurations, interleaved `repeats` times (the machine drifts between runs; each
+   configuration's median is compared with the median of the plain-MP4 runs and of the bag runs):
+       mp4            the MP4 with the scene's odometry CSV
+       bag            the MCAP bag, its /odom as odometry
+       bag+out        the same, writing --out-bag (BagRecorder on its own thread, no images)
+       bag+out+img    ... with /panotrack/image at `image_width` (the overlays drawn, JPEG)
+       bag+foxglove   the live Foxglove server with one WebSocket client subscribed to every
+                      channel (SceneUpdate, FrameTransforms, the panorama, ImageAnnotations)
+3. The output bags' size per minute of input (at the scene's frame rate).
 """
 from __future__ import annotations
 
-import argparse
+import asyncio
 import json
 import shutil
 import statistics
-import sys
 import tempfile
+import threading
 import time
+from dataclasses import dataclass, field
 from pathlib import Path
 
-import cv2
-import numpy as np
+from pipeline.io.sources import open_source
 
-sys.path.insert(0, str(Path(__file__).resolve().parents[2] / "tests" / "pipeline" / "io"))
-from bags import T0_NS, BagBuilder, bag_path, jpeg  # noqa: E402  (the tests' bag writer)
-from results import simulated_results  # noqa: E402
-
-from pipeline.io.bag_source import BagSource  # noqa: E402
-from pipeline.io.bag_writer import BagWriter  # noqa: E402
-from pipeline.io.ros_messages import RosOutputOptions  # noqa: E402
-from pipeline.scenes.photo_panoramas import default_sample  # noqa: E402
-from pipeline.io.sources import open_source  # noqa: E402
+CONFIGS = ("mp4", "bag", "bag+out", "bag+out+img", "bag+foxglove")
 
 
-def per_frame_ms(open_fn, repeats: int) -> float:
+@dataclass
+class BagBenchInputs:
+    video: Path
+    odometry_csv: Path | None
+    bags: dict[str, Path]
+    fps: float
+
+
+def make_inputs(scene_name: str, folder: Path, frames: int, quality: int = 90) -> BagBenchInputs:
+    from pipeline.io.camera_bag import bag_target, video_to_bag
+    from pipeline.scenes.cache import ensure_scene
+    from pipeline.scenes.suite import get_scene
+
+    video, _ = ensure_scene(scene_name)
+    scene = get_scene(scene_name)
+    csv = Path(video).with_name(f"{scene_name}.odometry.csv")
+    bags = {}
+    for fmt in ("mcap", "sqlite3", "rosbag1"):
+        bags[fmt] = Path(video_to_bag(video, bag_target(folder, scene_name, fmt), fmt, poses=scene.robot.pose,
+                                      jpeg_quality=quality, max_frames=frames)["path"])
+    return BagBenchInputs(Path(video), csv if csv.is_file() else None, bags, float(scene.fps))
+
+
+def read_ms_per_frame(path: Path, repeats: int, limit: int | None = None) -> float:
     runs = []
     for _ in range(repeats):
-        src = open_fn()
-        t0 = time.perf_counter()
-        n = sum(1 for _ in src)
-        runs.append((time.perf_counter() - t0) * 1e3 / n)
-        src.close()
+        with open_source(path) as src:
+            t0, n = time.perf_counter(), 0
+            for _frame in src:
+                n += 1
+                if limit and n >= limit:
+                    break
+            runs.append((time.perf_counter() - t0) * 1e3 / n)
     return statistics.median(runs)
 
 
-def track_fps(open_fn, strategy: str, limit: int) -> float:
+class FoxgloveClient:
+    """A WebSocket client (subprotocol foxglove.sdk.v1) on its own thread that subscribes to
+    every advertised channel and counts the messages it gets."""
+
+    def __init__(self, port: int):
+        self.port = port
+        self.messages = 0
+        self.channels: list[str] = []
+        self._stop = threading.Event()
+        self._ready = threading.Event()
+        self._thread = threading.Thread(target=lambda: asyncio.run(self._main()), name="foxglove-client", daemon=True)
+        self._thread.start()
+        if not self._ready.wait(10):
+            raise RuntimeError("the Foxglove client did not get the channels in 10 s")
+
+    async def _main(self) -> None:
+        from websockets.asyncio.client import connect
+
+        async with connect(f"ws://127.0.0.1:{self.port}", subprotocols=["foxglove.sdk.v1"], max_size=None) as ws:
+            subscribed = False
+            while not self._stop.is_set():
+                try:
+                    msg = await asyncio.wait_for(ws.recv(), 0.2)
+                except asyncio.TimeoutError:
+                    continue
+                if isinstance(msg, bytes):
+                    self.messages += 1
+                    continue
+                op = json.loads(msg)
+                if op.get("op") == "advertise" and not subscribed:
+                    self.channels = [c["topic"] for c in op["channels"]]
+                    subs = [{"id": i, "channelId": c["id"]} for i, c in enumerate(op["channels"])]
+                    await ws.send(json.dumps({"op": "subscribe", "subscriptions": subs}))
+                    subscribed = True
+                    self._ready.set()
+
+    def close(self) -> None:
+        self._stop.set()
+        self._thread.join(5)
+
+
+@dataclass
+class Run:
+    config: str
+    fps: float
+    frames: int
+    extra: dict = field(default_factory=dict)
+
+
+def track_run(config: str, inputs: BagBenchInputs, strategy: str, frames: int, model, out_dir: Path,
+              image_width: int) -> Run:
+    """One timed pass of the pipeline over the first `frames` frames in `config`."""
     from pipeline.config import PanotrackConfig
     from pipeline.detection.pose import PoseEstimator
+    from pipeline.io.bag_odometry import read_bag_odometry
+    from pipeline.io.tracks_jsonl import run_video
     from pipeline.runner import TrackingPipeline
+    from pipeline.tracking.odometry import CsvOdometry
 
-    config = PanotrackConfig()
-    pipe = TrackingPipeline(config, PoseEstimator(None, config.detector), strategy, egomotion="none")
-    src = open_fn()
-    t0, n = time.perf_counter(), 0
-    for f in src:
-        pipe.process(f.image, f.index, f.t)
-        n += 1
-        if n == limit:
-            break
-    src.close()
-    return n / (time.perf_counter() - t0)
+    from ..robot_io import ImageKeeper, RobotOutputs, overlay_jpeg
 
+    bag = config != "mp4"
+    src = open_source(inputs.bags["mcap"] if bag else inputs.video)
+    odometry = read_bag_odometry(src.path, src.clock) if bag else (CsvOdometry(inputs.odometry_csv) if inputs.odometry_csv else None)
+    config_ = PanotrackConfig()
+    pipe = TrackingPipeline(config_, PoseEstimator(model, config_.detector), strategy, odometry=odometry)
+    outputs, fox, client = RobotOutputs(), None, None
+    out_path = out_dir / f"out_{config.replace('+', '_')}_{time.monotonic_ns()}"
+    if config.startswith("bag+out"):
+        from pipeline.io.bag_recorder import BagRecorder
+        from pipeline.io.ros_messages import JPEG_QUALITY, RosOutputOptions
 
-def main() -> None:
-    ap = argparse.ArgumentParser()
-    ap.add_argument("--frames", type=int, default=150)
-    ap.add_argument("--repeats", type=int, default=3)
-    ap.add_argument("--quality", type=int, default=90, help="JPEG quality of the input bag's images")
-    ap.add_argument("--track", choices=("full", "tiles", "roi"), help="also time the pipeline on MP4 and bag")
-    args = ap.parse_args()
-    tmp = Path(tempfile.mkdtemp(prefix="bench-bag-"))
+        images = config == "bag+out+img"
+        options = RosOutputOptions(time_origin_ns=src.clock.origin_ns, images=images, image_width=image_width)
+        outputs.recorder = BagRecorder(out_path, options, encode_image=overlay_jpeg(image_width, JPEG_QUALITY))
+        outputs.wants_images = images
+    if config == "bag+foxglove":
+        from pipeline.io.foxglove_live import FoxglovePublisher
+
+        fox = FoxglovePublisher("127.0.0.1", 0, image_width=image_width)
+        client = FoxgloveClient(fox.port)
+    keeper = ImageKeeper(src, outputs.wants_images or fox is not None)
+    origin = getattr(getattr(src, "clock", None), "origin_ns", 0)
+
+    def on_frame(result) -> None:
+        image = keeper.pop(result.frame)
+        outputs.send(result, image)
+        if fox is not None:
+            fox.publish(result, image, origin + round(result.t * 1e9))
+
+    t0 = time.perf_counter()
     try:
-        base = default_sample().image
-        frames = [np.roll(base, 6 * k, axis=1) for k in range(args.frames)]
-        mp4 = tmp / "turn.mp4"
-        vw = cv2.VideoWriter(str(mp4), cv2.VideoWriter_fourcc(*"mp4v"), 30, (base.shape[1], base.shape[0]))
-        for f in frames:
-            vw.write(f)
-        vw.release()
-        data = [jpeg(f, args.quality) for f in frames]
-        out = {"frames": args.frames, "size": [base.shape[1], base.shape[0]], "jpeg_quality": args.quality,
-               "jpeg_kb_per_frame": round(sum(map(len, data)) / len(data) / 1024, 1),
-               "read_ms_per_frame": {"mp4 (cv2.VideoCapture)": round(per_frame_ms(lambda: open_source(mp4), args.repeats), 2)}}
-        t0 = time.perf_counter()
-        for d in data[:50]:
-            cv2.imdecode(np.frombuffer(d, np.uint8), cv2.IMREAD_COLOR)
-        bags = {}
-        out["jpeg_decode_alone_ms"] = round((time.perf_counter() - t0) * 1e3 / 50, 2)
-        for fmt in ("mcap", "sqlite3", "rosbag1"):
-            b = BagBuilder(bag_path(tmp, fmt, f"in_{fmt}"), fmt)
-            for i, d in enumerate(data):
-                b.compressed("/theta/image/compressed", T0_NS + round(i * 1e9 / 30), d)
-            path = b.write()
-            out["read_ms_per_frame"][f"bag {fmt}"] = round(per_frame_ms(lambda p=path: BagSource(p), args.repeats), 2)
-            bags[fmt] = path
-        if args.track:
-            fps = {"mp4": [], "bag mcap": []}
-            for _ in range(args.repeats):
-                fps["mp4"].append(track_fps(lambda: open_source(mp4), args.track, args.frames))
-                fps["bag mcap"].append(track_fps(lambda: BagSource(bags["mcap"]), args.track, args.frames))
-            out[f"track_{args.track}_fps"] = {k: round(statistics.median(v), 2) for k, v in fps.items()}
-            out[f"track_{args.track}_fps_runs"] = {k: [round(x, 2) for x in v] for k, v in fps.items()}
+        n = run_video(pipe, keeper, on_frame, max_frames=frames)
+        outputs.close()  # finishing the bag is part of the cost
+    finally:
+        outputs.close(ok=False)
+        src.close()
+    wall = time.perf_counter() - t0
+    extra: dict = {}
+    if outputs.recorder is not None:
+        size = sum(f.stat().st_size for f in out_path.iterdir())
+        extra = {"mb_per_minute": round(size / n * inputs.fps * 60 / 2**20, 2), "recorder_waits": outputs.recorder.waits}
+        shutil.rmtree(out_path, ignore_errors=True)
+    if fox is not None:
+        time.sleep(0.3)  # the last frames reach the client
+        extra = {"published": fox.counts["published"], "dropped": fox.counts["dropped_queue"],
+                 "client_messages": client.messages, "channels": client.channels}
+        client.close()
+        fox.close()
+    return Run(config, n / wall, n, extra)
 
-        results = simulated_results("robot_turning", 300)
-        writes = {}
-        for key, images, width in (("without_images", False, None), ("with_images", True, None),
-                                   ("with_images_960", True, 960)):
-            dest = tmp / key
-            t0 = time.perf_counter()
-            with BagWriter(dest, RosOutputOptions(images=images, image_width=width)) as w:
-                for k, r in enumerate(results):
-                    w.write(r, frames[k % len(frames)])
-            ms = (time.perf_counter() - t0) * 1e3 / len(results)
-            size = sum(p.stat().st_size for p in dest.iterdir())
-            writes[key] = {"ms_per_frame": round(ms, 2), "mb_per_minute_at_30fps": round(size / len(results) * 30 * 60 / 2**20, 1)}
-        out["bag_writer"] = writes
-        out["tracks_per_frame"] = round(statistics.mean(sum(t.confirmed for t in r.tracks) for r in results), 2)
-        print(json.dumps(out, indent=1))
+
+def run_bench(scene: str = "robot_turning", strategy: str = "roi", frames: int = 100, repeats: int = 5,
+              image_width: int = 960, model=None, configs=CONFIGS, log=lambda s: None) -> dict:
+    tmp = Path(tempfile.mkdtemp(prefix="panotrack-bench-bag-"))
+    try:
+        log(f"bench-bag: preparing {scene} as MP4 and bags ...")
+        inputs = make_inputs(scene, tmp, frames)
+        read = {"mp4": round(read_ms_per_frame(inputs.video, 3, frames), 2)}
+        for fmt, path in inputs.bags.items():
+            read[f"bag {fmt}"] = round(read_ms_per_frame(path, 3, frames), 2)
+        runs: dict[str, list[Run]] = {c: [] for c in configs}
+        for r in range(repeats):
+            for c in configs:
+                run = track_run(c, inputs, strategy, frames, model, tmp, image_width)
+                runs[c].append(run)
+                log(f"bench-bag: repeat {r + 1}/{repeats} {c}: {run.fps:.2f} frames/s")
+        med = {c: statistics.median(x.fps for x in v) for c, v in runs.items()}
+        ms = {c: 1000.0 / f for c, f in med.items()}
+        base_bag = ms.get("bag")
+
+        def overhead(c, base):
+            return None if base is None or c not in ms else round(100.0 * (ms[c] - base) / base, 1)
+
+        out = {
+            "scene": scene, "strategy": strategy, "frames": frames, "repeats": repeats, "image_width": image_width,
+            "input_fps": inputs.fps,
+            "read_ms_per_frame": read,
+            "fps_median": {c: round(f, 2) for c, f in med.items()},
+            "fps_runs": {c: [round(x.fps, 2) for x in v] for c, v in runs.items()},
+            "ms_per_frame_median": {c: round(v, 1) for c, v in ms.items()},
+            "overhead_pct": {
+                "bag_vs_mp4": overhead("bag", ms.get("mp4")),
+                "out_bag_vs_bag": overhead("bag+out", base_bag),
+                "out_bag_images_vs_bag": overhead("bag+out+img", base_bag),
+                "foxglove_vs_bag": overhead("bag+foxglove", base_bag),
+            },
+            "bag_decode_share_pct": round(100.0 * (read["bag mcap"]) / ms["bag"], 1) if "bag" in ms else None,
+            "out_bag_mb_per_minute": {c: statistics.median(x.extra["mb_per_minute"] for x in v)
+                                      for c, v in runs.items() if v and "mb_per_minute" in v[0].extra},
+            "foxglove": runs["bag+foxglove"][-1].extra if runs.get("bag+foxglove") else None,
+        }
+        return out
     finally:
         shutil.rmtree(tmp, ignore_errors=True)
-
-
-if __name__ == "__main__":
-    main()

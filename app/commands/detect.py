@@ -19,7 +19,7 @@ from pipeline.io.sources import Frame
 from pipeline.types import DetectionResult
 
 from ._common import add_json_flag, add_model_flag, print_json
-from ._robot_io import add_bag_input_flags, open_input
+from app.robot_io import add_bag_input_flags, open_input
 
 SAMPLE_NAME = "sample panorama (bus.jpg and zidane.jpg reprojected, one person on the seam)"
 

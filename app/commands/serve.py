@@ -16,7 +16,7 @@ from pipeline.config import STRATEGY_NAMES
 from pipeline.errors import InputError
 
 from ._common import add_json_flag, add_model_flag, print_json
-from ._robot_io import add_bag_input_flags, add_robot_output_flags
+from app.robot_io import add_bag_input_flags, add_robot_output_flags
 
 
 def register(sub) -> None:

@@ -166,10 +166,11 @@ class CameraBagWriter:
 
 
 def video_to_bag(video: str | os.PathLike, out: str | os.PathLike, fmt: str = "mcap", *,
-                 poses=None, origin_ns: int = 1_700_000_000_000_000_000, **writer_options) -> dict:
+                 poses=None, origin_ns: int = 1_700_000_000_000_000_000, max_frames: int | None = None,
+                 **writer_options) -> dict:
     """Every frame of `video` as an image message stamped origin_ns + t, and, when `poses` is
     given (t -> (x, y, yaw) or None, e.g. an odometry CSV's pose_at), the robot pose at each frame
-    on /odom. -> a summary (path, counts)."""
+    on /odom; at most `max_frames` frames. -> a summary (path, counts)."""
     from .sources import open_source
 
     with open_source(video) as src, CameraBagWriter(out, fmt, **writer_options) as bag:
@@ -179,4 +180,6 @@ def video_to_bag(video: str | os.PathLike, out: str | os.PathLike, fmt: str = "m
             pose = poses(frame.t) if poses is not None else None
             if pose is not None:
                 bag.odometry(stamp, *pose)
+            if max_frames is not None and bag.counts["images"] >= max_frames:
+                break
     return {"path": str(bag.path), "format": fmt, "image_topic": bag.image_topic, **bag.counts}
