@@ -150,8 +150,9 @@ def overlay_jpeg(width: int | None, quality: int):
     return encode
 
 
-def robot_outputs(args, source: FrameSource | None) -> RobotOutputs:
-    """The outputs named by args (none: an empty RobotOutputs); the bag target is checked first."""
+def robot_outputs(args, source: FrameSource | None, tf: bool = True) -> RobotOutputs:
+    """The outputs named by args (none: an empty RobotOutputs); the bag target is checked first.
+    tf: publish odom -> base_link (only when the run has odometry or ego-motion)."""
     from pipeline.io.ros_messages import JPEG_QUALITY, RosOutputOptions
 
     out_bag = getattr(args, "out_bag", None)
@@ -166,7 +167,7 @@ def robot_outputs(args, source: FrameSource | None) -> RobotOutputs:
         from pipeline.io.bag_recorder import BagRecorder
 
         images = bool(getattr(args, "bag_images", False))
-        options = RosOutputOptions(time_origin_ns=origin, images=images, image_width=width or None)
+        options = RosOutputOptions(time_origin_ns=origin, images=images, image_width=width or None, tf=tf)
         outputs.recorder = BagRecorder(out_bag, options, encode_image=overlay_jpeg(width or None, JPEG_QUALITY))
         outputs.wants_images = images
     url = getattr(args, "rosbridge", None)
@@ -174,7 +175,7 @@ def robot_outputs(args, source: FrameSource | None) -> RobotOutputs:
         from pipeline.io.rosbridge import RosbridgePublisher
 
         try:
-            outputs.rosbridge = RosbridgePublisher(url, RosOutputOptions(time_origin_ns=origin))
+            outputs.rosbridge = RosbridgePublisher(url, RosOutputOptions(time_origin_ns=origin, tf=tf))
         except BaseException:
             outputs.close(ok=False)
             raise

@@ -71,11 +71,12 @@ def run(args) -> int:
         if odometry is not None and odometry.skipped_rows:
             print(f"panotrack: warning: {odometry.summary()}; first: {odometry.messages[0]}", file=sys.stderr)
         estimator = PoseEstimator(args.model, config.detector)
-        outputs = robot_outputs(args, src)  # an existing --out-bag is refused before any frame
+        pipe = TrackingPipeline(config, estimator, args.strategy, odometry=odometry, egomotion=args.egomotion)
+        # /tf only when odometry or ego-motion gives the robot a pose; an existing --out-bag is refused here
+        outputs = robot_outputs(args, src, tf=pipe.egomotion_mode != "none")
     except BaseException:
         src.close()
         raise
-    pipe = TrackingPipeline(config, estimator, args.strategy, odometry=odometry, egomotion=args.egomotion)
     total = src.frame_count
     if total and args.max_frames:
         total = min(total, args.max_frames)

@@ -114,7 +114,7 @@ class FoxglovePublisher:
             with self._cond:
                 while not self._queue and not self._stop:
                     self._cond.wait()
-                if self._stop:
+                if not self._queue:  # stopped, and every queued frame sent: close() drains
                     return
                 result, image, stamp = self._queue.popleft()
             try:

@@ -155,7 +155,7 @@ class RosbridgePublisher:
             with self._cond:
                 while not self._queue and not self._stop:
                     self._cond.wait()
-                if self._stop:
+                if not self._queue:  # stopped, and every queued frame sent: close() drains
                     return
                 result, image = self._queue.popleft()
             if not self.connected:
