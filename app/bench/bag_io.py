@@ -9,7 +9,8 @@ and a ROS 1 bag (pipeline.io.camera_bag.video_to_bag).
    against each bag through BagSource.
 2. The whole pipeline (the real pose model, `strategy`), frames/s over the first `frames` frames,
    in these configurations, interleaved `repeats` times (the machine drifts between runs; each
-   configuration's median is compared with the median of the plain-MP4 runs and of the bag runs):
+   configuration is compared with the plain-MP4 and the bag runs: medians of all runs, and
+   `overhead_pct_paired`, the median over repeats of each run against its own repeat's run):
        mp4            the MP4 with the scene's odometry CSV
        bag            the MCAP bag, its /odom as odometry
        bag+out        the same, writing --out-bag (BagRecorder on its own thread, no images)
@@ -205,6 +206,13 @@ def run_bench(scene: str = "robot_turning", strategy: str = "roi", frames: int =
         def overhead(c, base):
             return None if base is None or c not in ms else round(100.0 * (ms[c] - base) / base, 1)
 
+        def paired(c, base):
+            """Median over repeats of the run against its own repeat's `base` run (the machine's
+            speed drifts between repeats, much less within one)."""
+            if c not in runs or base not in runs:
+                return None
+            return round(statistics.median(100.0 * (b.fps / a.fps - 1.0) for a, b in zip(runs[c], runs[base])), 1)
+
         out = {
             "scene": scene, "strategy": strategy, "frames": frames, "repeats": repeats, "image_width": image_width,
             "input_fps": inputs.fps,
@@ -217,6 +225,12 @@ def run_bench(scene: str = "robot_turning", strategy: str = "roi", frames: int =
                 "out_bag_vs_bag": overhead("bag+out", base_bag),
                 "out_bag_images_vs_bag": overhead("bag+out+img", base_bag),
                 "foxglove_vs_bag": overhead("bag+foxglove", base_bag),
+            },
+            "overhead_pct_paired": {
+                "bag_vs_mp4": paired("bag", "mp4"),
+                "out_bag_vs_bag": paired("bag+out", "bag"),
+                "out_bag_images_vs_bag": paired("bag+out+img", "bag"),
+                "foxglove_vs_bag": paired("bag+foxglove", "bag"),
             },
             "bag_decode_share_pct": round(100.0 * (read["bag mcap"]) / ms["bag"], 1) if "bag" in ms else None,
             "out_bag_mb_per_minute": {c: statistics.median(x.extra["mb_per_minute"] for x in v)

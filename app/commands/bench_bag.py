@@ -43,6 +43,6 @@ def run(args) -> int:
     if args.json:
         print_json(doc)
     else:
-        for key in ("read_ms_per_frame", "fps_median", "overhead_pct", "out_bag_mb_per_minute"):
+        for key in ("read_ms_per_frame", "fps_median", "overhead_pct", "overhead_pct_paired", "out_bag_mb_per_minute"):
             print(f"{key}: {doc[key]}")
     return 0

@@ -87,10 +87,7 @@ def _serve(args) -> int:
         foxglove_port=args.foxglove_port, rosbridge=args.rosbridge,
     )
     say = (lambda s: None) if args.json else (lambda s: print(s, flush=True))
-    # cheap checks first, each a one-line error: the SOURCE, the port, the model; then the scene
-    opened = open_source_spec(args.source, settings, trusted=True) if args.source is not None else None
-    if opened is not None and opened.frames is not None:
-        opened.frames.close()
+    # cheap checks first, each a one-line error: the robot outputs, the SOURCE, the port, the model; then the scene
     if settings.foxglove_port is not None:
         from app.server.robot_outputs import foxglove_host
 
@@ -100,6 +97,9 @@ def _serve(args) -> int:
             raise InputError(f"--foxglove-port {settings.foxglove_port}: {str(exc).split(': ', 1)[-1]}") from None
     if settings.rosbridge and not settings.rosbridge.startswith(("ws://", "wss://")):
         raise InputError(f"--rosbridge {settings.rosbridge!r} must be a WebSocket URL such as ws://robot:9090")
+    opened = open_source_spec(args.source, settings, trusted=True) if args.source is not None else None
+    if opened is not None and opened.frames is not None:
+        opened.frames.close()
     sock = bind_socket(settings.host, settings.port)
     try:
         model_store.check_model(settings.model_path)

@@ -3,9 +3,13 @@
 `write(result, image)` hands the frame to the recorder thread, which encodes the image (when
 images are on: `encode_image(image, result) -> JPEG bytes`, default ros_messages.frame_jpeg),
 converts and serialises the messages and writes them. A recording never drops a frame: when
-the thread falls `queue_frames` frames behind, `write` waits for it (back-pressure; with one
-frame a few ms of work against a pipeline frame of tens of ms, it never does in practice).
+the thread falls `queue_frames` frames behind, `write` waits for it (back-pressure, counted in
+`waits`; one frame is a few ms of work against a pipeline frame of tens of ms).
 The image passed to write() is read later, on the recorder thread: do not modify it after.
+
+The thread runs at the lowest CPU priority (nice 19): on a robot whose cores the tracker keeps
+busy it uses their idle moments (the tracker's single-threaded stages), and the queue absorbs
+the frames it is behind meanwhile.
 
 `close()` drains the queue and finishes the bag (atomic rename, bag_writer.py); an error on the
 thread is raised again by the next write() or by close(), and the bag is then aborted.
@@ -21,6 +25,7 @@ import numpy as np
 
 from ..types import FrameResult
 from .bag_writer import BagWriter
+from .background import lowest_priority
 from .ros_messages import RosOutputOptions, frame_jpeg
 
 ImageEncoder = Callable[[np.ndarray, FrameResult], bytes]
@@ -29,7 +34,7 @@ _DONE = object()
 
 class BagRecorder:
     def __init__(self, path: str | os.PathLike, options: RosOutputOptions = RosOutputOptions(), *,
-                 encode_image: ImageEncoder | None = None, queue_frames: int = 8):
+                 encode_image: ImageEncoder | None = None, queue_frames: int = 30):
         self.writer = BagWriter(path, options)  # refuses an existing target before anything runs
         self.options = options
         self._encode = encode_image or (lambda image, result: frame_jpeg(image, result, options))
@@ -82,6 +87,7 @@ class BagRecorder:
             raise self._error
 
     def _run(self) -> None:
+        lowest_priority()
         while True:
             item = self._queue.get()
             if item is _DONE:

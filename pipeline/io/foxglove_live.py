@@ -10,8 +10,12 @@ state; clients connect with the `foxglove.sdk.v1` subprotocol) and advertises fo
 
 Contents: foxglove_scene.py. The caller never waits: `publish(result, image, stamp_ns)` puts the
 frame in a queue of `queue_size` (1-2) and returns; when it is full the oldest frame is dropped
-and counted. The publisher's thread converts and logs; the image is encoded only while a client
-subscribes to it (an idle server costs a queue put and three small messages per frame).
+and counted. The publisher's thread converts and logs every frame's scene and transforms; the
+panorama and its annotations (same stamp, so the Image panel pairs them) go at most `image_hz`
+times a second and only while a client subscribes (JPEG encoding is the one real cost: on a
+2-core robot every frame's image took ~10 % of the tracker's frame time, as the web viewer's
+4 Hz panorama pacing already assumes). The thread runs at the lowest CPU priority (nice 19), so
+on a busy robot it takes the cores' idle moments, not the tracker's time.
 The image passed to publish() is read later, on the publisher thread: do not modify it after.
 
 foxglove-sdk's server cannot check a token: it must only listen on loopback when the rest of
@@ -29,6 +33,7 @@ from ..config import CameraConfig
 from ..errors import InputError
 from ..types import FrameResult
 from . import foxglove_scene as fs
+from .background import lowest_priority
 
 TOPICS = {"scene": "/panotrack/scene", "tf": "/tf", "image": "/panotrack/image", "annotations": "/panotrack/annotations"}
 DEFAULT_IMAGE_WIDTH = 960
@@ -38,7 +43,7 @@ DEFAULT_JPEG_QUALITY = 75
 class FoxglovePublisher:
     def __init__(self, host: str = "127.0.0.1", port: int = 8765, *, camera: CameraConfig = CameraConfig(),
                  image_width: int | None = DEFAULT_IMAGE_WIDTH, jpeg_quality: int = DEFAULT_JPEG_QUALITY,
-                 queue_size: int = 2, name: str = "panotrack"):
+                 queue_size: int = 2, image_hz: float = 5.0, name: str = "panotrack"):
         import foxglove
         from foxglove.channels import (CompressedImageChannel, FrameTransformsChannel, ImageAnnotationsChannel,
                                        SceneUpdateChannel)
@@ -48,6 +53,8 @@ class FoxglovePublisher:
         self.camera_config = camera
         self.image_width = image_width
         self.quality = int(jpeg_quality)
+        self.image_period_ns = int(1e9 / image_hz) if image_hz > 0 else 0
+        self._last_image_ns: int | None = None
         self.counts = {"queued": 0, "published": 0, "dropped_queue": 0, "images": 0, "errors": 0}
         self.last_error: str | None = None
         self._camera: EquirectCamera | None = None
@@ -110,6 +117,7 @@ class FoxglovePublisher:
         return self._camera
 
     def _run(self) -> None:
+        lowest_priority()
         while True:
             with self._cond:
                 while not self._queue and not self._stop:
@@ -129,7 +137,9 @@ class FoxglovePublisher:
         camera = self._camera_for(result.image_size)
         ch["scene"].log(fs.scene_update(result, stamp, camera), log_time=stamp)
         ch["tf"].log(fs.frame_transforms(result, stamp, camera.height_m), log_time=stamp)
-        if image is not None and (ch["image"].has_sinks() or ch["annotations"].has_sinks()):
+        due = self._last_image_ns is None or not (0 <= stamp - self._last_image_ns < self.image_period_ns)
+        if image is not None and due and (ch["image"].has_sinks() or ch["annotations"].has_sinks()):
+            self._last_image_ns = stamp
             shown = fs.scaled(image, self.image_width)
             if ch["image"].has_sinks():
                 ch["image"].log(fs.compressed_image(shown, stamp, self.quality), log_time=stamp)
