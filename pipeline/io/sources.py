@@ -1,4 +1,5 @@
-"""Recorded frame sources: one image, a video file, or a folder of frames.
+"""Recorded frame sources: one image, a video file, a folder of frames (and, through
+`open_source`, a ROS bag: bag_source.BagSource).
 
 Every source is an iterator of `Frame(index, t, image)`: index is the 0-based position in the
 source, t its time in seconds (index / fps), image an H x W x 3 BGR uint8 array. Live sources
