@@ -25,14 +25,14 @@ import numpy as np
 
 from ..types import FrameResult
 from .bag_writer import BagWriter
-from .background import lowest_priority
+from .background import ClosesOrAborts, lowest_priority
 from .ros_messages import RosOutputOptions, frame_jpeg
 
 ImageEncoder = Callable[[np.ndarray, FrameResult], bytes]
 _DONE = object()
 
 
-class BagRecorder:
+class BagRecorder(ClosesOrAborts):
     def __init__(self, path: str | os.PathLike, options: RosOutputOptions = RosOutputOptions(), *,
                  encode_image: ImageEncoder | None = None, queue_frames: int = 30):
         self.writer = BagWriter(path, options)  # refuses an existing target before anything runs
@@ -72,15 +72,6 @@ class BagRecorder:
 
     def summary(self) -> dict:
         return {**self.writer.summary(), "images": self.options.images, "recorder_waits": self.waits}
-
-    def __enter__(self) -> "BagRecorder":
-        return self
-
-    def __exit__(self, exc_type, exc, tb) -> None:
-        if exc_type is None:
-            self.close()
-        else:
-            self.abort()
 
     def _raise_if_failed(self) -> None:
         if self._error is not None:

@@ -23,13 +23,14 @@ from rosbags.rosbag2 import StoragePlugin, Writer
 
 from ..errors import InputError
 from ..types import FrameResult
+from .background import ClosesOrAborts
 from .people_msgs import ros2_typestore
 from .ros_messages import FrameMessages, RosOutputOptions
 
 ROSBAG2_VERSION = 9
 
 
-class BagWriter:
+class BagWriter(ClosesOrAborts):
     """`write(result, image=None)` per frame, then `close()` (or use it as a context manager).
     What goes in: `RosOutputOptions` (stamps, images, overlay, topics)."""
 
@@ -94,12 +95,3 @@ class BagWriter:
 
     def summary(self) -> dict:
         return {"path": str(self.path), "frames": self.frames, "messages": dict(sorted(self.counts.items()))}
-
-    def __enter__(self) -> "BagWriter":
-        return self
-
-    def __exit__(self, exc_type, exc, tb) -> None:
-        if exc_type is None:
-            self.close()
-        else:
-            self.abort()

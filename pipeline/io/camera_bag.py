@@ -31,6 +31,7 @@ from rosbags.rosbag2 import StoragePlugin, Writer as Writer2
 from rosbags.typesys import Stores, get_typestore
 
 from ..errors import InputError
+from .background import ClosesOrAborts
 
 BAG_FORMATS = ("mcap", "sqlite3", "rosbag1")
 IMAGE_FORMATS = ("jpeg", "png", "bgr8", "rgb8", "mono8")
@@ -49,7 +50,7 @@ def bag_target(folder: str | os.PathLike, name: str, fmt: str) -> Path:
     return Path(folder) / (f"{name}.bag" if fmt == "rosbag1" else f"{name}_{fmt}")
 
 
-class CameraBagWriter:
+class CameraBagWriter(ClosesOrAborts):
     def __init__(self, path: str | os.PathLike, fmt: str = "mcap", *, image_format: str = "jpeg",
                  image_topic: str | None = None, jpeg_quality: int = 90, odom_topic: str = ODOM_TOPIC,
                  tf: bool = False, receive_delay_ns: int = RECEIVE_DELAY_NS):
@@ -154,15 +155,6 @@ class CameraBagWriter:
         except Exception:  # the temporary folder goes below, whatever state the writer is in
             pass
         shutil.rmtree(self._tmp, ignore_errors=True)
-
-    def __enter__(self) -> "CameraBagWriter":
-        return self
-
-    def __exit__(self, exc_type, exc, tb) -> None:
-        if exc_type is None:
-            self.close()
-        else:
-            self.abort()
 
 
 def video_to_bag(video: str | os.PathLike, out: str | os.PathLike, fmt: str = "mcap", *,

@@ -24,7 +24,6 @@ the server needs one (app/server/robot_outputs.py refuses anything else).
 from __future__ import annotations
 
 import threading
-from collections import deque
 
 import numpy as np
 
@@ -33,7 +32,7 @@ from ..config import CameraConfig
 from ..errors import InputError
 from ..types import FrameResult
 from . import foxglove_scene as fs
-from .background import lowest_priority
+from .background import LatestQueue, lowest_priority
 
 TOPICS = {"scene": "/panotrack/scene", "tf": "/tf", "image": "/panotrack/image", "annotations": "/panotrack/annotations"}
 DEFAULT_IMAGE_WIDTH = 960
@@ -58,10 +57,7 @@ class FoxglovePublisher:
         self.counts = {"queued": 0, "published": 0, "dropped_queue": 0, "images": 0, "errors": 0}
         self.last_error: str | None = None
         self._camera: EquirectCamera | None = None
-        self._queue: deque = deque()
-        self._queue_size = queue_size
-        self._cond = threading.Condition()
-        self._stop = False
+        self._queue = LatestQueue(queue_size)
         self.context = foxglove.Context()
         try:
             self.server = foxglove.start_server(name=name, host=host, port=int(port), context=self.context)
@@ -84,21 +80,14 @@ class FoxglovePublisher:
     # -- the caller's side ----------------------------------------------------------------------
     def publish(self, result: FrameResult, image: np.ndarray | None, stamp_ns: int) -> None:
         """Queue one frame; never blocks (a full queue drops its oldest frame)."""
-        with self._cond:
-            if len(self._queue) >= self._queue_size:
-                self._queue.popleft()
-                self.counts["dropped_queue"] += 1
-            self._queue.append((result, image, int(stamp_ns)))
-            self.counts["queued"] += 1
-            self._cond.notify()
+        self.counts["dropped_queue"] += self._queue.put((result, image, int(stamp_ns)))
+        self.counts["queued"] += 1
 
     def stats(self) -> dict:
         return {**self.counts, "port": self.port, "last_error": self.last_error}
 
     def close(self, timeout: float = 5.0) -> None:
-        with self._cond:
-            self._stop = True
-            self._cond.notify()
+        self._queue.stop()  # the thread sends what is queued, then ends
         self._thread.join(timeout)
         for ch in self.channels.values():
             ch.close()
@@ -119,12 +108,10 @@ class FoxglovePublisher:
     def _run(self) -> None:
         lowest_priority()
         while True:
-            with self._cond:
-                while not self._queue and not self._stop:
-                    self._cond.wait()
-                if not self._queue:  # stopped, and every queued frame sent: close() drains
-                    return
-                result, image, stamp = self._queue.popleft()
+            item = self._queue.get()
+            if item is None:  # stopped, and every queued frame sent
+                return
+            result, image, stamp = item
             try:
                 self._send(result, image, stamp)
                 self.counts["published"] += 1

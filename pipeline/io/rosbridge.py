@@ -16,7 +16,6 @@ from __future__ import annotations
 
 import base64
 import threading
-from collections import deque
 
 import numpy as np
 import roslibpy
@@ -24,6 +23,7 @@ from twisted.internet import reactor
 
 from ..errors import InputError
 from ..types import FrameResult
+from .background import LatestQueue
 from .people_msgs import ros2_typestore
 from .ros_messages import FrameMessages, RosOutputOptions, Topic
 
@@ -78,10 +78,7 @@ class RosbridgePublisher:
         self.counts = {"queued": 0, "published": 0, "dropped_queue": 0, "dropped_disconnected": 0,
                        "dropped_slow": 0, "connects": 0, "disconnects": 0, "errors": 0}
         self.last_error: str | None = None
-        self._queue: deque = deque()
-        self._queue_size = queue_size
-        self._cond = threading.Condition()
-        self._stop = False
+        self._queue = LatestQueue(queue_size)
         self._window = _SendWindow()
         # the Twisted transport: its producer API is what tells a slow bridge
         self.ros = roslibpy.Ros(url, transport="twisted")
@@ -100,13 +97,8 @@ class RosbridgePublisher:
     # -- the caller's side ----------------------------------------------------------------------
     def publish(self, result: FrameResult, image: np.ndarray | None = None) -> None:
         """Queue one frame; never blocks (a full queue drops its oldest frame)."""
-        with self._cond:
-            if len(self._queue) >= self._queue_size:
-                self._queue.popleft()
-                self.counts["dropped_queue"] += 1
-            self._queue.append((result, image))
-            self.counts["queued"] += 1
-            self._cond.notify()
+        self.counts["dropped_queue"] += self._queue.put((result, image))
+        self.counts["queued"] += 1
 
     @property
     def connected(self) -> bool:
@@ -118,9 +110,7 @@ class RosbridgePublisher:
     def close(self, timeout: float = 5.0) -> None:
         """Stop the thread, stop reconnecting and close the connection (the reactor keeps running:
         Twisted cannot restart it in this process)."""
-        with self._cond:
-            self._stop = True
-            self._cond.notify()
+        self._queue.stop()  # the thread sends what is queued, then ends
         self._thread.join(timeout)
         reactor.callFromThread(self.ros.factory.stopTrying)
         if self.connected:
@@ -152,12 +142,10 @@ class RosbridgePublisher:
         except roslibpy.core.RosTimeoutError:
             pass  # the factory keeps trying; frames are dropped until it connects
         while True:
-            with self._cond:
-                while not self._queue and not self._stop:
-                    self._cond.wait()
-                if not self._queue:  # stopped, and every queued frame sent: close() drains
-                    return
-                result, image = self._queue.popleft()
+            item = self._queue.get()
+            if item is None:  # stopped, and every queued frame sent
+                return
+            result, image = item
             if not self.connected:
                 self.counts["dropped_disconnected"] += 1
             elif not self._window.open.is_set():

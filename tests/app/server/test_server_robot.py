@@ -243,3 +243,18 @@ def test_serve_publishes_the_shown_session_to_rosbridge(data):
     target = next(op["msg"] for _, op in stub.ops if op["op"] == "publish" and op["topic"] == "/panotrack/target")
     stamp = target["header"]["stamp"]["sec"] * 1_000_000_000 + target["header"]["stamp"]["nanosec"]
     assert (stamp - T0_NS) % round(1e9 / FPS) == 0 and 0 <= stamp - T0_NS < N * 1e9 / FPS
+
+
+def test_serve_bag_opens_it_at_start_up_with_the_topic_flags(data):
+    factory = OdometryFactory()
+    s = Settings(data_dirs=(data,), annotations_dir=data / "ann", enable_viser=False, source=str(data / "run"),
+                 image_topic="/theta/image/compressed", odom_topic="/odom")
+    with TestClient(create_app(s, processor_factory=factory)) as c:
+        sessions = c.get("/api/sessions").json()
+        assert len(sessions) == 1 and sessions[0]["frame_count"] == N
+        wait_until(lambda: factory.odometry, what="the session's pipeline")
+        assert factory.odometry[0].source == "/odom"
+    bad = Settings(data_dirs=(data,), annotations_dir=data / "ann", enable_viser=False, source=str(data / "run"),
+                   image_topic="/front/image_raw")
+    with TestClient(create_app(bad, processor_factory=factory)) as c:
+        assert "image topic /front/image_raw is not in the bag" in c.get("/api/info").json()["startup_error"]
