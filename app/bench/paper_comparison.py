@@ -38,6 +38,7 @@ class BenchVideo:
     name: str
     video: Path
     annotations: Path
+    image_topic: str | None = None  # a ROS bag's panorama topic (None: its one panorama topic)
 
 
 @dataclass
@@ -61,9 +62,10 @@ class RunResult:
         return d
 
 
-def read_video(path: Path, max_frames: int | None = None, stride: int = 1) -> Iterator[tuple[int, float, np.ndarray]]:
+def read_video(path: Path, max_frames: int | None = None, stride: int = 1,
+               image_topic: str | None = None) -> Iterator[tuple[int, float, np.ndarray]]:
     """(index, t seconds, BGR frame) of every stride-th of the first max_frames frames."""
-    with open_source(path) as source:
+    with open_source(path, image_topic=image_topic) as source:
         for fr in source:
             if max_frames is not None and fr.index >= max_frames:
                 break
@@ -83,7 +85,7 @@ def compare_on_video(video: BenchVideo, strategies: list[str], make_processor: C
     done: list[int] = []
     with contextlib.ExitStack() as stack:
         writers = {s: stack.enter_context(TracksWriter(paths[s])) for s in strategies}
-        for index, t, frame in read_video(video.video, max_frames, stride):
+        for index, t, frame in read_video(video.video, max_frames, stride, video.image_topic):
             k = len(done) % len(strategies)
             done.append(index)
             for s in strategies[k:] + strategies[:k]:

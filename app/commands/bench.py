@@ -11,6 +11,7 @@ from pipeline.scoring.ground_truth import GT_SOURCES
 from pipeline.scoring.report import ordering_markdown, table1_markdown
 
 from ..bench.paper_comparison import BenchVideo, machine, rescore, run_bench, write_report
+from ..robot_io import add_bag_input_flags
 from ._common import add_json_flag, add_model_flag, print_json
 
 STRATEGIES = (*STRATEGY_NAMES, "mplt")
@@ -22,8 +23,9 @@ def register(sub) -> None:
     p.add_argument("--scenes", default=None, metavar="A,B,...",
                    help="rendered scenes of the suite to run (default: the whole suite, unless --video is given)")
     p.add_argument("--video", nargs=2, action="append", default=[], metavar=("VIDEO", "ANNOTATIONS"),
-                   help="a recorded video and its annotation file (repeatable); a VIDEO_STEM.odometry.csv beside "
-                        "the video is given to the main pipeline (the MPLT baseline has no odometry)")
+                   help="a recorded video or ROS bag and its annotation file (repeatable); a VIDEO_STEM.odometry.csv "
+                        "beside the video, else a bag's own odometry, is given to the main pipeline (the MPLT "
+                        "baseline has no odometry)")
     p.add_argument("--strategies", default=DEFAULT_STRATEGIES, metavar="S,...", help=f"subset of {','.join(STRATEGIES)}")
     p.add_argument("--out", default="bench_out", metavar="DIR", help="where bench.md, bench.json, plots and tracks go")
     p.add_argument("--max-frames", type=int, default=None, metavar="N", help="process only the first N frames of each video")
@@ -32,6 +34,7 @@ def register(sub) -> None:
     p.add_argument("--gt-source", choices=GT_SOURCES, default="keypoints", help="ground truth: annotated keypoints (paper) or exact positions")
     p.add_argument("--rescore", metavar="DIR", default=None,
                    help="score the tracks of an earlier bench in DIR again (no tracking; its FPS are kept)")
+    add_bag_input_flags(p)
     add_model_flag(p)
     add_json_flag(p)
     p.set_defaults(func=_run)
@@ -51,7 +54,7 @@ def _videos(args, log) -> list[BenchVideo]:
         for path, what in ((video, "video"), (ann, "annotation file")):
             if not Path(path).exists():
                 raise InputError(f"--video: {what} {path} not found")
-        vids.append(BenchVideo(Path(video).stem, Path(video), Path(ann)))
+        vids.append(BenchVideo(Path(video).stem, Path(video), Path(ann), getattr(args, "image_topic", None)))
     if args.scenes is not None or not vids:
         from pipeline.scenes.cache import ensure_scene
         from pipeline.scenes.suite import SUITE
@@ -70,7 +73,7 @@ def _videos(args, log) -> list[BenchVideo]:
     return vids
 
 
-def _processor_factory(model):
+def _processor_factory(model, args=None):
     """strategy -> a fresh per-video processor; one pose model session per strategy (same model)."""
     from pipeline.baselines.mplt import MPLTBaseline
     from pipeline.detection.pose import PoseEstimator
@@ -88,10 +91,22 @@ def _processor_factory(model):
 
         # a moving robot's odometry sits beside the video (the scene renderer writes it there)
         odo = video.video.with_name(video.video.stem + ".odometry.csv")
-        odometry = CsvOdometry(odo) if odo.is_file() else None
+        odometry = CsvOdometry(odo) if odo.is_file() else _bag_odometry(video, args)
         return TrackingPipeline(estimator=estimator, strategy_name=strategy, odometry=odometry).process
 
     return make
+
+
+def _bag_odometry(video: BenchVideo, args):
+    """A bag's own odometry (the --odom-* flags), or None for anything else."""
+    from pipeline.io.bag_source import BagSource, is_bag
+
+    if not is_bag(video.video):
+        return None
+    from ..robot_io import input_odometry
+
+    with BagSource(video.video, video.image_topic) as src:
+        return input_odometry(args, src).odometry
 
 
 def _run(args) -> int:
@@ -106,7 +121,7 @@ def _run(args) -> int:
     out = Path(args.out)
     videos = _videos(args, log)
     t0 = time.time()
-    runs = run_bench(videos, strategies, _processor_factory(args.model), out, args.max_frames, args.gt_source,
+    runs = run_bench(videos, strategies, _processor_factory(args.model, args), out, args.max_frames, args.gt_source,
                      ScorerConfig(), log, args.stride)
     meta = {"max_frames": args.max_frames, "stride": args.stride, "gt_source": args.gt_source, "machine": machine(),
             "wall_s": round(time.time() - t0, 1)}

@@ -18,8 +18,8 @@ from pipeline.io.atomic import atomic_write_bytes, atomic_write_json
 from pipeline.io.sources import Frame
 from pipeline.types import DetectionResult
 
+from ..robot_io import add_bag_input_flags, open_input
 from ._common import add_json_flag, add_model_flag, print_json
-from app.robot_io import add_bag_input_flags, open_input
 
 SAMPLE_NAME = "sample panorama (bus.jpg and zidane.jpg reprojected, one person on the seam)"
 

@@ -15,8 +15,8 @@ import time
 from pipeline.config import STRATEGY_NAMES
 from pipeline.errors import InputError
 
+from ..robot_io import add_bag_input_flags, add_robot_output_flags
 from ._common import add_json_flag, add_model_flag, print_json
-from app.robot_io import add_bag_input_flags, add_robot_output_flags
 
 
 def register(sub) -> None:

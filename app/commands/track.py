@@ -14,9 +14,9 @@ from pipeline.config import STRATEGY_NAMES, AssociationName, EgomotionMode, Pano
 from pipeline.errors import InputError
 from pipeline.io.tracks_jsonl import TracksWriter, run_video
 
-from ._common import add_json_flag, add_model_flag, print_json
-from app.robot_io import (ImageKeeper, add_bag_input_flags, add_robot_output_flags, input_odometry, input_summary,
+from ..robot_io import (ImageKeeper, add_bag_input_flags, add_robot_output_flags, input_odometry, input_summary,
                         open_input, robot_outputs)
+from ._common import add_json_flag, add_model_flag, print_json
 
 
 def register(sub) -> None:

@@ -30,7 +30,7 @@ class SessionManager:
         self.active_id: str | None = None
         self.startup_error: str | None = None
         # live robot outputs (robot_outputs.py): each gets the active session's shown frames,
-        # `publish(result, image)`, and must never block (they queue and drop)
+        # `publish(session, result, image)`, and must never block (they queue and drop)
         self.sinks: list = []
 
     @property
