@@ -13,6 +13,7 @@ run, so a live ROS graph sees current stamps.
 from __future__ import annotations
 
 import argparse
+import threading
 import time
 from dataclasses import dataclass, field
 
@@ -189,17 +190,20 @@ class ImageKeeper:
     def __init__(self, source, keep: bool):
         self._source, self._keep = source, keep
         self._images: dict[int, np.ndarray] = {}
+        self._lock = threading.Lock()  # a pipelined loop reads frames on another thread
 
     def __iter__(self):
         for frame in self._source:
             if self._keep:
-                self._images[frame.index] = frame.image
+                with self._lock:
+                    self._images[frame.index] = frame.image
             yield frame
 
     def pop(self, index: int) -> np.ndarray | None:
         if not self._keep:
             return None
-        image = self._images.pop(index, None)
-        for old in [i for i in self._images if i < index]:  # frames the loop passed over
-            del self._images[old]
+        with self._lock:
+            image = self._images.pop(index, None)
+            for old in [i for i in self._images if i < index]:  # frames the loop passed over
+                del self._images[old]
         return image
