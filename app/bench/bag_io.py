@@ -15,18 +15,17 @@ and a ROS 1 bag (pipeline.io.camera_bag.video_to_bag).
        bag            the MCAP bag, its /odom as odometry
        bag+out        the same, writing --out-bag (BagRecorder on its own thread, no images)
        bag+out+img    ... with /panotrack/image at `image_width` (the overlays drawn, JPEG)
-       bag+foxglove   the live Foxglove server with one WebSocket client subscribed to every
-                      channel (SceneUpdate, FrameTransforms, the panorama, ImageAnnotations)
+       bag+foxglove   the live Foxglove server with one WebSocket client (its own process, as
+                      on a laptop) subscribed to every channel (SceneUpdate, FrameTransforms,
+                      the panorama, ImageAnnotations)
 3. The output bags' size per minute of input (at the scene's frame rate).
 """
 from __future__ import annotations
 
-import asyncio
 import json
 import shutil
 import statistics
 import tempfile
-import threading
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -72,45 +71,46 @@ def read_ms_per_frame(path: Path, repeats: int, limit: int | None = None) -> flo
     return statistics.median(runs)
 
 
+CLIENT = """
+import asyncio, json, sys
+from websockets.asyncio.client import connect
+
+async def main(port):
+    n = 0
+    async with connect(f"ws://127.0.0.1:{port}", subprotocols=["foxglove.sdk.v1"], max_size=None) as ws:
+        async for msg in ws:
+            if isinstance(msg, bytes):
+                n += 1
+                continue
+            op = json.loads(msg)
+            if op.get("op") == "advertise":
+                subs = [{"id": i, "channelId": c["id"]} for i, c in enumerate(op["channels"])]
+                await ws.send(json.dumps({"op": "subscribe", "subscriptions": subs}))
+                print(json.dumps([c["topic"] for c in op["channels"]]), flush=True)
+
+asyncio.run(main(int(sys.argv[1])))
+"""
+
+
 class FoxgloveClient:
-    """A WebSocket client (subprotocol foxglove.sdk.v1) on its own thread that subscribes to
-    every advertised channel and counts the messages it gets."""
+    """Foxglove's side, in its own process as on the viewer's laptop: a WebSocket client
+    (subprotocol foxglove.sdk.v1) that subscribes to every advertised channel."""
 
     def __init__(self, port: int):
-        self.port = port
-        self.messages = 0
-        self.channels: list[str] = []
-        self._stop = threading.Event()
-        self._ready = threading.Event()
-        self._thread = threading.Thread(target=lambda: asyncio.run(self._main()), name="foxglove-client", daemon=True)
-        self._thread.start()
-        if not self._ready.wait(10):
-            raise RuntimeError("the Foxglove client did not get the channels in 10 s")
+        import subprocess
+        import sys
 
-    async def _main(self) -> None:
-        from websockets.asyncio.client import connect
-
-        async with connect(f"ws://127.0.0.1:{self.port}", subprotocols=["foxglove.sdk.v1"], max_size=None) as ws:
-            subscribed = False
-            while not self._stop.is_set():
-                try:
-                    msg = await asyncio.wait_for(ws.recv(), 0.2)
-                except asyncio.TimeoutError:
-                    continue
-                if isinstance(msg, bytes):
-                    self.messages += 1
-                    continue
-                op = json.loads(msg)
-                if op.get("op") == "advertise" and not subscribed:
-                    self.channels = [c["topic"] for c in op["channels"]]
-                    subs = [{"id": i, "channelId": c["id"]} for i, c in enumerate(op["channels"])]
-                    await ws.send(json.dumps({"op": "subscribe", "subscriptions": subs}))
-                    subscribed = True
-                    self._ready.set()
+        self.proc = subprocess.Popen([sys.executable, "-c", CLIENT, str(port)], stdout=subprocess.PIPE, text=True)
+        line = self.proc.stdout.readline()
+        if not line:
+            self.proc.kill()
+            raise RuntimeError("the Foxglove client did not get the channels")
+        self.channels = json.loads(line)
+        time.sleep(0.3)  # the server applies the subscriptions
 
     def close(self) -> None:
-        self._stop.set()
-        self._thread.join(5)
+        self.proc.terminate()
+        self.proc.wait(5)
 
 
 @dataclass
@@ -178,7 +178,7 @@ def track_run(config: str, inputs: BagBenchInputs, strategy: str, frames: int, m
     if fox is not None:
         time.sleep(0.3)  # the last frames reach the client
         extra = {"published": fox.counts["published"], "dropped": fox.counts["dropped_queue"],
-                 "client_messages": client.messages, "channels": client.channels}
+                 "images": fox.counts["images"], "channels": client.channels}
         client.close()
         fox.close()
     return Run(config, n / wall, n, extra)
@@ -235,6 +235,8 @@ def run_bench(scene: str = "robot_turning", strategy: str = "roi", frames: int =
             "bag_decode_share_pct": round(100.0 * (read["bag mcap"]) / ms["bag"], 1) if "bag" in ms else None,
             "out_bag_mb_per_minute": {c: statistics.median(x.extra["mb_per_minute"] for x in v)
                                       for c, v in runs.items() if v and "mb_per_minute" in v[0].extra},
+            "out_bag_recorder_waits": {c: [x.extra["recorder_waits"] for x in v] for c, v in runs.items()
+                                       if v and "recorder_waits" in v[0].extra},
             "foxglove": runs["bag+foxglove"][-1].extra if runs.get("bag+foxglove") else None,
         }
         return out
