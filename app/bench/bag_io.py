@@ -179,8 +179,8 @@ def track_run(config: str, inputs: BagBenchInputs, strategy: str, frames: int, m
         time.sleep(0.3)  # the last frames reach the client
         extra = {"published": fox.counts["published"], "dropped": fox.counts["dropped_queue"],
                  "images": fox.counts["images"], "channels": client.channels}
+        fox.close()  # the server first: the client then sees a closing handshake, not a reset
         client.close()
-        fox.close()
     return Run(config, n / wall, n, extra)
 
 
