@@ -23,7 +23,7 @@ from pipeline.errors import InputError
 from pipeline.io.sources import FrameSource
 from pipeline.types import FrameResult
 
-DEFAULT_BAG_IMAGE_WIDTH = 960  # half a 1920x960 panorama: ~4 ms a frame to draw and encode, 76 MB a minute
+DEFAULT_BAG_IMAGE_WIDTH = 960  # half a 1920x960 panorama: ~4-5 ms a frame to draw and encode, ~110 MB a minute at 30 fps
 
 
 def add_bag_input_flags(p: argparse.ArgumentParser, odometry: bool = True) -> None:
@@ -74,14 +74,21 @@ class InputOdometry:
         return {"odometry": self.label}
 
 
-def input_odometry(args, source: FrameSource) -> InputOdometry:
-    """--odometry CSV if given (it wins), else the bag's odometry, else none."""
-    check_bag_only_flags(args, source)
+def csv_odometry(args) -> InputOdometry | None:
+    """--odometry CSV, read (a bad file is an error before the input is opened), or None."""
     csv = getattr(args, "odometry", None)
-    if csv:
-        from pipeline.tracking.odometry import CsvOdometry
+    if not csv:
+        return None
+    from pipeline.tracking.odometry import CsvOdometry
 
-        return InputOdometry(CsvOdometry(csv), f"csv {csv}")
+    return InputOdometry(CsvOdometry(csv), f"csv {csv}")
+
+
+def input_odometry(args, source: FrameSource, csv: InputOdometry | None = None) -> InputOdometry:
+    """`csv` (csv_odometry(args)) if given: it wins; else the bag's odometry, else none."""
+    check_bag_only_flags(args, source)
+    if csv is not None:
+        return csv
     if source.kind != "bag":
         return InputOdometry(None, None)
     from pipeline.io.bag_odometry import read_bag_odometry

@@ -38,7 +38,11 @@ class BenchVideo:
     name: str
     video: Path
     annotations: Path
-    image_topic: str | None = None  # a ROS bag's panorama topic (None: its one panorama topic)
+    # a ROS bag's panorama and odometry (None: chosen from the bag; docs/robot.md)
+    image_topic: str | None = None
+    odom_topic: str | None = None
+    odom_frame: str = "odom"
+    base_frame: str = "base_link"
 
 
 @dataclass

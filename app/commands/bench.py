@@ -54,7 +54,8 @@ def _videos(args, log) -> list[BenchVideo]:
         for path, what in ((video, "video"), (ann, "annotation file")):
             if not Path(path).exists():
                 raise InputError(f"--video: {what} {path} not found")
-        vids.append(BenchVideo(Path(video).stem, Path(video), Path(ann), getattr(args, "image_topic", None)))
+        vids.append(BenchVideo(Path(video).stem, Path(video), Path(ann), args.image_topic, args.odom_topic,
+                               args.odom_frame, args.base_frame))
     if args.scenes is not None or not vids:
         from pipeline.scenes.cache import ensure_scene
         from pipeline.scenes.suite import SUITE
@@ -73,7 +74,7 @@ def _videos(args, log) -> list[BenchVideo]:
     return vids
 
 
-def _processor_factory(model, args=None):
+def _processor_factory(model):
     """strategy -> a fresh per-video processor; one pose model session per strategy (same model)."""
     from pipeline.baselines.mplt import MPLTBaseline
     from pipeline.detection.pose import PoseEstimator
@@ -91,22 +92,22 @@ def _processor_factory(model, args=None):
 
         # a moving robot's odometry sits beside the video (the scene renderer writes it there)
         odo = video.video.with_name(video.video.stem + ".odometry.csv")
-        odometry = CsvOdometry(odo) if odo.is_file() else _bag_odometry(video, args)
+        odometry = CsvOdometry(odo) if odo.is_file() else _bag_odometry(video)
         return TrackingPipeline(estimator=estimator, strategy_name=strategy, odometry=odometry).process
 
     return make
 
 
-def _bag_odometry(video: BenchVideo, args):
-    """A bag's own odometry (the --odom-* flags), or None for anything else."""
+def _bag_odometry(video: BenchVideo):
+    """A bag's own odometry, or None for anything else (or a bag without)."""
+    from pipeline.io.bag_odometry import read_bag_odometry
     from pipeline.io.bag_source import BagSource, is_bag
 
     if not is_bag(video.video):
         return None
-    from ..robot_io import input_odometry
-
     with BagSource(video.video, video.image_topic) as src:
-        return input_odometry(args, src).odometry
+        return read_bag_odometry(video.video, src.clock, odom_topic=video.odom_topic, odom_frame=video.odom_frame,
+                                 base_frame=video.base_frame)
 
 
 def _run(args) -> int:
@@ -121,7 +122,7 @@ def _run(args) -> int:
     out = Path(args.out)
     videos = _videos(args, log)
     t0 = time.time()
-    runs = run_bench(videos, strategies, _processor_factory(args.model, args), out, args.max_frames, args.gt_source,
+    runs = run_bench(videos, strategies, _processor_factory(args.model), out, args.max_frames, args.gt_source,
                      ScorerConfig(), log, args.stride)
     meta = {"max_frames": args.max_frames, "stride": args.stride, "gt_source": args.gt_source, "machine": machine(),
             "wall_s": round(time.time() - t0, 1)}

@@ -14,8 +14,8 @@ from pipeline.config import STRATEGY_NAMES, AssociationName, EgomotionMode, Pano
 from pipeline.errors import InputError
 from pipeline.io.tracks_jsonl import TracksWriter, run_video
 
-from ..robot_io import (ImageKeeper, add_bag_input_flags, add_robot_output_flags, input_odometry, input_summary,
-                        open_input, robot_outputs)
+from ..robot_io import (ImageKeeper, add_bag_input_flags, add_robot_output_flags, csv_odometry, input_odometry,
+                        input_summary, open_input, robot_outputs)
 from ._common import add_json_flag, add_model_flag, print_json
 
 
@@ -64,9 +64,10 @@ def run(args) -> int:
     if args.target_rule:
         config = replace(config, target=replace(config.target, rule=args.target_rule))
     os.environ.setdefault("OPENCV_FFMPEG_LOGLEVEL", "-8")
+    csv = csv_odometry(args)
     src = open_input(args, args.input)
     try:
-        odo = input_odometry(args, src)
+        odo = input_odometry(args, src, csv)
         odometry = odo.odometry
         if odometry is not None and odometry.skipped_rows:
             print(f"panotrack: warning: {odometry.summary()}; first: {odometry.messages[0]}", file=sys.stderr)
