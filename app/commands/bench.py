@@ -13,6 +13,7 @@ from pipeline.scoring.ground_truth import GT_SOURCES
 from pipeline.scoring.report import ordering_markdown, table1_markdown
 
 from ..bench.paper_comparison import BenchVideo, machine, rescore, run_bench, write_report
+from ..robot_io import add_bag_input_flags
 from ._common import add_json_flag, add_model_flag, print_json, progress_bar
 
 STRATEGIES = (*STRATEGY_NAMES, "mplt")
@@ -32,8 +33,9 @@ def register(sub) -> None:
     p.add_argument("--scenes", default=None, metavar="A,B,...",
                    help="rendered scenes of the suite to run (none given: the whole suite, unless --video is given)")
     p.add_argument("--video", nargs=2, action="append", default=[], metavar=("VIDEO", "ANNOTATIONS"),
-                   help="a recorded video and its annotation file (repeatable); a VIDEO_STEM.odometry.csv beside "
-                        "the video is given to the main pipeline (the MPLT baseline has no odometry)")
+                   help="a recorded video or ROS bag and its annotation file (repeatable); a VIDEO_STEM.odometry.csv "
+                        "beside the video, else a bag's own odometry, is given to the main pipeline (the MPLT "
+                        "baseline has no odometry)")
     p.add_argument("--strategies", default=DEFAULT_STRATEGIES, metavar="S,...", help=f"subset of {','.join(STRATEGIES)}")
     p.add_argument("--out", default="bench_out", metavar="DIR", help="where bench.md, bench.json, plots and tracks go")
     p.add_argument("--max-frames", type=int, default=None, metavar="N", help="process only the first N frames of each video (None: all)")
@@ -42,6 +44,7 @@ def register(sub) -> None:
     p.add_argument("--gt-source", choices=GT_SOURCES, default="keypoints", help="ground truth: annotated keypoints (paper) or exact positions")
     p.add_argument("--rescore", metavar="DIR", default=None,
                    help="score the tracks of an earlier bench in DIR again (no tracking; its FPS are kept)")
+    add_bag_input_flags(p)
     add_model_flag(p)
     add_json_flag(p)
     p.set_defaults(func=_run)
@@ -61,7 +64,8 @@ def _videos(args, log) -> list[BenchVideo]:
         for path, what in ((video, "video"), (ann, "annotation file")):
             if not Path(path).exists():
                 raise InputError(f"--video: {what} {path} not found")
-        vids.append(BenchVideo(Path(video).stem, Path(video), Path(ann)))
+        vids.append(BenchVideo(Path(video).stem, Path(video), Path(ann), args.image_topic, args.odom_topic,
+                               args.odom_frame, args.base_frame))
     if args.scenes is not None or not vids:
         from pipeline.scenes.cache import ensure_scene
         from pipeline.scenes.suite import SUITE
@@ -98,10 +102,22 @@ def _processor_factory(model):
 
         # a moving robot's odometry sits beside the video (the scene renderer writes it there)
         odo = video.video.with_name(video.video.stem + ".odometry.csv")
-        odometry = CsvOdometry(odo) if odo.is_file() else None
+        odometry = CsvOdometry(odo) if odo.is_file() else _bag_odometry(video)
         return TrackingPipeline(estimator=estimator, strategy_name=strategy, odometry=odometry).process
 
     return make
+
+
+def _bag_odometry(video: BenchVideo):
+    """A bag's own odometry, or None for anything else (or a bag without)."""
+    from pipeline.io.bag_odometry import read_bag_odometry
+    from pipeline.io.bag_source import BagSource, is_bag
+
+    if not is_bag(video.video):
+        return None
+    with BagSource(video.video, video.image_topic) as src:
+        return read_bag_odometry(video.video, src.clock, odom_topic=video.odom_topic, odom_frame=video.odom_frame,
+                                 base_frame=video.base_frame)
 
 
 def _run(args) -> int:

@@ -26,6 +26,7 @@ from collections import deque
 import numpy as np
 
 from pipeline.errors import InputError
+from pipeline.io.bag_source import is_bag
 from pipeline.types import FrameResult
 
 from .recorded_frames import VIDEO_EXT
@@ -70,9 +71,11 @@ class RecordedSession(Session):
 
     @property
     def video(self) -> str | None:
-        """The file name of a video source (what the annotation panel calls it), else None."""
+        """The name of a video file or bag source (what the annotation panel calls it), else None."""
         path = getattr(self.frames, "path", None)
-        return path.name if path is not None and path.suffix.lower() in VIDEO_EXT else None
+        if path is None:
+            return None
+        return path.name if path.suffix.lower() in VIDEO_EXT or is_bag(path) else None
 
     def info(self) -> dict:
         d = super().info()

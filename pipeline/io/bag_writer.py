@@ -23,13 +23,14 @@ from rosbags.rosbag2 import StoragePlugin, Writer
 
 from ..errors import InputError
 from ..types import FrameResult
+from .background import ClosesOrAborts
 from .people_msgs import ros2_typestore
 from .ros_messages import FrameMessages, RosOutputOptions
 
 ROSBAG2_VERSION = 9
 
 
-class BagWriter:
+class BagWriter(ClosesOrAborts):
     """`write(result, image=None)` per frame, then `close()` (or use it as a context manager).
     What goes in: `RosOutputOptions` (stamps, images, overlay, topics)."""
 
@@ -59,6 +60,14 @@ class BagWriter:
 
     def write(self, result: FrameResult, image: np.ndarray | None = None) -> None:
         stamp, messages = self.encoder.frame(result, image)
+        self._write(stamp, messages)
+
+    def write_jpeg(self, result: FrameResult, jpeg: bytes | None) -> None:
+        """Like write(), with the frame's /panotrack/image already encoded (or None: no image)."""
+        stamp = self.encoder.options.stamp_ns(result)
+        self._write(stamp, self.encoder.messages(result, stamp, jpeg))
+
+    def _write(self, stamp: int, messages) -> None:
         for topic, msg in messages:
             self._writer.write(self._conns[topic.name], stamp, self.ts.serialize_cdr(msg, topic.msgtype))
             self.counts[topic.name] += 1
@@ -86,12 +95,3 @@ class BagWriter:
 
     def summary(self) -> dict:
         return {"path": str(self.path), "frames": self.frames, "messages": dict(sorted(self.counts.items()))}
-
-    def __enter__(self) -> "BagWriter":
-        return self
-
-    def __exit__(self, exc_type, exc, tb) -> None:
-        if exc_type is None:
-            self.close()
-        else:
-            self.abort()

@@ -38,7 +38,8 @@ export async function selectSession(app, id) {
   state.timeline = null;
   state.timelineAt = -1e9;
   select(app, null);
-  for (const [el, ext] of [["export-jsonl", "tracks.jsonl"], ["export-viser", "recording.viser"], ["export-html", "recording.html"]]) {
+  for (const [el, ext] of [["export-jsonl", "tracks.jsonl"], ["export-viser", "recording.viser"], ["export-html", "recording.html"],
+    ["export-rosbag", "rosbag.zip"]]) {
     $(el).href = app.withToken(`/api/sessions/${id}/${ext}`);
   }
   $("play-recording").href = "/viser/?playbackPath=" + encodeURIComponent(app.withToken(`/api/sessions/${id}/recording.viser`));
