@@ -12,6 +12,7 @@ const HISTORY_MS = 1500; // the history plots are re-read at most this often
 export function select(app, id) {
   const { state } = app;
   state.selected = id;
+  delete $("insp-title").dataset.note; // "target handed to #N" belongs to the person it was said for
   state.history = null;
   state.historyAt = -1e9;
   $("inspector").hidden = id == null;
