@@ -4,8 +4,8 @@
 
 The live view: the default scene tracked with TILES (the real pose model), paused at frame 60, one
 person selected (the inspector with its history plots), the legend open, the 3D view with the
-tracks' 2σ ellipses. The panel: the same video, two keyframes of the target accepted from the
-tracker's proposals, shown halfway between them (the ghost) with the legend. The PNGs are
+tracks' 2σ ellipses. The panel: the same video, two keyframes of the target (frames 30 and 60) accepted from
+the tracker's proposals, shown halfway between them (the ghost) with the legend. The PNGs are
 reduced to a 256-colour palette to stay small.
 """
 from __future__ import annotations
@@ -55,18 +55,18 @@ def live_view(browser, base: str, tmp: Path) -> None:
 
 def panel(browser, base: str, video: str, tmp: Path) -> None:
     page = browser.new_page(viewport=VIEWPORT)
-    page.goto(f"{base}/annotate.html?video={video}&frame=40")
-    page.wait_for_function("window.panel && window.panel.ready && window.panel.state.imgFrame === 40", timeout=30_000)
+    page.goto(f"{base}/annotate.html?video={video}&frame=30")
+    page.wait_for_function("window.panel && window.panel.ready && window.panel.state.imgFrame === 30", timeout=30_000)
     page.locator("#canvas").focus()
-    for frame in (40, 80):
+    for frame in (30, SHOWN_FRAME):  # proposals from the live session: the frames it has tracked
         page.evaluate(f"window.panel.goFrame({frame})")
         page.wait_for_function(f"window.panel.state.imgFrame === {frame}")
         page.keyboard.press("p")
         page.wait_for_function("window.panel.state.proposals && window.panel.state.proposals.length")
         page.keyboard.press("Enter")
         page.evaluate("window.panel.idle()")
-    page.evaluate(f"window.panel.goFrame({SHOWN_FRAME})")
-    page.wait_for_function(f"window.panel.state.imgFrame === {SHOWN_FRAME} && window.panel.state.ghost")
+    page.evaluate("window.panel.goFrame(45)")
+    page.wait_for_function("window.panel.state.imgFrame === 45 && window.panel.state.ghost")
     if not page.locator("#legend").is_visible():
         page.keyboard.press("l")
     time.sleep(1)
