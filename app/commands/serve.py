@@ -30,7 +30,13 @@ def register(sub) -> None:
     p.add_argument("--data-dir", action="append", default=None, metavar="DIR",
                    help="folder whose files the API may open (repeatable; default: the current folder)")
     p.add_argument("--annotations", default="annotations", metavar="DIR", help="ground-truth folder (default ./annotations)")
-    p.add_argument("--strategy", default="tiles", choices=STRATEGY_NAMES, help="detection strategy (default tiles)")
+    p.add_argument("--strategy", default="tiles", choices=STRATEGY_NAMES,
+                   help="detection strategy (default: tiles, which shows everyone around the robot at full resolution, "
+                        "for watching; `track` defaults to roi, the best at keeping the target and the fastest; "
+                        "switch at run time in the page)")
+    p.add_argument("--play", action="store_true",
+                   help="play a recorded SOURCE at once (default: wait on its first frame until the page, or a "
+                        "client's play request, starts it)")
     p.add_argument("--viser-port", type=int, default=0, help="internal port of the 3D view on 127.0.0.1 (default: any free)")
     p.add_argument("--log-level", default="warning", choices=("debug", "info", "warning", "error"))
     p.add_argument("--foxglove-port", type=int, default=None, metavar="PORT",
@@ -82,7 +88,7 @@ def _serve(args) -> int:
         host=args.host, port=args.port, token=args.token,
         data_dirs=tuple(args.data_dir) if args.data_dir else None,
         annotations_dir=args.annotations, model_path=args.model, default_strategy=args.strategy,
-        source=args.source, viser_port=args.viser_port,
+        source=args.source, viser_port=args.viser_port, autoplay=args.play,
         image_topic=args.image_topic, odom_topic=args.odom_topic, odom_frame=args.odom_frame, base_frame=args.base_frame,
         foxglove_port=args.foxglove_port, rosbridge=args.rosbridge,
     )

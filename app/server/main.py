@@ -9,7 +9,7 @@ Composition only (FastAPI "bigger applications"): routers per resource, shared s
                       robot outputs and the ROS 2 bag export (robot_api)
     /ws/tracks        JSON WebSocket of frame results (stream_api)
     /viser/           the viser client, its WebSocket proxied at /viser/ws (same origin)
-    /docs             OpenAPI docs
+    /docs             OpenAPI docs (Swagger UI from the fastapi-offline package: nothing from the internet)
 """
 from __future__ import annotations
 
@@ -20,6 +20,7 @@ from pathlib import Path
 from fastapi import FastAPI, Request
 from fastapi.responses import JSONResponse
 from fastapi.staticfiles import StaticFiles
+from fastapi_offline import FastAPIOffline
 
 from pipeline.errors import PanotrackError
 
@@ -43,7 +44,6 @@ def create_app(settings: Settings | None = None, processor_factory=None) -> Fast
         from .annotations_api import PanelState
         from .sessions import SessionManager
 
-        app.state.panel = PanelState(AnnotationStore(settings.annotations_dir))
         scene = None
         if settings.enable_viser:
             from .scene_view import SceneView
@@ -51,6 +51,8 @@ def create_app(settings: Settings | None = None, processor_factory=None) -> Fast
             scene = SceneView(settings)
         app.state.scene = scene
         app.state.sessions = SessionManager(settings, scene, processor_factory)
+        # the panel annotates the data folders' videos and those the sessions play
+        app.state.panel = PanelState(AnnotationStore(settings.annotations_dir), app.state.sessions)
         from .robot_outputs import close_sinks, start_sinks
 
         app.state.sessions.sinks = start_sinks(settings)  # Foxglove, rosbridge: before the first frame
@@ -65,7 +67,9 @@ def create_app(settings: Settings | None = None, processor_factory=None) -> Fast
             if scene is not None:
                 scene.stop()
 
-    app = FastAPI(
+    # FastAPI's own /docs page loads Swagger UI from a CDN, blank on a robot's network; these
+    # assets ship in the package
+    app = FastAPIOffline(
         title="panotrack server",
         version="0.1.0",
         description="Runs the people tracker on recorded or live 360° video; REST API for sessions, "

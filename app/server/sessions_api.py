@@ -13,20 +13,33 @@ from typing import Literal
 from fastapi import APIRouter, Depends, HTTPException, Query, Response
 from pydantic import BaseModel, Field
 
-from pipeline.config import STRATEGY_NAMES, PanotrackConfig, StrategyName, apply_params, tunable_params
+from pipeline.config import STRATEGY_NAMES, PanotrackConfig, StrategyName, apply_params
 from pipeline.errors import InputError
 from pipeline.io.tracks_jsonl import tracks_text
 
 from . import recording
 from .deps import get_sessions, get_settings
 from .panorama_jpeg import render_overlay
+from .param_catalogue import param_catalogue
 from .recorded_frames import IMAGE_EXT, VIDEO_EXT
+from .session_views import timeline, track_history
 from .sessions import Session, SessionManager
 from .settings import Settings
 
 router = APIRouter(tags=["sessions"])
 MAX_LISTED = 500
 FILES_DEPTH = 3
+# a folder is offered as a frame source only when it looks like one: this many images at least,
+# and (nearly) nothing else in it -- not a docs folder with two screenshots and its notes
+MIN_FOLDER_FRAMES = 10
+MIN_IMAGE_SHARE = 0.9
+
+
+def looks_like_frames(files: list[str]) -> bool:
+    """True for the file names of a folder of video frames (see MIN_FOLDER_FRAMES)."""
+    shown = [f for f in files if not f.startswith(".")]
+    images = sum(Path(f).suffix.lower() in IMAGE_EXT for f in shown)
+    return images >= MIN_FOLDER_FRAMES and images >= MIN_IMAGE_SHARE * len(shown)
 
 
 class SessionCreate(BaseModel):
@@ -41,8 +54,16 @@ class SessionCreate(BaseModel):
 
 
 class SessionControl(BaseModel):
-    action: Literal["play", "pause", "step", "seek", "speed", "activate"]
-    value: float | None = Field(None, description="step: frames (default 1, may be negative); seek: frame index; speed: factor")
+    action: Literal["play", "pause", "step", "seek", "speed", "loop", "activate"]
+    value: float | None = Field(None, description="step: frames (default 1, may be negative); seek: frame index; speed: factor; "
+                                                  "loop: 1 on, 0 off")
+
+
+class TargetHandover(BaseModel):
+    """An operator's "follow this one": the target goes to this track of the frame shown."""
+
+    track_id: int | None = Field(..., description="a track of the frame shown, or null to release the target "
+                                                  "(nobody is followed until the next hand-over)")
 
 
 class SessionConfig(BaseModel):
@@ -65,12 +86,13 @@ def _info(s: Session, sessions: SessionManager) -> dict:
 
 @router.get("/info")
 def server_info(settings: Settings = Depends(get_settings), sessions: SessionManager = Depends(get_sessions)) -> dict:
-    """What the page needs to start: the active session, strategies, tunable parameters."""
+    """What the page needs to start: the active session, strategies, and the tunable parameters
+    with their defaults and descriptions (from pipeline/config.py)."""
     return {
         "active_session": sessions.active_id,
         "startup_error": sessions.startup_error,
         "strategies": list(STRATEGY_NAMES),
-        "params": sorted(tunable_params()),
+        "params": list(param_catalogue()),
         "viser": sessions.scene is not None,
         "token_required": settings.token_required,
     }
@@ -91,7 +113,7 @@ def list_files(settings: Settings = Depends(get_settings)) -> dict:
                 dirs[:] = []
                 continue
             dirs[:] = sorted(d for d in dirs if not d.startswith(".")) if len(rel.parts) < FILES_DEPTH else []
-            if rel.parts and any(Path(f).suffix.lower() in IMAGE_EXT for f in files):
+            if rel.parts and looks_like_frames(files):
                 out.append({"name": rel.as_posix(), "kind": "frames"})
             out += [{"name": (rel / f).as_posix(), "kind": "video"} for f in sorted(files)
                     if Path(f).suffix.lower() in VIDEO_EXT and not f.startswith(".")]
@@ -154,6 +176,8 @@ def control_session(body: SessionControl, s: Session = Depends(get_session),
         if v is None:
             raise InputError("speed: value (factor) is required")
         s.set_speed(float(v))
+    elif a == "loop":
+        s.set_loop(bool(v) if v is not None else True)
     elif a == "activate":
         sessions.activate(s.id)
     return _info(s, sessions)
@@ -175,6 +199,37 @@ def frame_result(index: int, detections: bool = True, s: Session = Depends(get_s
     if r is None:
         raise HTTPException(404, f"frame {index} of session {s.id} is not processed (yet)")
     return r.to_json(with_detections=detections)
+
+
+@router.post("/sessions/{session_id}/target")
+def hand_over_target(body: TargetHandover, s: Session = Depends(get_session),
+                     sessions: SessionManager = Depends(get_sessions)) -> dict:
+    """Hand the target to a track of the frame shown (null: release it). The re-id model learns
+    the new target from scratch; the next frame carries `target_handover` {"from", "to"} (also in
+    /ws/tracks and the tracks JSONL). A recorded session shown at an earlier frame tracks again from there."""
+    shown = s.shown
+    if shown is None:
+        raise HTTPException(409, "no frame has been tracked yet: nobody to hand the target to")
+    ids = sorted(t.id for t in shown.result.tracks)
+    if body.track_id is not None and body.track_id not in ids:
+        raise HTTPException(422, f"track_id: {body.track_id} is not in the frame shown (frame {shown.index} has "
+                                 f"{', '.join(map(str, ids)) or 'nobody'})")
+    s.hand_over(body.track_id)
+    return {**_info(s, sessions), "handover": {"track_id": body.track_id, "after_frame": shown.index}}
+
+
+@router.get("/sessions/{session_id}/timeline")
+def session_timeline(s: Session = Depends(get_session)) -> dict:
+    """The target over the processed frames (runs of its id), the events the seek bar marks
+    (target lost, ID changes, hand-overs) and the annotated keyframes."""
+    frames = getattr(s, "frames", None)
+    return timeline(s.results(), s.annotations, getattr(frames, "frame_count", None), getattr(frames, "fps", None))
+
+
+@router.get("/sessions/{session_id}/tracks/{track_id}/history")
+def track_history_route(track_id: int, s: Session = Depends(get_session)) -> dict:
+    """One person over the processed frames: range and bearing per frame, and when they were the target."""
+    return track_history(s.results(), track_id)
 
 
 @router.get("/sessions/{session_id}/frame.jpg", response_class=Response,
