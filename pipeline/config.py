@@ -67,6 +67,22 @@ class DetectorConfig:
     tile_input_size: tuple[int, int] | None = None  # (w, h) fed to the model; None = chosen by strategy
     roi_size: tuple[int, int] = (576, 192)  # paper: ROI 576x192 at full resolution
     roi_follow_gate_px: float = 288.0  # ROI follows its own target only this far (half the crop)
+    # ROI zoom (pipeline/detection/looks.py, docs/detection.md): the crop is roi_size for a person
+    # whose predicted neck-to-ankle length is roi_zoom_ref_px (about 4 m away), roi_size / z with
+    # z = ref / length clipped to [roi_zoom_min, roi_zoom_max] otherwise (0 = no zoom, the paper)
+    roi_zoom_ref_px: float = 100.0
+    roi_zoom_min: float = 1.0
+    roi_zoom_max: float = 3.0
+    # Bystanders in ROI: extra crops of the ROI input per frame on tracked bystanders and on scan
+    # strips round the horizon (0 = the paper's ROI), in one batch with the target's crop
+    roi_looks: int = 1
+    roi_looks_max: int = 4  # with a time budget, at most this many
+    roi_budget_ms: float = 0.0  # > 0: as many looks as fit this per-frame time (ms, whole pipeline)
+    roi_track_period: int = 3  # a bystander is due for a look every this many frames ...
+    roi_scan_period: int = 8  # ... a scan strip every this many (the larger s / period goes first)
+    roi_scan_count: int = 4  # scan strips round the horizon
+    roi_scan_centre: float = 0.555  # their rows are centred at this fraction of H (people >= ~2.5 m)
+    roi_full_reach_px: float = 150.0  # the 640x320 frame sees people at least this long (neck-ankle, ~2.5 m)
     merge_threshold: float = 0.9  # paper: theta_1 for eq. 1
     # A crop's copy of a person whose torso centre is this close to the crop's left/right border
     # yields to another crop's copy of them (half the TILES overlap minus 16 px; 0 = paper only).

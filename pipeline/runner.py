@@ -39,7 +39,9 @@ from .wrap import circular_mean_u
 
 class TrackingPipeline:
     """Stateful per-video pipeline. `strategy` is a name ("full", "tiles", "roi") or an object with
-    `detect(frame, camera) -> DetectionResult` and `set_target(pixel)` (e.g. a simulator).
+    `detect(frame, camera) -> DetectionResult` and `set_target(pixel)` (e.g. a simulator); ROI also
+    gets the target's predicted neck-to-ankle length (its crop's zoom) and, through
+    `set_bystanders`, everyone else's predicted position (its looks).
 
     With ROI, frames before the target is chosen go through `TargetConfig.roi_bootstrap` (TILES by
     default) so that the target is chosen among everyone in view, not only the people the
@@ -76,6 +78,7 @@ class TrackingPipeline:
         self._last_boxes: list = []
         self._protected: set[int] = set()  # the target's track: the tracker keeps it longer while unseen
         self._handover: dict | None = None  # the hand-over the next frame reports
+        self._budget = None  # looks.LookBudget while detector.roi_budget_ms > 0
 
     def _build_strategy(self, name: str) -> None:
         """The named strategy on the shared estimator, and ROI's bootstrap strategy."""
@@ -172,7 +175,15 @@ class TrackingPipeline:
         boxes = [d.box for d in det.detections] + self._last_boxes
         self.pose = self._robot_pose(frame, t, boxes)
         t1 = time.perf_counter()
-        tracks = self.tracker.step(det.detections, t, self.pose, protected=self._protected)
+        looked = None
+        if det.full_reach_px is not None:
+            # ROI looked at the whole frame only at 640x320: a far person outside its crops was
+            # not looked at, and is predicted on, not missed
+            from .detection.looks import looked_at
+
+            W, reach, regions = self.camera.width, det.full_reach_px, list(det.regions)
+            looked = lambda z: looked_at(z, regions, W, reach)  # noqa: E731
+        tracks = self.tracker.step(det.detections, t, self.pose, protected=self._protected, looked=looked)
         t2 = time.perf_counter()
         status = self.target.update(tracks, frame, self.pose, t)
         self._protected = {status.target_id} if status.target_id is not None else set()
@@ -181,11 +192,18 @@ class TrackingPipeline:
         if pixel is not None:
             # steer ROI to the re-identified target; with no target yet, the strategy keeps its own
             # choice (ROI: the first person detected, followed frame to frame)
-            self.strategy.set_target(pixel)
+            centre, extent = pixel
+            if hasattr(self.strategy, "target_extent"):  # ROI sizes its crop by the target's length
+                self.strategy.set_target(centre, extent)
+            else:
+                self.strategy.set_target(centre)
+        if hasattr(self.strategy, "set_bystanders"):
+            self.strategy.set_bystanders(self._bystanders(tracks, status))
         outputs = [self._output(tr, status) for tr in tracks]
         self._last_boxes = [o.box for o in outputs if o.box is not None]
         timing.update(egomotion=(t1 - t0) * 1e3, track=(t2 - t1) * 1e3, reid=(t3 - t2) * 1e3)
         timing["total"] = (time.perf_counter() - t_start) * 1e3
+        self._budget_step(det, timing["total"])
         self.frames += 1
         extra = {"robot_pose": self.pose.to_list(), "bootstrap": bool(booting), **{k: v for k, v in status.to_json().items() if k != "target_id"}}
         if self._handover is not None:
@@ -198,15 +216,49 @@ class TrackingPipeline:
 
     # ------------------------------------------------------------------------------------------
     def _target_pixel(self, tracks: list[TrackState], status: TargetStatus):
-        """Body centre of the target (between its neck and ankles) for the ROI crop, or None."""
+        """(body centre of the target (between its neck and ankles), its neck-to-ankle length in
+        px) for the ROI crop, or None."""
         if status.target_id is None:
             return None
         tr = next((t for t in tracks if t.id == status.target_id), None)
         if tr is None:
             return None
+        return self._centre_extent(tr)
+
+    def _centre_extent(self, tr: TrackState):
         nu, nv, au, av = self.tracker.project(tr, self.pose)
         u = circular_mean_u([nu, au], self.camera.width) if self.camera.wraps else 0.5 * (nu + au)
-        return (float(u), float(0.5 * (nv + av)))
+        return (float(u), float(0.5 * (nv + av))), float(av - nv)
+
+    def _bystanders(self, tracks: list[TrackState], status: TargetStatus) -> list:
+        """Every track but the target's, where ROI's looks may find it next frame."""
+        from .detection.looks import LookHint
+
+        out = []
+        for tr in tracks:
+            if tr.id == status.target_id:
+                continue
+            centre, extent = self._centre_extent(tr)
+            if all(np.isfinite(centre)) and np.isfinite(extent):
+                out.append(LookHint(tr.id, centre, extent))
+        return out
+
+    def _budget_step(self, det: DetectionResult, frame_ms: float) -> None:
+        """With detector.roi_budget_ms > 0: ROI's looks for the next frame (looks.LookBudget)."""
+        budget = self.config.detector.roi_budget_ms
+        if budget <= 0 or not hasattr(self.strategy, "looks"):
+            self._budget = None
+            return
+        from .detection.looks import LookBudget
+
+        cfg = self.config.detector
+        if self._budget is None or self._budget.budget_ms != budget:
+            self._budget = LookBudget(budget, cfg.roi_looks_max, cfg.roi_looks)
+        if det.strategy != self.strategy_name:
+            return  # a bootstrap frame: nothing measured of ROI's own crops
+        looks = int(det.timing_ms.get("looks", 0))
+        crops = looks + (1 if self.strategy.target is not None else 0)
+        self.strategy.looks = self._budget.observe(frame_ms, looks, det.timing_ms.get("crops", 0.0), crops)
 
     def _output(self, tr: TrackState, status: TargetStatus) -> TrackOutput:
         x, y = tr.robot_position(self.pose)

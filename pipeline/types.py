@@ -83,6 +83,9 @@ class DetectionResult:
     strategy: str
     timing_ms: dict[str, float] = field(default_factory=dict)  # per stage: preprocess, inference, postprocess, merge
     regions: list[Box] = field(default_factory=list)  # the tiles or crops analysed at full resolution (for overlays)
+    # ROI: the whole frame was seen only at 640x320, where people shorter than this (neck to ankle,
+    # px) vanish; elsewhere only `regions` were looked at. None: everything was looked at.
+    full_reach_px: float | None = None
 
 
 @dataclass

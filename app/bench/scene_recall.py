@@ -1,6 +1,6 @@
 """Detector recall per distance band on rendered frames with exact ground truth.
 
-Each band (1-2, 2-4, 4-6, 6-8, 8-10 m) gets `frames` rendered panoramas; each holds PEOPLE_PER_FRAME
+Each band (1-2, 2-4, 4-6, 6-8, 8-10, 10-12, 12-15 m) gets `frames` rendered panoramas; each holds PEOPLE_PER_FRAME
 people standing at random ranges within the band and random bearings (kept at least
 MIN_SEPARATION_DEG apart, so nobody hides anybody; the seam and the tile overlaps are hit by
 chance like any other bearing), random statures and looks, indoor and outdoor alternating. The
@@ -8,7 +8,9 @@ real pose model runs through the real strategies (pipeline.strategies.make_strat
 
 - FULL and TILES on every person;
 - ROI with its crop centred on one person per frame (the "target", as the tracker would centre
-  it): ROI's recall is counted on the targets, next to FULL's recall on the same targets.
+  it) and sized from that person's neck-to-ankle length (the zoom, pipeline/detection/looks.py),
+  no bystander looks: ROI's recall is counted on the targets, next to FULL's and to the paper's
+  fixed 576x192 crop's ("roi_fixed") on the same targets.
 
 A person is recalled when a detection's neck lies within max(MIN_TOL_PX, TOL_FRACTION *
 (ankle_v - neck_v)) of the true neck (wrapped pixel distance, paper eq. 6), one detection per
@@ -20,17 +22,18 @@ from __future__ import annotations
 
 import math
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 
-from pipeline.config import STRATEGY_NAMES
+from pipeline.config import STRATEGY_NAMES, DetectorConfig
 from pipeline.scenes.render import PeopleRenderer, PreparedCutOut
 from pipeline.scenes.script import PersonScript, PersonTruth, RobotPath, Scene, Stand
 from pipeline.types import Detection
 from pipeline.wrap import pixel_distance
 
-BANDS = ((1.0, 2.0), (2.0, 4.0), (4.0, 6.0), (6.0, 8.0), (8.0, 10.0))
+BANDS = ((1.0, 2.0), (2.0, 4.0), (4.0, 6.0), (6.0, 8.0), (8.0, 10.0), (10.0, 12.0), (12.0, 15.0))
+TARGET_KEYS = ("roi", "roi_fixed", "full@target")
 PEOPLE_PER_FRAME = 4
 MIN_SEPARATION_DEG = 45.0
 MIN_TOL_PX = 6.0
@@ -101,7 +104,7 @@ class BandStats:
     range_ratios: dict[str, list[float]] = field(default_factory=dict)  # detected / true range of recalled people
 
     def recall(self, key: str) -> float:
-        n = self.targets if key in ("roi", "full@target") else self.people
+        n = self.targets if key in TARGET_KEYS else self.people
         return self.hits.get(key, 0) / n if n else float("nan")
 
     def median_error(self, key: str) -> float:
@@ -122,7 +125,7 @@ class RecallReport:
     seed: int
 
     def to_json(self) -> dict:
-        keys = ("full", "tiles", "roi", "full@target")
+        keys = ("full", "tiles", "roi", "roi_fixed", "full@target")
         return {
             "frames_per_band": self.frames_per_band,
             "people_per_frame": PEOPLE_PER_FRAME,
@@ -144,16 +147,16 @@ class RecallReport:
 
     def table(self) -> str:
         rows = [
-            "| distance | people | FULL | TILES | targets | ROI (target) | FULL (same targets) | median pos. error FULL / TILES / ROI "
-            "| median range ratio FULL / TILES / ROI |",
-            "|---|---|---|---|---|---|---|---|---|",
+            "| distance | people | FULL | TILES | targets | ROI (target) | ROI 576x192 fixed (same targets) | FULL (same targets) "
+            "| median pos. error FULL / TILES / ROI | median range ratio FULL / TILES / ROI |",
+            "|---|---|---|---|---|---|---|---|---|---|",
         ]
         for b in self.bands:
             err = " / ".join(_fmt_m(b.median_error(k)) for k in ("full", "tiles", "roi"))
             ratio = " / ".join(_fmt_ratio(b.median_range_ratio(k)) for k in ("full", "tiles", "roi"))
             rows.append(
                 f"| {b.band[0]:g}-{b.band[1]:g} m | {b.people} | {_pct(b.recall('full'))} | {_pct(b.recall('tiles'))} | "
-                f"{b.targets} | {_pct(b.recall('roi'))} | {_pct(b.recall('full@target'))} | {err} | {ratio} |"
+                f"{b.targets} | {_pct(b.recall('roi'))} | {_pct(b.recall('roi_fixed'))} | {_pct(b.recall('full@target'))} | {err} | {ratio} |"
             )
         return "\n".join(rows)
 
@@ -179,6 +182,11 @@ def _body_centre(p: PersonTruth) -> tuple[float, float]:
     return (p.neck_px[0], p.neck_px[1] + 0.4 * (p.ankle_px[1] - p.neck_px[1]))
 
 
+def _extent(p: PersonTruth) -> float:
+    """Neck-to-ankle length in pixels (what the tracker predicts and the ROI zoom uses)."""
+    return float(p.ankle_px[1] - p.neck_px[1])
+
+
 def run_recall(
     frames_per_band: int = 8,
     seed: int = 0,
@@ -186,14 +194,18 @@ def run_recall(
     cutouts=None,
     bands=BANDS,
     progress=None,
+    config: DetectorConfig | None = None,
 ) -> RecallReport:
     """Render the band frames and run FULL, TILES and ROI on them (the real model)."""
     from pipeline.detection.pose import PoseEstimator
     from pipeline.detection.strategies import make_strategy
     from pipeline.scenes.people import scene_people
 
+    config = config or DetectorConfig()
     estimator = PoseEstimator(model_path)
-    strategies = {name: make_strategy(name, estimator) for name in STRATEGY_NAMES}
+    roi_cfg = replace(config, roi_looks=0, roi_budget_ms=0.0)  # the target's crop alone
+    strategies = {name: make_strategy(name, estimator, roi_cfg if name == "roi" else config) for name in STRATEGY_NAMES}
+    strategies["roi_fixed"] = make_strategy("roi", estimator, replace(roi_cfg, roi_zoom_ref_px=0.0))
     prepared = [PreparedCutOut.of(c) for c in (cutouts if cutouts is not None else scene_people(model_path=model_path))]
     stats = [BandStats(tuple(b)) for b in bands]
     detect_ms = {k: 0.0 for k in strategies}
@@ -210,15 +222,15 @@ def run_recall(
             st.targets += 1
             for name, strat in strategies.items():
                 strat.reset()
-                if name == "roi":
-                    strat.set_target(_body_centre(target))
+                if name in ("roi", "roi_fixed"):
+                    strat.set_target(_body_centre(target), _extent(target))
                 t1 = time.perf_counter()
                 result = strat.detect(img, cam)
                 detect_ms[name] += (time.perf_counter() - t1) * 1000.0
                 found = match(result.detections, truth, cam.width)
-                keys = ["roi"] if name == "roi" else [name] + (["full@target"] if name == "full" else [])
+                keys = [name] + (["full@target"] if name == "full" else [])
                 for key in keys:
-                    people = [target] if key in ("roi", "full@target") else truth
+                    people = [target] if key in TARGET_KEYS else truth
                     for p in people:
                         d = found.get(p.id)
                         if d is None:

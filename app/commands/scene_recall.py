@@ -11,10 +11,13 @@ from ._common import add_json_flag, add_model_flag, print_json
 def register(sub) -> None:
     p = sub.add_parser(
         "scene-recall",
-        help="recall of FULL / TILES / ROI per distance band (1-10 m) on rendered frames with exact ground truth",
+        help="recall of FULL / TILES / ROI per distance band (1-15 m) on rendered frames with exact ground truth",
     )
     p.add_argument("--frames", metavar="N", default="8", help="rendered frames per distance band (4 people each; default 8)")
     p.add_argument("--seed", metavar="N", default="0", help="random seed of the placements (default 0)")
+    p.add_argument("--tile-input", metavar="WxH", default=None, help="TILES model input (default: the strategy's, 576x352)")
+    p.add_argument("--bands", metavar="A-B,...", default=None,
+                   help="distance bands in metres (default: 1-2,2-4,4-6,6-8,8-10,10-12,12-15)")
     add_model_flag(p)
     add_json_flag(p)
     p.set_defaults(func=_run)
@@ -30,6 +33,19 @@ def _int(text: str, what: str, lo: int) -> int:
     return v
 
 
+def _bands(text: str) -> tuple[tuple[float, float], ...]:
+    out = []
+    for part in text.split(","):
+        try:
+            a, b = (float(x) for x in part.strip().split("-"))
+        except ValueError:
+            raise InputError(f"--bands: {part.strip()!r} is not A-B (metres)") from None
+        if not (0.5 <= a < b <= 50.0):
+            raise InputError(f"--bands: {part.strip()!r} must have 0.5 <= A < B <= 50")
+        out.append((a, b))
+    return tuple(out)
+
+
 def _run(args) -> int:
     from app.bench.scene_recall import run_recall
 
@@ -38,7 +54,17 @@ def _run(args) -> int:
     progress = None
     if not args.json and sys.stderr.isatty():
         progress = lambda i, n: print(f"\rframes {i}/{n}", end="" if i < n else "\n", file=sys.stderr)
-    report = run_recall(frames_per_band=frames, seed=seed, model_path=args.model, progress=progress)
+    from dataclasses import replace
+
+    from pipeline.config import DetectorConfig
+
+    from .detect import parse_size
+
+    config = DetectorConfig()
+    if args.tile_input:
+        config = replace(config, tile_input_size=parse_size(args.tile_input, "--tile-input"))
+    kwargs = {"bands": _bands(args.bands)} if args.bands else {}
+    report = run_recall(frames_per_band=frames, seed=seed, model_path=args.model, progress=progress, config=config, **kwargs)
     if args.json:
         print_json(report.to_json())
     else:

@@ -31,6 +31,7 @@ from ..errors import InputError
 from ..types import Box, Detection, DetectionResult, Pixel, Skeleton
 from ..wrap import crop_wrap, normalize_box, pixel_distance
 from .describe import describe_all
+from .looks import LookHint, LookScheduler, crop_size, zoom_factor
 from .merge import drop_cut_copies, merge_duplicates
 from .pose import PoseEstimator, check_image
 
@@ -180,11 +181,14 @@ class TilesStrategy(Strategy):
 
 
 class RoiStrategy(Strategy):
-    """FULL + a full-resolution crop around the target.
+    """FULL + a full-resolution crop around the target, + `looks` crops on bystanders and scan
+    strips (pipeline/detection/looks.py), all crops in one batch at the ROI input size.
 
     The target's position is where the crop centres next frame. After each frame it moves to the
     detection nearest to it (within config.roi_follow_gate_px); a caller that knows better (the
-    tracker's re-identification) overrides it with `set_target` after `detect`.
+    tracker's re-identification) overrides it with `set_target` after `detect`. The crop is
+    zoomed by the target's neck-to-ankle length (`looks.zoom_factor`): smaller and magnified for
+    a far target, the paper's roi_size at config.roi_zoom_ref_px.
     """
 
     name = "roi"
@@ -192,25 +196,58 @@ class RoiStrategy(Strategy):
     def __init__(self, estimator: PoseEstimator, config: DetectorConfig = DetectorConfig()):
         super().__init__(estimator, config)
         self.target: Pixel | None = None
+        self.target_extent: float | None = None  # neck-to-ankle length (px) the crop is sized for
+        self.hints: list[LookHint] = []
+        self.looks = config.roi_looks  # extra crops next frame (a time budget may change it)
+        self.scheduler = LookScheduler(config)
 
-    def set_target(self, pixel: Pixel | None) -> None:
+    def set_target(self, pixel: Pixel | None, extent_px: float | None = None) -> None:
         self.target = None if pixel is None else (float(pixel[0]), float(pixel[1]))
+        if pixel is None or extent_px is not None:
+            self.target_extent = None if extent_px is None else float(extent_px)
+
+    def set_bystanders(self, hints: list[LookHint]) -> None:
+        """The other tracked people, predicted for the next frame (the looks' candidates)."""
+        self.hints = list(hints)
 
     def reset(self) -> None:
         self.target = None
+        self.target_extent = None
+        self.hints = []
+        self.scheduler.reset()
+
+    def target_region(self, width: int, height: int) -> Box | None:
+        if self.target is None:
+            return None
+        zoom = zoom_factor(self.target_extent, width, self.config)
+        return roi_region(self.target, width, height, crop_size(self.config, zoom, width, height))
 
     def detect(self, frame: np.ndarray, camera: EquirectCamera) -> DetectionResult:
         t_start = time.perf_counter()
         self._check(frame, camera)
         timing: dict[str, float] = {}
         skeletons = self._run_full(frame, timing)
+        W, H = camera.width, camera.height
         regions: list[Box] = []
-        if self.target is not None:
-            regions = [roi_region(self.target, camera.width, camera.height, self.config.roi_size)]
-            skeletons = skeletons + self._run_crops(frame, regions, tuple(self.config.roi_size), ["roi"], timing)
-            skeletons = self._drop_cut_copies(skeletons, {"roi": regions[0]}, camera.width, camera.height, timing)
+        sources: list[str] = []
+        target_box = self.target_region(W, H)
+        if target_box is not None:
+            regions.append(target_box)
+            sources.append("roi")
+        for look in self.scheduler.choose(self.hints, target_box, self.looks, W, H):
+            regions.append(look.box)
+            sources.append(look.source)
+        timing["looks"] = float(len(regions) - (target_box is not None))
+        if regions:
+            t0 = time.perf_counter()
+            skeletons = skeletons + self._run_crops(frame, regions, tuple(self.config.roi_size), sources, timing)
+            timing["crops"] = (time.perf_counter() - t0) * 1000.0
+            skeletons = self._drop_cut_copies(skeletons, dict(zip(sources, regions)), W, H, timing)
         result = self._finish(skeletons, camera, timing, regions, t_start)
-        self._follow(result.detections, camera.width)
+        result.full_reach_px = self.config.roi_full_reach_px * pixel_scale(W)
+        for key in ("looks", "crops"):
+            result.timing_ms[key] = timing.get(key, 0.0)
+        self._follow(result.detections, W)
         return result
 
     def _follow(self, detections: list[Detection], width: int) -> None:
@@ -218,12 +255,16 @@ class RoiStrategy(Strategy):
             return
         centres = np.array([body_centre(d, width) for d in detections])
         if self.target is None:
-            self.target = tuple(centres[0])  # detections come best first: the first person
-            return
-        dist = pixel_distance(centres, np.asarray(self.target), width)
-        j = int(np.argmin(dist))
-        if dist[j] <= self.config.roi_follow_gate_px:
-            self.target = (float(centres[j, 0]), float(centres[j, 1]))
+            j = 0  # detections come best first: the first person
+        else:
+            dist = pixel_distance(centres, np.asarray(self.target), width)
+            j = int(np.argmin(dist))
+            if dist[j] > self.config.roi_follow_gate_px:
+                return
+        self.target = (float(centres[j, 0]), float(centres[j, 1]))
+        d = detections[j]
+        if d.neck is not None and d.ankle is not None:
+            self.target_extent = float(d.ankle[1] - d.neck[1])
 
 
 def body_centre(d: Detection, width: float) -> Pixel:

@@ -67,6 +67,7 @@ class TrackerStats:
     rejected_detections: int = 0
     births: int = 0
     deletions: int = 0
+    unlooked_track_frames: int = 0  # unmatched tracks where the detector did not look (no miss)
 
     def to_json(self) -> dict:
         return dict(self.__dict__)
@@ -150,9 +151,13 @@ class Tracker:
 
     # -- the step -------------------------------------------------------------------------------
     def step(self, detections: list[Detection], t: float, robot_pose: Pose2D | None = None,
-             protected: Iterable[int] = ()) -> list[TrackState]:
+             protected: Iterable[int] = (),
+             looked: Callable[[np.ndarray], np.ndarray] | None = None) -> list[TrackState]:
         """One frame at time t (s). `protected`: ids of tracks to keep longer while unseen (the
-        target, which ROI keeps looking for): they die at delete_trace x protected_delete_factor."""
+        target, which ROI keeps looking for): they die at delete_trace x protected_delete_factor.
+        `looked`: predicted measurements [n, 4] -> bool [n], whether the detector analysed that
+        spot this frame; an unmatched track it did not look at is predicted on without a miss
+        (None: the detector looked everywhere)."""
         pose = IDENTITY if robot_pose is None else robot_pose
         self.stats.frames += 1
         if not np.isfinite(t):
@@ -182,10 +187,14 @@ class Tracker:
         self.filters.correct(self.tracks, pred, matches, obs, pose)
         for i, j in matches:
             self._mark_corrected(self.tracks[i], pred.z[i], dets[j])
+        seen = np.ones(len(self.tracks), dtype=bool) if looked is None or not self.tracks else np.asarray(looked(pred.z), dtype=bool)
         for i, tr in enumerate(self.tracks):
             if i not in matched_tracks:
-                tr.misses += 1
                 tr.z_pred = pred.z[i]
+                if seen[i]:
+                    tr.misses += 1
+                else:
+                    self.stats.unlooked_track_frames += 1
         self._births(pred, obs, dets, {j for _, j in matches}, t, pose)
         self._deletions(set(protected))
         return self.tracks
