@@ -24,6 +24,7 @@ from skeletons import torso
 
 W, H = 1920, 960
 CFG = DetectorConfig()
+PAPER_ROI = DetectorConfig(roi_looks=0, roi_zoom_ref_px=0.0)  # the paper's ROI: one fixed 576x192 crop
 
 
 # -- geometry (no model) ---------------------------------------------------------------------------
@@ -107,7 +108,7 @@ def test_tiles_find_more_people_and_the_person_on_the_seam_once(estimator, sampl
 
 @pytest.mark.model
 def test_roi_first_frame_full_only_then_crop_on_the_target(estimator, sample):
-    roi = RoiStrategy(estimator)
+    roi = RoiStrategy(estimator, PAPER_ROI)
     first = roi.detect(sample.image, sample.camera)
     assert first.regions == [] and all(d.skeleton.source == "full" for d in first.detections)
     assert roi.target is not None  # the first person detected became the target
@@ -122,7 +123,7 @@ def test_roi_first_frame_full_only_then_crop_on_the_target(estimator, sample):
 
 @pytest.mark.model
 def test_roi_steered_onto_the_seam_finds_that_person_once(estimator, sample):
-    roi = make_strategy("roi", estimator)
+    roi = make_strategy("roi", estimator, PAPER_ROI)
     roi.detect(sample.image, sample.camera)
     su, sv = sample.photos[1].to_panorama(BUS_SEAM_PERSON_X, 496)
     roi.set_target((float(su), float(sv) + 40))

@@ -212,3 +212,37 @@ def test_backends_track_the_same(backend):
 def test_bad_config_names_are_clear():
     with pytest.raises(ValueError, match="association"):
         Tracker(CAM, TrackerConfig(association="hungarian?"))
+
+
+def test_frames_the_detector_did_not_look_at_a_track_are_not_misses():
+    """ROI looks at a far bystander only now and then: a tentative track seen every 4th frame
+    survives (and is confirmed) when the frames between say "not looked at"; told that the
+    detector looked everywhere, the same frames are misses and a stricter tentative limit kills it."""
+    cfg = dataclasses.replace(TrackerConfig(), tentative_max_misses=3)
+    nowhere = lambda z: np.zeros(len(z), dtype=bool)  # noqa: E731
+
+    def walk(looked):
+        tr = Tracker(CAM, cfg)
+        for k in range(40):
+            seen = k % 4 == 0
+            tr.step([person(7.0, -1.0 + k / 60)] if seen else [], k / 30, looked=None if seen else looked)
+        return tr
+
+    lazy = walk(nowhere)
+    (track,) = lazy.tracks
+    assert track.confirmed and track.misses == 0 and track.id == 1
+    assert lazy.stats.unlooked_track_frames == 30
+    assert abs(track.x[1] - (-1.0 + 36 / 60)) < 0.2  # predicted on between the looks
+    strict = walk(None)
+    assert strict.stats.births > 1  # missed 3 frames in a row while tentative: dropped, born again
+    assert strict.stats.unlooked_track_frames == 0
+
+
+def test_looked_is_asked_about_the_predicted_measurements():
+    tr = Tracker(CAM, TrackerConfig())
+    tr.step([person(3.0, 0.0)], 0.0)
+    asked = []
+    tr.step([], 1 / 30, looked=lambda z: asked.append(z.copy()) or np.ones(len(z), dtype=bool))
+    (z,) = asked
+    assert z.shape == (1, 4) and np.allclose(z[0], CAM.observe(3.0, 0.0, 1.45), atol=2.0)
+    assert tr.tracks[0].misses == 1
