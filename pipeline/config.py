@@ -82,6 +82,10 @@ class DetectorConfig:
     roi_scan_period: int = 8  # ... a scan strip every this many (the larger s / period goes first)
     roi_scan_count: int = 4  # scan strips round the horizon
     roi_scan_centre: float = 0.555  # their rows are centred at this fraction of H (people >= ~2.5 m)
+    roi_far_scan_count: int = 8  # far scan strips, roi_size / roi_far_scan_zoom each, magnified
+    roi_far_scan_zoom: float = 2.0
+    roi_far_scan_centre: float = 0.505  # their rows' centre (fraction of H): people beyond ~8 m
+    roi_far_scan_period: int = 16
     roi_full_reach_px: float = 150.0  # the 640x320 frame sees people at least this long (neck-ankle, ~2.5 m)
     merge_threshold: float = 0.9  # paper: theta_1 for eq. 1
     # A crop's copy of a person whose torso centre is this close to the crop's left/right border

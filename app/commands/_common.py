@@ -33,3 +33,30 @@ def progress_bar(total: int | None, desc: str, quiet: bool = False):
     show = not quiet and (sys.stderr.isatty() or os.environ.get("PANOTRACK_PROGRESS") == "1")
     return tqdm(total=total, desc=desc, unit="frame", disable=not show, file=sys.stderr, dynamic_ncols=True,
                 mininterval=0.5, smoothing=0.1)
+
+
+def add_roi_flags(parser: argparse.ArgumentParser) -> None:
+    """ROI's bystander looks (docs/detection.md, "Bystanders in ROI")."""
+    parser.add_argument("--looks", type=int, default=None, metavar="N",
+                        help="ROI: extra crops per frame on bystanders and scan strips (0 = the paper's ROI; default 1)")
+    parser.add_argument("--budget-ms", type=float, default=None, metavar="MS",
+                        help="ROI: per-frame time budget of the whole pipeline; as many looks as fit (at most "
+                             "detector.roi_looks_max) instead of a fixed number")
+
+
+def roi_config(args, config):
+    """`config` with the --looks / --budget-ms of `args`; InputError for bad values."""
+    from dataclasses import replace
+
+    from pipeline.errors import InputError
+
+    det = config.detector
+    if args.looks is not None:
+        if not 0 <= args.looks <= 16:
+            raise InputError(f"--looks must be 0..16, got {args.looks}")
+        det = replace(det, roi_looks=args.looks, roi_looks_max=max(det.roi_looks_max, args.looks))
+    if args.budget_ms is not None:
+        if not (args.budget_ms > 0 and args.budget_ms <= 10000):
+            raise InputError(f"--budget-ms must be > 0 and <= 10000 ms, got {args.budget_ms}")
+        det = replace(det, roi_budget_ms=float(args.budget_ms))
+    return replace(config, detector=det)

@@ -6,7 +6,7 @@ import argparse
 import time
 from pathlib import Path
 
-from pipeline.config import STRATEGY_NAMES, ScorerConfig
+from pipeline.config import STRATEGY_NAMES, PanotrackConfig, ScorerConfig
 from pipeline.io.sources import open_source
 from pipeline.errors import InputError
 from pipeline.scoring.ground_truth import GT_SOURCES
@@ -14,7 +14,7 @@ from pipeline.scoring.report import ordering_markdown, table1_markdown
 
 from ..bench.paper_comparison import BenchVideo, machine, rescore, run_bench, write_report
 from ..robot_io import add_bag_input_flags
-from ._common import add_json_flag, add_model_flag, print_json, progress_bar
+from ._common import add_json_flag, add_model_flag, add_roi_flags, print_json, progress_bar, roi_config
 
 STRATEGIES = (*STRATEGY_NAMES, "mplt")
 DEFAULT_STRATEGIES = ",".join(STRATEGIES)
@@ -44,6 +44,7 @@ def register(sub) -> None:
     p.add_argument("--gt-source", choices=GT_SOURCES, default="keypoints", help="ground truth: annotated keypoints (paper) or exact positions")
     p.add_argument("--rescore", metavar="DIR", default=None,
                    help="score the tracks of an earlier bench in DIR again (no tracking; its FPS are kept)")
+    add_roi_flags(p)
     add_bag_input_flags(p)
     add_model_flag(p)
     add_json_flag(p)
@@ -84,7 +85,7 @@ def _videos(args, log) -> list[BenchVideo]:
     return vids
 
 
-def _processor_factory(model):
+def _processor_factory(model, config=None):
     """strategy -> a fresh per-video processor; one pose model session per strategy (same model)."""
     from pipeline.baselines.mplt import MPLTBaseline
     from pipeline.detection.pose import PoseEstimator
@@ -103,7 +104,7 @@ def _processor_factory(model):
         # a moving robot's odometry sits beside the video (the scene renderer writes it there)
         odo = video.video.with_name(video.video.stem + ".odometry.csv")
         odometry = CsvOdometry(odo) if odo.is_file() else _bag_odometry(video)
-        return TrackingPipeline(estimator=estimator, strategy_name=strategy, odometry=odometry).process
+        return TrackingPipeline(config, estimator=estimator, strategy_name=strategy, odometry=odometry).process
 
     return make
 
@@ -133,9 +134,11 @@ def _run(args) -> int:
     videos = _videos(args, log)
     t0 = time.time()
     with progress_bar(_frames_to_do(videos, args.max_frames, args.stride), "bench", quiet=args.json) as bar:
-        runs = run_bench(videos, strategies, _processor_factory(args.model), out, args.max_frames, args.gt_source,
+        runs = run_bench(videos, strategies, _processor_factory(args.model, roi_config(args, PanotrackConfig())), out,
+                         args.max_frames, args.gt_source,
                          ScorerConfig(), bar.write if not args.json else log, args.stride, bar.update)
     meta = {"max_frames": args.max_frames, "stride": args.stride, "gt_source": args.gt_source, "machine": machine(),
+            "looks": args.looks, "budget_ms": args.budget_ms,
             "wall_s": round(time.time() - t0, 1)}
     return _report(out, videos, strategies, runs, meta, args.json)
 

@@ -16,7 +16,7 @@ from pipeline.io.tracks_jsonl import TracksWriter, run_video
 
 from ..robot_io import (ImageKeeper, add_bag_input_flags, add_robot_output_flags, csv_odometry, input_odometry,
                         input_summary, open_input, robot_outputs)
-from ._common import add_json_flag, add_model_flag, print_json, progress_bar
+from ._common import add_json_flag, add_model_flag, add_roi_flags, print_json, progress_bar, roi_config
 
 
 def register(sub) -> None:
@@ -36,6 +36,7 @@ def register(sub) -> None:
                    help="who becomes the target (default: first person detected, as in the paper)")
     p.add_argument("--max-frames", type=int, default=None, metavar="N", help="stop after N frames")
     p.add_argument("--detections", action="store_true", help="also write each frame's raw detections")
+    add_roi_flags(p)
     add_bag_input_flags(p)
     add_robot_output_flags(p)
     add_model_flag(p)
@@ -54,6 +55,7 @@ def run(args) -> int:
         config = replace(config, tracker=replace(config.tracker, association=args.association))
     if args.target_rule:
         config = replace(config, target=replace(config.target, rule=args.target_rule))
+    config = roi_config(args, config)
     os.environ.setdefault("OPENCV_FFMPEG_LOGLEVEL", "-8")
     csv = csv_odometry(args)
     src = open_input(args, args.input)

@@ -6,11 +6,13 @@ crops of the same model input (one batch with the target's crop), chosen here:
 
 - a **track look**: a crop centred on a tracked bystander's predicted body centre, sized from
   its predicted neck-to-ankle length like the target's (`zoom_factor`);
-- a **scan look**: one of the `scan_count` native-resolution strips round the horizon (rows
-  centred at `scan_centre` x H), which is where people appear who are not tracked yet.
+- a **scan look**: one of the `roi_scan_count` native-resolution strips round the horizon (rows
+  centred at `roi_scan_centre` x H, people from ~2.5 m) or of the `roi_far_scan_count` narrower
+  strips magnified `roi_far_scan_zoom` times (people beyond ~8 m): where people appear who are
+  not tracked yet.
 
 Choice: every candidate has a staleness s (frames since anything analysed its position) and a
-period p (`track_period` for tracks, `scan_period` for strips); the candidate with the largest
+period p (`roi_track_period` for tracks, `roi_scan_period` / `roi_far_scan_period` for strips); the candidate with the largest
 s / p is taken, everything its crop covers counts as looked at, and so on for `looks` crops.
 Tracks that FULL sees (predicted neck-to-ankle length >= `full_reach_px`) or that lie inside the
 target's crop are looked at already. Pure bookkeeping: no pixels, no model.
@@ -75,6 +77,23 @@ def scan_regions(width: int, height: int, config: DetectorConfig) -> list[Box]:
     return out
 
 
+def far_scan_regions(width: int, height: int, config: DetectorConfig) -> list[Box]:
+    """The far scan strips: roi_size / roi_far_scan_zoom crops (magnified to the model input),
+    centres spaced W / n from column 0 (n = config.roi_far_scan_count; 8 strips of 288 at
+    W = 1920, zoom 2, share 48 columns), rows centred at roi_far_scan_centre x H: the band where
+    people beyond ~8 m stand, whom the native strips find less and less often."""
+    n = config.roi_far_scan_count
+    if n <= 0:
+        return []
+    w, h = crop_size(config, config.roi_far_scan_zoom, width, height)
+    v0 = int(min(max(round(config.roi_far_scan_centre * height - h / 2), 0), height - h))
+    out = []
+    for i in range(n):
+        u0 = int(round(i * width / n - w / 2))
+        out.append((float(u0), float(v0), float(u0 + w), float(v0 + h)))
+    return out
+
+
 def inside(box: Box, u: float, v: float, width: int) -> bool:
     """Is pixel (u, v) in `box` (whose columns may wrap the seam)?"""
     u0, v0, u1, v1 = box
@@ -114,7 +133,7 @@ class LookScheduler:
         self.config = config
         self.frame = 0
         self.track_seen: dict[int, int] = {}  # track id -> last frame something looked at it
-        self.scan_seen: dict[int, int] = {}  # strip index -> last frame it was analysed
+        self.scan_seen: dict[int, int] = {}  # strip index (near strips, then far) -> last frame analysed
 
     def reset(self) -> None:
         self.frame = 0
@@ -134,7 +153,9 @@ class LookScheduler:
             self.track_seen.setdefault(h.id, f - 1)  # new tracks: due now
             if h.extent_px >= reach or (target_box is not None and inside(target_box, *h.centre, width)):
                 self.track_seen[h.id] = f
-        strips = scan_regions(width, height, cfg) if cfg.roi_scan_count > 0 else []
+        near = scan_regions(width, height, cfg) if cfg.roi_scan_count > 0 else []
+        strips = near + far_scan_regions(width, height, cfg)
+        periods = [cfg.roi_scan_period] * len(near) + [cfg.roi_far_scan_period] * (len(strips) - len(near))
         for i in range(len(strips)):
             self.scan_seen.setdefault(i, f - 1 - i)  # first frames: strips in order
         chosen: list[Look] = []
@@ -145,7 +166,7 @@ class LookScheduler:
                 if p > best_p:
                     best, best_p = ("track", h), p
             for i in range(len(strips)):
-                p = (f - self.scan_seen[i]) / max(cfg.roi_scan_period, 1)
+                p = (f - self.scan_seen[i]) / max(periods[i], 1)
                 if p > best_p:
                     best, best_p = ("scan", i), p
             if best is None:

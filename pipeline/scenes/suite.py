@@ -1,7 +1,8 @@
 """The named scene suite: the paper's evaluation conditions as scripted scenes.
 
 Conditions covered (paper, section 4): indoor / outdoor, static / moving camera, one to five
-people, target up to 8 m away (one scene recedes to 9.5 m on purpose). Motions: the target walks
+people, target up to 8 m away (one scene recedes to 9.5 m on purpose); two more scenes (a hall,
+a plaza) put the target out to 11-12 m and bystanders 10-15 m away (issue 18). Motions: the target walks
 ahead and around the robot, people cross the 0/360 deg seam (directly behind the robot),
 recede to 8-10 m and approach to 1 m, a second person passes between the robot and the target,
 two walk side by side and swap sides, the robot turns and drives.
@@ -213,6 +214,37 @@ def _stand_and_go(d: _Draw) -> dict:
     )
 
 
+def _hall_far(d: _Draw) -> dict:
+    # a large hall: the target walks 11 m away and comes back; three bystanders 10-14 m away
+    return dict(
+        description="a large hall: the target walks away to 11 m and back; three bystanders walk and stand 10-14 m away",
+        duration_s=20.0,
+        environment="indoor",
+        people=(
+            _person(d, 1, Walk(d.pts((2.5, 0.3), (11.0, 1.0), (11.3, 1.6), (3.0, 1.2)), d.speed(1.2), corner_m=0.4), True),
+            _person(d, 2, Walk(d.pts((12.5, -6.0), (12.5, 6.0)), d.speed(0.9))),
+            _person(d, 3, Stand(*d.pts((-9.0, 7.0))[0])),
+            _person(d, 4, Walk(d.pts((6.0, -10.0), (-7.0, -10.5)), d.speed(1.0))),
+        ),
+    )
+
+
+def _plaza_far(d: _Draw) -> dict:
+    # outdoors: the target goes to 12 m; people cross and stand 10-15 m away, one behind the robot
+    return dict(
+        description="outdoors: the target walks out to 12 m and back; bystanders cross and stand 10-15 m away",
+        duration_s=20.0,
+        environment="outdoor",
+        people=(
+            _person(d, 1, Walk(d.pts((3.0, -0.5), (12.0, -1.5), (12.2, -2.1), (4.0, -1.0)), d.speed(1.3), corner_m=0.4), True),
+            _person(d, 2, Walk(d.pts((10.0, 8.0), (13.0, -6.0)), d.speed(1.1))),
+            _person(d, 3, Stand(*d.pts((-12.5, -4.0))[0])),
+            _person(d, 4, Walk(d.pts((-8.0, 10.0), (6.0, 11.5)), d.speed(1.2))),
+            _person(d, 5, Walk(d.pts((-14.0, 3.0), (-11.0, -3.5)), d.speed(0.7))),
+        ),
+    )
+
+
 _BUILDERS: dict[str, Callable[[_Draw], dict]] = {
     "indoor_demo": _indoor_demo,
     "target_ahead": _target_ahead,
@@ -227,6 +259,8 @@ _BUILDERS: dict[str, Callable[[_Draw], dict]] = {
     "crowd_five": _crowd_five,
     "far_target": _far_target,
     "stand_and_go": _stand_and_go,
+    "hall_far": _hall_far,
+    "plaza_far": _plaza_far,
 }
 # Default seed of each scene: its position in the suite (stable as long as scenes are appended).
 _DEFAULT_SEEDS = {name: i for i, name in enumerate(_BUILDERS)}

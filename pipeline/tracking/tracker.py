@@ -6,7 +6,8 @@ Per frame (`Tracker.step`):
   2. predict every track by dt = t - t_prev (dt < 0: the frame is skipped; dt > max_gap_s: every
      track is re-initialised; both counted);
   3. predicted measurement and S per track, gated cost, assignment (GNN or greedy);
-  4. UKF correction of the matched tracks (the neck alone when the ankles are hidden);
+  4. UKF correction of the matched tracks (the neck alone when the ankles are hidden); an
+     unmatched track counts a miss only where the detector looked (`looked`, ROI's crops);
   5. birth from an unmatched observation with an ankle at least birth_min_px from every predicted
      ankle; a track is confirmed after more than confirm_after corrections; deleted when
      trace(P) >= delete_trace (or, still tentative, after tentative_max_misses misses in a row).

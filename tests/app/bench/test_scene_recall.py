@@ -17,6 +17,21 @@ def test_near_people_are_recalled_by_every_strategy():
     # no range bias beyond the model's scatter (shoe-less cut-outs gave 1.05-1.08: ankles too high)
     assert abs(band.median_range_ratio("tiles") - 1.0) < 0.05
     doc = report.to_json()
-    assert doc["bands"][0]["band_m"] == [2.0, 3.0] and set(doc["detect_ms_per_frame"]) == {"full", "tiles", "roi"}
-    assert set(doc["bands"][0]["median_range_ratio"]) == {"full", "tiles", "roi", "full@target"}
+    assert doc["bands"][0]["band_m"] == [2.0, 3.0]
+    assert set(doc["detect_ms_per_frame"]) == {"full", "tiles", "roi", "roi_fixed"}
+    assert set(doc["bands"][0]["median_range_ratio"]) == {"full", "tiles", "roi", "roi_fixed", "full@target"}
     assert "median range ratio" in report.table()
+
+
+@pytest.mark.model
+def test_the_zoomed_crop_finds_a_far_target_the_papers_fixed_crop_misses():
+    """12-15 m: the target is ~30 px from neck to ankle; the crop zoomed by that length (x3,
+    192x64 magnified to 576x192) finds it in most frames, the paper's 576x192 crop at native
+    resolution in none or few (docs/detection.md, the zoom)."""
+    from app.bench.scene_recall import run_recall
+
+    report = run_recall(frames_per_band=4, bands=((12.0, 15.0),))
+    (band,) = report.bands
+    assert band.targets == 4
+    assert band.recall("roi") >= 0.75
+    assert band.recall("roi") > band.recall("roi_fixed")

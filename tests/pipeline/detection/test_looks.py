@@ -10,6 +10,7 @@ from pipeline.detection.looks import (
     LookHint,
     LookScheduler,
     crop_size,
+    far_scan_regions,
     inside,
     looked_at,
     scan_regions,
@@ -58,6 +59,26 @@ def test_scan_strips_go_round_the_horizon_across_the_seam():
     assert (cover == 2).sum() == 4 * 96  # neighbours share 96 columns
 
 
+def test_far_scan_strips_are_magnified_twice_round_the_horizon():
+    strips = far_scan_regions(W, H, CFG)
+    assert len(strips) == 8
+    cover = np.zeros(W, int)
+    for u0, v0, u1, v1 in strips:
+        assert (u1 - u0, v1 - v0) == (288, 96)  # 576x192 / 2, magnified to the model input
+        assert (v0, v1) == (437, 533)  # centred at 0.505 H: a person 8 m away spans ~451-525
+        cover[np.arange(int(u0), int(u1)) % W] += 1
+    assert cover.min() == 1 and (cover == 2).sum() == 8 * 48
+    assert far_scan_regions(W, H, DetectorConfig(roi_far_scan_count=0)) == []
+
+
+def test_far_strips_come_round_half_as_often_as_near_ones():
+    s = LookScheduler(CFG)  # 4 near strips (period 8), 8 far strips (period 16), nobody tracked
+    picks = [s.choose([], None, 1, W, H)[0].source for _ in range(48)]
+    near = sum(p.startswith("scan") and int(p[4:]) < 4 for p in picks)
+    far = len(picks) - near
+    assert near == 24 and far == 24  # 4/8 = 8/16: the same share of the looks, each far strip half as often
+
+
 def test_inside_wraps_the_seam():
     box = (-100.0, 400.0, 200.0, 600.0)
     assert inside(box, 1900.0, 500.0, W) and inside(box, 150.0, 500.0, W)
@@ -81,7 +102,7 @@ def _hint(i, u, extent=60.0):
 
 
 def test_schedule_alternates_bystanders_and_scan_strips_by_staleness():
-    s = LookScheduler(CFG)
+    s = LookScheduler(DetectorConfig(roi_far_scan_count=0))
     hints = [_hint(1, 600.0), _hint(2, 1400.0)]
     picks = [s.choose(hints, None, 1, W, H) for _ in range(24)]
     assert all(len(p) == 1 for p in picks)
@@ -107,7 +128,7 @@ def test_schedule_skips_people_full_or_the_target_crop_already_sees():
 
 
 def test_a_track_look_is_zoomed_and_wraps_the_seam():
-    s = LookScheduler(DetectorConfig(roi_scan_count=0))
+    s = LookScheduler(DetectorConfig(roi_scan_count=0, roi_far_scan_count=0))
     (look,) = s.choose([_hint(7, 10.0, extent=50.0)], None, 1, W, H)
     u0, v0, u1, v1 = look.box
     assert look.source == "look7" and (u1 - u0, v1 - v0) == (288, 96)

@@ -74,6 +74,9 @@ def test_ground_truth_pixels_are_projections_of_the_3d_points(name):
             assert (gx, gy, gh) == (pytest.approx(p.x, abs=1e-6), pytest.approx(p.y, abs=1e-6), pytest.approx(p.neck_height, abs=1e-6))
 
 
+FAR_SCENES = ("hall_far", "plaza_far")
+
+
 def test_suite_covers_the_papers_conditions():
     scenes = list(SUITE.values())
     assert len(scenes) >= 10
@@ -88,6 +91,10 @@ def test_suite_covers_the_papers_conditions():
         dist = [p.distance for f in range(0, s.n_frames, 10) for p in s.truth_at(f) if p.is_target]
         if s.name == "recede_approach":
             assert 8.0 <= max(dist) <= 10.0 and min(dist) <= 1.1
+        elif s.name in FAR_SCENES:
+            assert 10.5 <= max(dist) <= 12.5  # the target beyond 10 m ...
+            others = [p.distance for f in range(0, s.n_frames, 10) for p in s.truth_at(f) if not p.is_target]
+            assert np.mean(np.array(others) > 10.0) > 0.6  # ... and bystanders too, most of the time
         else:
             assert max(dist) <= 8.0
     default = SUITE[DEFAULT_SCENE]
