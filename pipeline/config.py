@@ -73,6 +73,7 @@ class DetectorConfig:
     roi_zoom_ref_px: float = 100.0
     roi_zoom_min: float = 1.0
     roi_zoom_max: float = 3.0
+    roi_zoom_from_px: float = 50.0  # ... and only for people shorter than this (about 8 m; 0 = always)
     # Bystanders in ROI: extra crops of the ROI input per frame on tracked bystanders and on scan
     # strips round the horizon (0 = the paper's ROI), in one batch with the target's crop
     roi_looks: int = 1

@@ -22,14 +22,22 @@ CFG = DetectorConfig()  # roi_size 576x192, zoom ref 100 px, zoom in [1, 3]
 
 
 def test_zoom_is_the_papers_crop_at_the_reference_length_and_magnifies_far_people():
-    assert zoom_factor(100.0, W, CFG) == 1.0  # 576x192 at the reference length
-    assert zoom_factor(50.0, W, CFG) == 2.0  # half as long (about twice as far): half the crop
-    assert crop_size(CFG, 2.0, W, H) == (288, 96)
-    assert zoom_factor(20.0, W, CFG) == 3.0  # clipped at roi_zoom_max
-    assert crop_size(CFG, 3.0, W, H) == (192, 64)
-    assert zoom_factor(300.0, W, CFG) == 1.0  # near: roi_zoom_min = 1, the paper's crop
+    always = DetectorConfig(roi_zoom_from_px=0.0)  # the formula alone, from every length
+    assert zoom_factor(100.0, W, always) == 1.0  # 576x192 at the reference length
+    assert zoom_factor(50.0, W, always) == 2.0  # half as long (about twice as far): half the crop
+    assert crop_size(always, 2.0, W, H) == (288, 96)
+    assert zoom_factor(20.0, W, always) == 3.0  # clipped at roi_zoom_max
+    assert crop_size(always, 3.0, W, H) == (192, 64)
+    assert zoom_factor(300.0, W, always) == 1.0  # near: roi_zoom_min = 1, the paper's crop
     # a 960-wide video: pixel lengths scale with the width, so the same person gets the same zoom
-    assert zoom_factor(25.0, 960, CFG) == 2.0
+    assert zoom_factor(25.0, 960, always) == 2.0
+
+
+def test_by_default_only_people_beyond_about_8_m_are_magnified():
+    assert zoom_factor(60.0, W, CFG) == 1.0  # ~7 m: the native crop finds them, unbiased
+    assert zoom_factor(50.0, W, CFG) == 1.0  # roi_zoom_from_px itself
+    assert zoom_factor(40.0, W, CFG) == 2.5  # ~10 m: 100 / 40
+    assert zoom_factor(40.0, 960, CFG) == 1.0  # 40 px at W = 960 is a person at ~5 m
 
 
 def test_zoom_off_or_unknown_length_is_the_papers_crop():
@@ -40,7 +48,7 @@ def test_zoom_off_or_unknown_length_is_the_papers_crop():
 
 
 def test_a_near_person_may_get_a_larger_crop_clamped_to_the_frame():
-    wide = DetectorConfig(roi_zoom_min=0.25)
+    wide = DetectorConfig(roi_zoom_min=0.25, roi_zoom_from_px=0.0)
     z = zoom_factor(400.0, W, wide)
     assert z == 0.25
     assert crop_size(wide, z, W, H) == (1920, 768)  # 2304x768 would be wider than the frame
@@ -129,9 +137,9 @@ def test_schedule_skips_people_full_or_the_target_crop_already_sees():
 
 def test_a_track_look_is_zoomed_and_wraps_the_seam():
     s = LookScheduler(DetectorConfig(roi_scan_count=0, roi_far_scan_count=0))
-    (look,) = s.choose([_hint(7, 10.0, extent=50.0)], None, 1, W, H)
+    (look,) = s.choose([_hint(7, 10.0, extent=40.0)], None, 1, W, H)
     u0, v0, u1, v1 = look.box
-    assert look.source == "look7" and (u1 - u0, v1 - v0) == (288, 96)
+    assert look.source == "look7" and (u1 - u0, v1 - v0) == (231, 77)  # 576x192 / 2.5
     assert u0 < 0 < u1  # centred on column 10: starts left of the seam
     assert inside(look.box, 10.0, 500.0, W)
     assert s.choose([], None, 2, W, H) == []  # nothing to look at, no scan strips: no crop
