@@ -80,6 +80,7 @@ class DetectorConfig:
     roi_looks_max: int = 4  # with a time budget, at most this many
     roi_budget_ms: float = 0.0  # > 0: as many looks as fit this per-frame time (ms, whole pipeline)
     roi_track_period: int = 3  # a bystander is due for a look every this many frames ...
+    roi_tentative_period: int = 2  # ... a tentative one (to be confirmed) every this many ...
     roi_scan_period: int = 8  # ... a scan strip every this many (the larger s / period goes first)
     roi_scan_count: int = 4  # scan strips round the horizon
     roi_scan_centre: float = 0.555  # their rows are centred at this fraction of H (people >= ~2.5 m)

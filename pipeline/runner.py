@@ -240,7 +240,7 @@ class TrackingPipeline:
                 continue
             centre, extent = self._centre_extent(tr)
             if all(np.isfinite(centre)) and np.isfinite(extent):
-                out.append(LookHint(tr.id, centre, extent))
+                out.append(LookHint(tr.id, centre, extent, tr.confirmed))
         return out
 
     def _budget_step(self, det: DetectionResult, frame_ms: float) -> None:

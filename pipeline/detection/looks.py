@@ -12,7 +12,9 @@ crops of the same model input (one batch with the target's crop), chosen here:
   not tracked yet.
 
 Choice: every candidate has a staleness s (frames since anything analysed its position) and a
-period p (`roi_track_period` for tracks, `roi_scan_period` / `roi_far_scan_period` for strips); the candidate with the largest
+period p (`roi_track_period` for confirmed tracks, `roi_tentative_period` for tentative ones,
+so that a newly found person is confirmed quickly, `roi_scan_period` / `roi_far_scan_period` for
+strips); the candidate with the largest
 s / p is taken, everything its crop covers counts as looked at, and so on for `looks` crops.
 Tracks that FULL sees (predicted neck-to-ankle length >= `full_reach_px`) or that lie inside the
 target's crop are looked at already. Pure bookkeeping: no pixels, no model.
@@ -39,6 +41,7 @@ class LookHint:
     id: int
     centre: Pixel  # body centre (between neck and ankles), frame pixels
     extent_px: float  # predicted neck-to-ankle length in pixels (ankle_v - neck_v)
+    confirmed: bool = True  # a tentative track is looked at more often (roi_tentative_period)
 
 
 def zoom_factor(extent_px: float | None, width: int, config: DetectorConfig) -> float:
@@ -167,7 +170,8 @@ class LookScheduler:
         for _ in range(max(0, int(looks))):
             best, best_p = None, 0.0
             for h in hints:
-                p = (f - self.track_seen[h.id]) / max(cfg.roi_track_period, 1)
+                period = cfg.roi_track_period if h.confirmed else cfg.roi_tentative_period
+                p = (f - self.track_seen[h.id]) / max(period, 1)
                 if p > best_p:
                     best, best_p = ("track", h), p
             for i in range(len(strips)):
