@@ -130,12 +130,12 @@ def _run(args) -> int:
     if args.stride < 1:
         raise InputError("--stride must be >= 1")
     strategies = _strategies(args.strategies)
+    config = roi_config(args, PanotrackConfig())
     out = Path(args.out)
     videos = _videos(args, log)
     t0 = time.time()
     with progress_bar(_frames_to_do(videos, args.max_frames, args.stride), "bench", quiet=args.json) as bar:
-        runs = run_bench(videos, strategies, _processor_factory(args.model, roi_config(args, PanotrackConfig())), out,
-                         args.max_frames, args.gt_source,
+        runs = run_bench(videos, strategies, _processor_factory(args.model, config), out, args.max_frames, args.gt_source,
                          ScorerConfig(), bar.write if not args.json else log, args.stride, bar.update)
     meta = {"max_frames": args.max_frames, "stride": args.stride, "gt_source": args.gt_source, "machine": machine(),
             "looks": args.looks, "budget_ms": args.budget_ms,

@@ -89,6 +89,11 @@ def test_bench_bad_arguments(tmp_path, capsys):
     assert "--strategies: fast" in capsys.readouterr().err
     assert main(["bench", "--video", str(tmp_path / "none.mp4"), str(tmp_path / "a.json")]) == 2
     assert "video" in capsys.readouterr().err
+    for flag, value, says in (("--looks", "-1", "--looks must be 0..16"), ("--looks", "99", "--looks must be 0..16"),
+                              ("--budget-ms", "0", "--budget-ms must be > 0"), ("--budget-ms", "nan", "--budget-ms must be > 0")):
+        assert main(["bench", flag, value, "--video", "x", "y"]) == 2
+        err = capsys.readouterr().err
+        assert says in err and err.count("\n") == 1, err
 
 
 def test_stride_scores_only_the_frames_processed(tmp_path, video):
