@@ -176,3 +176,32 @@ def test_tile_overlap_scales_with_the_frame_width():
     assert {r[2] - r[0] for r in big} == {3840 / 3 + 300}
     small = tile_regions(960, 480, CFG)
     assert {r[2] - r[0] for r in small} == {960 / 3 + 75}
+
+
+@pytest.mark.model
+def test_roi_looks_at_a_far_bystander_the_papers_roi_cannot_see(estimator):
+    """Rendered people 6-8 m away: ROI's crop on person 1 (the target) and one look on person 2,
+    told where the tracker predicts them, finds person 2; the paper's ROI (FULL at 640x320 beside
+    the target's crop) does not. The look is one more crop in the same batch, listed in regions."""
+    from app.bench.scene_recall import match, render_band_frame
+    from pipeline.detection.looks import LookHint
+    from pipeline.scenes.people import scene_people
+    from pipeline.scenes.render import PreparedCutOut
+
+    prepared = [PreparedCutOut.of(c) for c in scene_people()]
+    img, cam, truth = render_band_frame((6.0, 8.0), 0, 0, prepared)
+    target, other = truth[0], truth[1]
+
+    def centre(p):
+        return (p.neck_px[0], 0.5 * (p.neck_px[1] + p.ankle_px[1]))
+
+    found = {}
+    for name, cfg in (("paper", PAPER_ROI), ("looks", DetectorConfig(roi_scan_count=0, roi_far_scan_count=0))):
+        roi = RoiStrategy(estimator, cfg)
+        roi.set_target(centre(target), target.ankle_px[1] - target.neck_px[1])
+        roi.set_bystanders([LookHint(other.id, centre(other), other.ankle_px[1] - other.neck_px[1])])
+        r = roi.detect(img, cam)
+        found[name] = (set(match(r.detections, truth, W)), len(r.regions), r.full_reach_px)
+    assert found["paper"][0] >= {target.id} and other.id not in found["paper"][0] and found["paper"][1] == 1
+    assert found["looks"][0] >= {target.id, other.id} and found["looks"][1] == 2
+    assert found["looks"][2] == 150.0  # the tracker is told that FULL saw only people >= 150 px long
