@@ -69,7 +69,7 @@ def _expand(p: Path, what: str, depth: int) -> list[BatchInput]:
     if not p.exists():
         raise InputError(f"{what}: {p} not found")
     p = p.resolve()
-    if is_bag(p):
+    if _is_bag(p):
         return [BatchInput(p, input_name(p), "bag")]
     if p.is_file():
         if p.suffix.lower() in LIST_SUFFIXES:
@@ -90,12 +90,25 @@ def _expand(p: Path, what: str, depth: int) -> list[BatchInput]:
                      "or subfolders of them")
 
 
+def _is_bag(p: Path) -> bool:
+    """A bag file, or a rosbag2 folder: one with metadata.yaml, or whose only entries are its own
+    storage files (`<folder>_0.mcap`, ...; a recording cut short before its metadata). A folder
+    with other .mcap files among videos or subfolders is a dataset folder."""
+    if not p.is_dir():
+        return is_bag(p)
+    if (p / "metadata.yaml").is_file():
+        return True
+    entries = [e for e in p.iterdir() if not e.name.startswith(".")]
+    return bool(entries) and all(e.is_file() and e.suffix.lower() in (".mcap", ".db3") and e.stem.startswith(f"{p.name}_")
+                                 for e in entries)
+
+
 def _is_member(e: Path) -> bool:
     """What a dataset folder's listing contributes: videos, bags, subfolders with something in them."""
     if e.is_file():
         return e.suffix.lower() in VIDEO_SUFFIXES or e.suffix.lower() in BAG_SUFFIXES
     if e.is_dir():
-        if is_bag(e):
+        if _is_bag(e):
             return True
         try:
             return any(not c.name.startswith(".") and (c.is_dir() or c.suffix.lower() in (*VIDEO_SUFFIXES, *BAG_SUFFIXES, *IMAGE_SUFFIXES))

@@ -130,11 +130,12 @@ def run_pool(jobs: list, plan: WorkerPlan, model: str | None,
         drain = threading.Thread(target=_drain, args=(events, on_event, started, stop), daemon=True)
         drain.start()
         broken: list = []
-        with _thread_env(plan.threads):
-            ex = ProcessPoolExecutor(max_workers=min(plan.workers, len(todo)), mp_context=ctx, initializer=_init_worker,
-                                     initargs=(model, plan.threads, events, os.getpid()))
+        ex = ProcessPoolExecutor(max_workers=min(plan.workers, len(todo)), mp_context=ctx, initializer=_init_worker,
+                                 initargs=(model, plan.threads, events, os.getpid()))
         try:
-            futures = {ex.submit(_run_job, j): j for j in todo}
+            # the workers are spawned by submit (one per submit until there are max_workers)
+            with _thread_env(plan.threads):
+                futures = {ex.submit(_run_job, j): j for j in todo}
             todo = []
             for fut in as_completed(futures):
                 job = futures[fut]
