@@ -9,9 +9,10 @@ OpenCV and BLAS thread pools get the same count.
 start method (no fork of a parent holding threads and a model), one WorkerContext per process
 made by the initializer (the model loads once per worker), and yields (job, result) as each job
 finishes. Workers ignore SIGINT (the parent decides what Ctrl-C stops) and exit when their parent
-is gone. A worker that dies (SIGKILL, out of memory) breaks the executor: the jobs it had not
-started go to a new pool; a job that was running when a pool broke runs once more, and fails
-with a one-line error if a pool breaks under it a second time.
+is gone. A worker that dies (SIGKILL, out of memory) breaks the executor: the jobs that were
+running then run again one at a time, each alone (so one that kills its worker again is known to
+be the culprit, fails with a one-line error, and takes no innocent input with it), and the jobs
+not started yet go on in a new pool.
 """
 from __future__ import annotations
 
@@ -29,7 +30,6 @@ from typing import Callable, Iterator
 from .task import TaskResult, WorkerContext, one_line, worker_id
 
 THREAD_ENV = ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS")
-MAX_ATTEMPTS = 2  # a job running when a pool breaks is tried this many times in all
 
 
 @dataclass(frozen=True)
@@ -117,53 +117,73 @@ def _kill(ex: ProcessPoolExecutor) -> None:
     ex.shutdown(wait=False, cancel_futures=True)
 
 
+def _round(jobs: list, workers: int, plan: WorkerPlan, model: str | None, events, on_event) -> Iterator[tuple]:
+    """One executor over `jobs`: yields ("result", job, TaskResult) as each finishes, then, if a
+    worker died, ("broken", job, started) for each job the broken executor did not finish."""
+    started: dict[str, int] = {}
+    stop = threading.Event()
+    drain = threading.Thread(target=_drain, args=(events, on_event, started, stop), daemon=True)
+    drain.start()
+    broken: list = []
+    ex = ProcessPoolExecutor(max_workers=min(workers, len(jobs)), mp_context=mp.get_context("spawn"),
+                             initializer=_init_worker, initargs=(model, plan.threads, events, os.getpid()))
+    try:
+        # the workers are spawned by submit (one per submit until there are max_workers)
+        with _thread_env(plan.threads):
+            futures = {ex.submit(_run_job, j): j for j in jobs}
+        for fut in as_completed(futures):
+            job = futures[fut]
+            try:
+                result = fut.result()
+            except BrokenProcessPool:
+                broken.append(job)
+                continue
+            except Exception as exc:  # the job or its result did not pickle, ...
+                result = _failed(job, one_line(exc))
+            yield "result", job, result
+        ex.shutdown(wait=True)
+    except BaseException:
+        _kill(ex)
+        raise
+    finally:
+        stop.set()
+        drain.join(2)
+    for job in broken:
+        yield "broken", job, job.name in started
+
+
+def _failed(job, error: str) -> TaskResult:
+    return TaskResult(job.name, str(getattr(getattr(job, "input", None), "path", job.name)), "failed", error=error,
+                      worker=worker_id())
+
+
 def run_pool(jobs: list, plan: WorkerPlan, model: str | None,
              on_event: Callable[[str, str, int], None] = lambda k, n, v: None) -> Iterator[tuple[object, TaskResult]]:
-    """Every job on a pool of plan.workers processes (module docstring); yields (job, result)."""
+    """Every job on a pool of plan.workers processes (module docstring); yields (job, result).
+
+    When a worker dies, the executor stops every worker: the jobs that had started are suspects,
+    each run again alone in a pool of one (one that dies again is the culprit and fails); the
+    jobs that had not started go on in a new pool."""
     ctx = mp.get_context("spawn")
-    attempts: dict[str, int] = {}
-    todo = list(jobs)
-    while todo:
-        events = ctx.Queue()
-        started: dict[str, int] = {}
-        stop = threading.Event()
-        drain = threading.Thread(target=_drain, args=(events, on_event, started, stop), daemon=True)
-        drain.start()
-        broken: list = []
-        ex = ProcessPoolExecutor(max_workers=min(plan.workers, len(todo)), mp_context=ctx, initializer=_init_worker,
-                                 initargs=(model, plan.threads, events, os.getpid()))
-        try:
-            # the workers are spawned by submit (one per submit until there are max_workers)
-            with _thread_env(plan.threads):
-                futures = {ex.submit(_run_job, j): j for j in todo}
-            todo = []
-            for fut in as_completed(futures):
-                job = futures[fut]
-                try:
-                    result = fut.result()
-                except BrokenProcessPool:
-                    broken.append(job)
-                    continue
-                except Exception as exc:  # the job or its result did not pickle, ...
-                    result = TaskResult(job.name, str(getattr(getattr(job, "input", None), "path", job.name)), "failed",
-                                        error=one_line(exc), worker=worker_id())
-                yield job, result
-            ex.shutdown(wait=True)
-        except BaseException:
-            _kill(ex)
-            raise
-        finally:
-            stop.set()
-            drain.join(2)
-            events.close()
-        for job in broken:
-            if job.name not in started:
-                todo.append(job)  # never began: it was only queued behind the dead worker
-                continue
-            attempts[job.name] = attempts.get(job.name, 0) + 1
-            if attempts[job.name] < MAX_ATTEMPTS:
-                todo.append(job)
-            else:
-                yield job, TaskResult(job.name, str(getattr(getattr(job, "input", None), "path", job.name)), "failed",
-                                      error=f"the worker process died while tracking it, {MAX_ATTEMPTS} times "
-                                            "(killed, or out of memory)", worker=worker_id())
+    # a manager's queue: a put is a call to the manager process, finished before put returns, so a
+    # worker killed right after reporting "start" has reported it; and a killed worker holds no
+    # lock that the others need (an mp.Queue's feeder thread or a SimpleQueue's lock would)
+    with ctx.Manager() as manager:
+        events = manager.Queue()
+        todo = list(jobs)
+        while todo:
+            suspects, requeue = [], []
+            for kind, job, x in _round(todo, plan.workers, plan, model, events, on_event):
+                if kind == "result":
+                    yield job, x
+                else:
+                    (suspects if x else requeue).append(job)
+            for job in suspects:
+                for kind, j, x in _round([job], 1, plan, model, events, on_event):
+                    yield j, (x if kind == "result" else _failed(
+                        j, "the worker process died while tracking it, twice (killed, or out of memory)"))
+            if requeue and not suspects and len(requeue) == len(todo):
+                for job in requeue:  # no job started and none finished: never loop on it
+                    yield job, _failed(job, "the worker processes died before starting it")
+                requeue = []
+            todo = requeue
