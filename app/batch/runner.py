@@ -59,15 +59,15 @@ class BatchOutcome:
 
 
 def frames_expected(inp: BatchInput, max_frames: int | None) -> int | None:
-    """The input's frame count as its source declares it (capped by max_frames), None if unknown
-    or unreadable (the job says what is wrong)."""
+    """The input's frame count as its source declares it (capped by max_frames), None if unknown;
+    0 for an input that does not open (its job fails at once and says why)."""
     from pipeline.io.sources import open_source
 
     try:
         with open_source(inp.path) as src:
             n = src.frame_count
     except Exception:
-        return None
+        return 0
     if n is None:
         return max_frames
     return min(n, max_frames) if max_frames else n
