@@ -66,6 +66,39 @@ class RunResult:
         return d
 
 
+def processor_factory(estimator_for: Callable[[str], object]) -> Callable[[str, BenchVideo], ProcessFrame]:
+    """(strategy, video) -> a fresh processor for that video, on `estimator_for(strategy)`'s pose
+    model session; a moving robot's odometry CSV beside the video (the scene renderer writes it
+    there), else a bag's own, goes to the main pipeline (the MPLT baseline has none)."""
+
+    def make(strategy: str, video: BenchVideo):
+        from pipeline.baselines.mplt import MPLTBaseline
+
+        estimator = estimator_for(strategy)
+        if strategy == "mplt":
+            return MPLTBaseline(estimator=estimator).process
+        from pipeline.runner import TrackingPipeline
+        from pipeline.tracking.odometry import CsvOdometry
+
+        odo = video.video.with_name(video.video.stem + ".odometry.csv")
+        odometry = CsvOdometry(odo) if odo.is_file() else _bag_odometry(video)
+        return TrackingPipeline(estimator=estimator, strategy_name=strategy, odometry=odometry).process
+
+    return make
+
+
+def _bag_odometry(video: BenchVideo):
+    """A bag's own odometry, or None for anything else (or a bag without)."""
+    from pipeline.io.bag_odometry import read_bag_odometry
+    from pipeline.io.bag_source import BagSource, is_bag
+
+    if not is_bag(video.video):
+        return None
+    with BagSource(video.video, video.image_topic) as src:
+        return read_bag_odometry(video.video, src.clock, odom_topic=video.odom_topic, odom_frame=video.odom_frame,
+                                 base_frame=video.base_frame)
+
+
 def read_video(path: Path, max_frames: int | None = None, stride: int = 1,
                image_topic: str | None = None) -> Iterator[tuple[int, float, np.ndarray]]:
     """(index, t seconds, BGR frame) of every stride-th of the first max_frames frames."""

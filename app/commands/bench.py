@@ -12,7 +12,7 @@ from pipeline.errors import InputError
 from pipeline.scoring.ground_truth import GT_SOURCES
 from pipeline.scoring.report import ordering_markdown, table1_markdown
 
-from ..bench.paper_comparison import BenchVideo, machine, rescore, run_bench, write_report
+from ..bench.paper_comparison import BenchVideo, machine, processor_factory, rescore, run_bench, write_report
 from ..robot_io import add_bag_input_flags
 from ._common import add_json_flag, add_model_flag, print_json, progress_bar
 
@@ -44,6 +44,12 @@ def register(sub) -> None:
     p.add_argument("--gt-source", choices=GT_SOURCES, default="keypoints", help="ground truth: annotated keypoints (paper) or exact positions")
     p.add_argument("--rescore", metavar="DIR", default=None,
                    help="score the tracks of an earlier bench in DIR again (no tracking; its FPS are kept)")
+    p.add_argument("--workers", type=int, default=1, metavar="N",
+                   help="videos tracked at once, one per worker process of `panotrack batch`'s pool, each with its "
+                        "share of the cores (default 1: one after another, all cores each; the FPS then compare "
+                        "with earlier benches)")
+    p.add_argument("--ray", nargs="?", const="local", default=None, metavar="ADDRESS",
+                   help="the videos on Ray instead, as `batch --ray` (a cluster's address, or none for a local Ray)")
     add_bag_input_flags(p)
     add_model_flag(p)
     add_json_flag(p)
@@ -86,38 +92,16 @@ def _videos(args, log) -> list[BenchVideo]:
 
 def _processor_factory(model):
     """strategy -> a fresh per-video processor; one pose model session per strategy (same model)."""
-    from pipeline.baselines.mplt import MPLTBaseline
     from pipeline.detection.pose import PoseEstimator
 
     sessions: dict[str, PoseEstimator] = {}
 
-    def make(strategy: str, video: BenchVideo):
+    def estimator_for(strategy: str):
         if strategy not in sessions:
             sessions[strategy] = PoseEstimator(model)
-        estimator = sessions[strategy]
-        if strategy == "mplt":
-            return MPLTBaseline(estimator=estimator).process
-        from pipeline.runner import TrackingPipeline
-        from pipeline.tracking.odometry import CsvOdometry
+        return sessions[strategy]
 
-        # a moving robot's odometry sits beside the video (the scene renderer writes it there)
-        odo = video.video.with_name(video.video.stem + ".odometry.csv")
-        odometry = CsvOdometry(odo) if odo.is_file() else _bag_odometry(video)
-        return TrackingPipeline(estimator=estimator, strategy_name=strategy, odometry=odometry).process
-
-    return make
-
-
-def _bag_odometry(video: BenchVideo):
-    """A bag's own odometry, or None for anything else (or a bag without)."""
-    from pipeline.io.bag_odometry import read_bag_odometry
-    from pipeline.io.bag_source import BagSource, is_bag
-
-    if not is_bag(video.video):
-        return None
-    with BagSource(video.video, video.image_topic) as src:
-        return read_bag_odometry(video.video, src.clock, odom_topic=video.odom_topic, odom_frame=video.odom_frame,
-                                 base_frame=video.base_frame)
+    return processor_factory(estimator_for)
 
 
 def _run(args) -> int:
@@ -132,11 +116,19 @@ def _run(args) -> int:
     out = Path(args.out)
     videos = _videos(args, log)
     t0 = time.time()
+    if args.workers < 1:
+        raise InputError("--workers must be >= 1")
     with progress_bar(_frames_to_do(videos, args.max_frames, args.stride), "bench", quiet=args.json) as bar:
-        runs = run_bench(videos, strategies, _processor_factory(args.model), out, args.max_frames, args.gt_source,
-                         ScorerConfig(), bar.write if not args.json else log, args.stride, bar.update)
+        if args.workers > 1 or args.ray:
+            from ..bench.bench_jobs import run_bench_jobs
+
+            runs, plan = run_bench_jobs(videos, strategies, args.model, out, args.max_frames, args.gt_source, args.stride,
+                                        args.workers, args.ray, bar.update)
+        else:
+            runs, plan = run_bench(videos, strategies, _processor_factory(args.model), out, args.max_frames, args.gt_source,
+                                   ScorerConfig(), bar.write if not args.json else log, args.stride, bar.update), None
     meta = {"max_frames": args.max_frames, "stride": args.stride, "gt_source": args.gt_source, "machine": machine(),
-            "wall_s": round(time.time() - t0, 1)}
+            "wall_s": round(time.time() - t0, 1), **({"workers": plan} if plan else {})}
     return _report(out, videos, strategies, runs, meta, args.json)
 
 

@@ -30,6 +30,9 @@ def register(sub) -> None:
     p.add_argument("--data-dir", action="append", default=None, metavar="DIR",
                    help="folder whose files the API may open (repeatable; default: the current folder)")
     p.add_argument("--annotations", default="annotations", metavar="DIR", help="ground-truth folder (default ./annotations)")
+    p.add_argument("--tracks-dir", action="append", default=None, metavar="DIR",
+                   help="a `panotrack batch --out` folder: the panel's Prefill reads each video's <stem>.tracks.jsonl "
+                        "from it (repeatable)")
     p.add_argument("--strategy", default="tiles", choices=STRATEGY_NAMES,
                    help="detection strategy (default: tiles, which shows everyone around the robot at full resolution, "
                         "for watching; `track` defaults to roi, the best at keeping the target and the fastest; "
@@ -88,7 +91,7 @@ def _serve(args) -> int:
         host=args.host, port=args.port, token=args.token,
         data_dirs=tuple(args.data_dir) if args.data_dir else None,
         annotations_dir=args.annotations, model_path=args.model, default_strategy=args.strategy,
-        source=args.source, viser_port=args.viser_port, autoplay=args.play,
+        tracks_dirs=tuple(args.tracks_dir) if args.tracks_dir else None, source=args.source, viser_port=args.viser_port, autoplay=args.play,
         image_topic=args.image_topic, odom_topic=args.odom_topic, odom_frame=args.odom_frame, base_frame=args.base_frame,
         foxglove_port=args.foxglove_port, rosbridge=args.rosbridge,
     )

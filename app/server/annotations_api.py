@@ -20,7 +20,8 @@
 name; a bag is shown like a video, its frames the messages of its image topic in order (the
 annotation file keys frames by that message index). Its annotations live in
 `annotations_dir/<stem>.json`, its tracker output in `<stem>.tracks.jsonl` in the annotations
-folder or beside the video (`panotrack track VIDEO --out annotations/<stem>.tracks.jsonl`).
+folder, in a `serve --tracks-dir` (a whole dataset's `panotrack batch --out` folder), or beside
+the video (`panotrack track VIDEO --out annotations/<stem>.tracks.jsonl`).
 A bad body never reaches the file: 413 when too large, 422 naming the field when invalid.
 """
 from __future__ import annotations
@@ -135,7 +136,10 @@ def _info(panel: PanelState, video: Video) -> VideoInfo:
 
 
 def _tracks_path(video: Video, settings: Settings) -> Path | None:
-    for p in (settings.annotations_dir / f"{video.stem}{TRACKS_SUFFIX}", video.path.with_name(f"{video.stem}{TRACKS_SUFFIX}")):
+    """The video's tracker output: in the annotations folder (the panel's own Track job), in a
+    `--tracks-dir` (a `panotrack batch` output folder), else beside the video."""
+    name = f"{video.stem}{TRACKS_SUFFIX}"
+    for p in (settings.annotations_dir / name, *(d / name for d in settings.tracks_dirs), video.path.with_name(name)):
         if p.is_file():
             return p
     return None

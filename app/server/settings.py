@@ -33,6 +33,8 @@ class Settings:
     token: str | None = None  # required (query ?token= or header X-Panotrack-Token) when not loopback
     data_dirs: tuple[Path, ...] = field(default_factory=lambda: (Path.cwd(),))
     annotations_dir: Path = field(default_factory=lambda: Path("annotations"))
+    # `panotrack batch --out` folders: the panel's Prefill reads <stem>.tracks.jsonl from them too
+    tracks_dirs: tuple[Path, ...] = ()
     cache_dir: Path | None = None  # rendered default scene; None = pipeline.detection.model_store's default (~/.cache/panotrack)
     model_path: str | None = None  # None = $PANOTRACK_MODEL, else the cache
     default_strategy: str = "tiles"
@@ -76,6 +78,10 @@ class Settings:
         for d in self.data_dirs:
             if not d.is_dir():
                 raise InputError(f"--data-dir {d} is not a folder")
+        object.__setattr__(self, "tracks_dirs", tuple(Path(d).resolve() for d in self.tracks_dirs))
+        for d in self.tracks_dirs:
+            if not d.is_dir():
+                raise InputError(f"--tracks-dir {d} is not a folder")
 
     @property
     def token_required(self) -> bool:

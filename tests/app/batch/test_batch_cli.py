@@ -211,3 +211,42 @@ def test_ray_runs_the_same_jobs_with_the_same_tracks(dataset, pool_run, tmp_path
         assert lines_without_timing(out / f"{name}.tracks.jsonl") == lines_without_timing(pool_out / f"{name}.tracks.jsonl")
     assert {r["inference_threads"] for r in outcome.doc["inputs"] if r["status"] == "done"} == {1}
     assert outcome.doc["results"]["roi"]["average"]["videos"] == 3
+
+
+def test_the_panel_prefills_every_video_of_the_dataset_from_the_batch_output(pool_run, dataset, tmp_path):
+    from fastapi.testclient import TestClient
+
+    from app.server.main import create_app
+    from app.server.settings import Settings
+
+    out, _ = pool_run
+    settings = Settings(data_dirs=(dataset,), annotations_dir=tmp_path / "annotations", tracks_dirs=(out,),
+                        enable_viser=False, open_default_session=False)
+    with TestClient(create_app(settings)) as client:
+        for name in SCENES:
+            meta = client.get(f"/api/videos/{name}.mp4").json()
+            assert meta["tracks_file"] == f"{name}.tracks.jsonl"
+            r = client.get(f"/api/annotations/{name}.mp4/prefill/11")
+            assert r.status_code == 200 and r.json()["in_tracks"] is True
+        # the proposals are the batch's own tracks of that frame
+        last = json.loads((out / "indoor_demo.tracks.jsonl").read_text().splitlines()[11])
+        people = client.get("/api/annotations/indoor_demo.mp4/prefill/11").json()["people"]
+        ids = {t["id"] for t in last["tracks"]}
+        assert ids and people and {p["track_id"] for p in people} <= ids
+
+
+def test_bench_runs_its_videos_on_the_pool_with_the_scores_of_the_serial_bench(dataset, tmp_path, capsys):
+    videos = [a for s in SCENES for a in ("--video", str(dataset / f"{s}.mp4"), str(dataset / f"{s}.json"))]
+    docs = {}
+    for workers in ("1", "2"):
+        out = tmp_path / f"w{workers}"
+        assert main(["bench", *videos, "--strategies", "roi,tiles", "--workers", workers, "--out", str(out), "--json"]) == 0
+        docs[workers] = json.loads(capsys.readouterr().out)
+    assert "workers" not in docs["1"]
+    assert docs["2"]["workers"]["workers"] == 2 and docs["2"]["workers"]["runner"] == "pool"
+    for s in SCENES:
+        for strategy in ("roi", "tiles"):
+            name = f"{s}.{strategy}.jsonl"
+            assert lines_without_timing(tmp_path / "w2" / "tracks" / name) == lines_without_timing(tmp_path / "w1" / "tracks" / name)
+            for k in ("M1", "M2", "M3"):
+                assert docs["2"]["results"][strategy][s][k] == docs["1"]["results"][strategy][s][k]
