@@ -185,3 +185,11 @@ def test_an_input_that_kills_its_worker_every_time_fails_alone(tmp_path):
     assert results["bad"].status == "failed" and "worker process died" in results["bad"].error
     assert results["ok1"].status == results["ok2"].status == "done"
     assert results["raises"].status == "failed" and results["raises"].error == "RuntimeError: boom"
+
+
+def test_serve_refuses_a_tracks_dir_that_is_not_a_folder(tmp_path):
+    from app.server.settings import Settings
+
+    with pytest.raises(InputError, match="--tracks-dir .* is not a folder"):
+        Settings(data_dirs=(tmp_path,), tracks_dirs=(tmp_path / "none",), enable_viser=False, open_default_session=False)
+    assert Settings(data_dirs=(tmp_path,), tracks_dirs=(tmp_path,)).tracks_dirs == (tmp_path.resolve(),)
