@@ -11,14 +11,17 @@ reads, its stamp and fingerprint match, and every output it names exists. An inp
 deleting its record, so a run killed while an input's outputs are being replaced never leaves a
 record that vouches for a mix of old and new files.
 
-Temp files: every output goes through pipeline/io/atomic.py, whose temp names are hidden
-(`.<stem>.partial<suffix>`, `.<name>.<random>.tmp`); `remove_partials` deletes those a killed run
-left behind.
+    DIR/<name>.rosbag2/         with --out-bags: the ROS 2 bag `track --out-bag` writes
+
+Temp files: every output goes through pipeline/io/atomic.py or the bag writer, whose temp names
+are hidden (`.<stem>.partial<suffix>`, `.<name>.<random>.tmp`, `.<name>.rosbag2.<random>.partial/`);
+`remove_partials` deletes those a killed run left behind.
 """
 from __future__ import annotations
 
 import json
 import os
+import shutil
 import time
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
@@ -38,6 +41,11 @@ def summary_name(name: str) -> str:
 
 def score_name(name: str) -> str:
     return f"{name}.score.json"
+
+
+def bag_name(name: str) -> str:
+    """The `--out-bags` output: a rosbag2 folder (MCAP), as `track --out-bag` writes it."""
+    return f"{name}.rosbag2"
 
 
 def record_path(out: Path, name: str) -> Path:
@@ -104,7 +112,7 @@ def done_record(out: Path, name: str, stamp: InputStamp, fingerprint: str) -> Re
     rec = read_record(out, name)
     if rec is None or rec.stamp != stamp or rec.fingerprint != fingerprint:
         return None
-    if not all((out / f).is_file() for f in rec.outputs):
+    if not all((out / f).exists() for f in rec.outputs):
         return None
     return rec
 
@@ -124,6 +132,7 @@ def remove_partials(out: Path, names) -> list[Path]:
         return gone
     prefixes = []
     for name in names:
+        prefixes.append((f".{bag_name(name)}.", ".partial"))  # bag_writer's temp folder
         for f in (tracks_name(name), summary_name(name), score_name(name), f"{name}{RECORD_SUFFIX}"):
             stem, suffix = f.rsplit(".", 1)
             prefixes.append((f".{stem}.partial.{suffix}", None))  # AtomicOutput
@@ -134,7 +143,7 @@ def remove_partials(out: Path, names) -> list[Path]:
         for head, tail in prefixes:
             if (tail is None and p.name == head) or (tail is not None and p.name.startswith(head) and p.name.endswith(tail)):
                 try:
-                    p.unlink()
+                    shutil.rmtree(p) if p.is_dir() else p.unlink()
                     gone.append(p)
                 except OSError:
                     pass

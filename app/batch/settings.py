@@ -33,6 +33,8 @@ class BatchSettings:
     target_rule: str | None = None
     egomotion: str | None = None
     detections: bool = False
+    out_bags: bool = False  # also <name>.rosbag2/ per input (the `track --out-bag` output)
+    bag_images: bool = False  # with out_bags: /panotrack/image too
     # ROS bag inputs (docs/robot.md): None / defaults = chosen from each bag
     image_topic: str | None = None
     odom_topic: str | None = None

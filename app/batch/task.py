@@ -16,6 +16,7 @@ failed TaskResult with a one-line error, never an exception that stops the other
 from __future__ import annotations
 
 import os
+import shutil
 import socket
 import time
 from dataclasses import dataclass, field
@@ -132,6 +133,8 @@ class TrackJob:
             ctx.frames(self.name, 0, flush=True)
         seconds = time.perf_counter() - t0
         outputs = [manifest.tracks_name(self.name), manifest.summary_name(self.name)]
+        if self.settings.out_bags:
+            outputs.append(manifest.bag_name(self.name))
         manifest.write_record(self.out, manifest.Record(
             self.name, str(self.input.path), self.input.kind, self.stamp, self.fingerprint, outputs, frames,
             round(seconds, 3), self.settings.to_json()))
@@ -142,14 +145,19 @@ class TrackJob:
         from pipeline.io.tracks_jsonl import TracksWriter, run_video
         from pipeline.runner import TrackingPipeline
 
-        from ..robot_io import csv_odometry, input_odometry, input_summary, open_input
+        from ..robot_io import ImageKeeper, csv_odometry, input_odometry, input_summary, open_input, robot_outputs
 
         s = self.settings
         manifest.forget(self.out, self.name)
         bag = self.input.kind == "bag"
         flags = SimpleNamespace(image_topic=s.image_topic if bag else None, odom_topic=s.odom_topic if bag else None,
                                 odom_frame=s.odom_frame if bag else "odom", base_frame=s.base_frame if bag else "base_link",
-                                odometry=None)
+                                odometry=None, out_bag=None, bag_images=s.bag_images, rosbridge=None)
+        if s.out_bags:
+            out_bag = self.out / manifest.bag_name(self.name)
+            flags.out_bag = str(out_bag)
+            if out_bag.exists():  # an earlier run's, no longer vouched for by a record: it is redone now
+                shutil.rmtree(out_bag)
         beside = self.input.path.with_name(self.input.path.stem + ".odometry.csv")
         if self.input.kind == "video" and beside.is_file():
             flags.odometry = str(beside)
@@ -160,12 +168,15 @@ class TrackJob:
             odo = input_odometry(flags, src, csv)
             pipe = TrackingPipeline(config, ctx.estimator(config.detector), s.strategy, odometry=odo.odometry,
                                     egomotion=s.egomotion)
+            outputs = robot_outputs(flags, src, tf=pipe.egomotion_mode != "none")
+            frames = ImageKeeper(src, outputs.wants_images)
             timings: dict[str, list[float]] = {}
             target_ids: list[int] = []
             track_ids: set[int] = set()
 
             def on_frame(res) -> None:
                 out.write(res)
+                outputs.send(res, frames.pop(res.frame))
                 for k, v in res.timing_ms.items():
                     timings.setdefault(k, []).append(v)
                 track_ids.update(tr.id for tr in res.tracks if tr.confirmed)
@@ -174,10 +185,16 @@ class TrackJob:
                 ctx.frames(self.name)
 
             t0 = time.perf_counter()
-            with TracksWriter(self.out / manifest.tracks_name(self.name), with_detections=s.detections) as out:
-                n = run_video(pipe, src, on_frame, max_frames=s.max_frames)
-                if n == 0:
-                    raise InputError(f"{self.input.path}: no frame could be read")
+            ok = False
+            try:
+                with TracksWriter(self.out / manifest.tracks_name(self.name), with_detections=s.detections) as out:
+                    n = run_video(pipe, frames, on_frame, max_frames=s.max_frames)
+                    if n == 0:
+                        raise InputError(f"{self.input.path}: no frame could be read")
+                    outputs.close()  # the bag is finished (and renamed) before the tracks file
+                    ok = True
+            finally:
+                outputs.close(ok)
             wall = time.perf_counter() - t0
             summary = {
                 "input": str(self.input.path),
@@ -194,7 +211,10 @@ class TrackJob:
                 **input_summary(src),
                 **odo.to_json(),
                 "inference_threads": ctx.inference_threads(),
+                **outputs.summary(),
             }
+            if "out_bag" in summary:
+                summary["out_bag"]["path"] = manifest.bag_name(self.name)
         atomic_write_json(self.out / manifest.summary_name(self.name), summary)
         return n, summary
 

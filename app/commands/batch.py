@@ -46,6 +46,9 @@ def register(sub) -> None:
     p.add_argument("--egomotion", choices=typing.get_args(EgomotionMode), default=None,
                    help="without odometry (a bag's own, or <stem>.odometry.csv beside a video): visual yaw (default) or none")
     p.add_argument("--detections", action="store_true", help="also write each frame's raw detections")
+    p.add_argument("--out-bags", action="store_true",
+                   help="also write DIR/<name>.rosbag2, the ROS 2 bag (MCAP) `track --out-bag` writes (docs/robot.md)")
+    p.add_argument("--bag-images", action="store_true", help="with --out-bags: also /panotrack/image, the frame with overlays")
     add_bag_input_flags(p)
     add_model_flag(p)
     add_json_flag(p)
@@ -61,13 +64,16 @@ def run(args) -> int:
 
     if args.workers is not None and args.workers < 1:
         raise InputError("--workers must be >= 1")
+    if args.bag_images and not args.out_bags:
+        raise InputError("--bag-images needs --out-bags")
     if args.max_frames is not None and args.max_frames < 1:
         raise InputError("--max-frames must be a positive number of frames")
     inputs = expand_inputs(args.inputs)
     out = Path(args.out)
     settings = BatchSettings(strategy=args.strategy, model=args.model, max_frames=args.max_frames,
                              association=args.association, target_rule=args.target_rule, egomotion=args.egomotion,
-                             detections=args.detections, image_topic=args.image_topic, odom_topic=args.odom_topic,
+                             detections=args.detections, out_bags=args.out_bags, bag_images=args.bag_images,
+                             image_topic=args.image_topic, odom_topic=args.odom_topic,
                              odom_frame=args.odom_frame, base_frame=args.base_frame)
     os.environ.setdefault("OPENCV_FFMPEG_LOGLEVEL", "-8")
     say = (lambda s: None) if args.json else (lambda s: print(s, file=sys.stderr, flush=True))

@@ -250,3 +250,22 @@ def test_bench_runs_its_videos_on_the_pool_with_the_scores_of_the_serial_bench(d
             assert lines_without_timing(tmp_path / "w2" / "tracks" / name) == lines_without_timing(tmp_path / "w1" / "tracks" / name)
             for k in ("M1", "M2", "M3"):
                 assert docs["2"]["results"][strategy][s][k] == docs["1"]["results"][strategy][s][k]
+
+
+def test_out_bags_writes_each_inputs_ros2_bag_and_resume_counts_it(dataset, tmp_path, capsys):
+    from rosbags.highlevel import AnyReader
+
+    out = tmp_path / "out"
+    argv = ["batch", str(dataset / "indoor_demo.mp4"), "--out", str(out), "--out-bags", "--max-frames", "4", "--json"]
+    assert main(argv) == 0
+    report = json.loads(capsys.readouterr().out)
+    assert report["counts"]["done"] == 1
+    with AnyReader([out / "indoor_demo.rosbag2"]) as reader:
+        people = [c for c in reader.connections if c.topic == "/panotrack/people"]
+        assert sum(1 for _ in reader.messages(connections=people)) == 4
+    assert json.loads((out / "indoor_demo.summary.json").read_text())["out_bag"]["path"] == "indoor_demo.rosbag2"
+    assert main(argv) == 0
+    assert json.loads(capsys.readouterr().out)["counts"] == {"done": 0, "skipped": 1, "failed": 0}
+    assert main([*argv, "--force"]) == 0  # the old bag is replaced, not refused
+    assert json.loads(capsys.readouterr().out)["counts"]["done"] == 1
+    assert not [p.name for p in out.iterdir() if p.name.startswith(".")]

@@ -124,8 +124,10 @@ def test_partials_of_the_named_inputs_are_removed_and_nothing_else(tmp_path):
              "a.tracks.jsonl", ".b.tracks.partial.jsonl"]
     for n in names:
         touch(tmp_path / n)
+    touch(tmp_path / ".a.rosbag2.x8y.partial" / "a.rosbag2" / "a.rosbag2_0.mcap")  # the bag writer's temp folder
+    names.append(".a.rosbag2.x8y.partial")
     gone = {p.name for p in manifest.remove_partials(tmp_path, ["a"])}
-    assert gone == {".a.tracks.partial.jsonl", ".a.summary.json.k2j3.tmp", ".a.batch.json.zz.tmp"}
+    assert gone == {".a.tracks.partial.jsonl", ".a.summary.json.k2j3.tmp", ".a.batch.json.zz.tmp", ".a.rosbag2.x8y.partial"}
     assert sorted(p.name for p in tmp_path.iterdir()) == sorted(set(names) - gone)
 
 
