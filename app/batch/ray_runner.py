@@ -56,6 +56,24 @@ def import_ray():
     return ray
 
 
+PROBE_TIMEOUT_S = 5.0
+
+
+def probe_address(address: str) -> None:
+    """InputError at once when nothing listens at a `host:port` or `ray://host:port` address (Ray
+    itself retries for minutes, printing warnings); "auto" and other forms go to Ray as they are."""
+    import socket
+
+    hostport = address.removeprefix("ray://")
+    host, sep, port = hostport.rpartition(":")
+    if not sep or not port.isdigit() or not host:
+        return
+    try:
+        socket.create_connection((host.strip("[]"), int(port)), timeout=PROBE_TIMEOUT_S).close()
+    except OSError as exc:
+        raise InputError(f"--ray {address}: nothing answers at {host}:{port} ({exc.strerror or exc})") from None
+
+
 def start_ray(address: str | None, plan: WorkerPlan) -> bool:
     """Connect to the cluster at `address`, or start a local instance; -> True if this call
     started it (then the caller shuts it down). A Ray already initialised in this process (a
@@ -64,6 +82,8 @@ def start_ray(address: str | None, plan: WorkerPlan) -> bool:
     if ray.is_initialized():
         return False
     kwargs = dict(include_dashboard=False, log_to_driver=False, configure_logging=False)
+    if address:
+        probe_address(address)
     try:
         if address:
             ray.init(address=address, **kwargs)

@@ -195,3 +195,17 @@ def test_serve_refuses_a_tracks_dir_that_is_not_a_folder(tmp_path):
     with pytest.raises(InputError, match="--tracks-dir .* is not a folder"):
         Settings(data_dirs=(tmp_path,), tracks_dirs=(tmp_path / "none",), enable_viser=False, open_default_session=False)
     assert Settings(data_dirs=(tmp_path,), tracks_dirs=(tmp_path,)).tracks_dirs == (tmp_path.resolve(),)
+
+
+def test_a_ray_address_where_nothing_listens_is_one_line_at_once(tmp_path, capsys):
+    import socket
+
+    from app.batch.ray_runner import probe_address
+
+    with socket.socket() as s:  # a port that was free a moment ago, and nobody listens on
+        s.bind(("127.0.0.1", 0))
+        port = s.getsockname()[1]
+    for address in (f"127.0.0.1:{port}", f"ray://127.0.0.1:{port}"):
+        with pytest.raises(InputError, match=f"nothing answers at 127.0.0.1:{port}"):
+            probe_address(address)
+    probe_address("auto")  # not a host:port: left to Ray
