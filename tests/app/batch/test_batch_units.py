@@ -209,3 +209,13 @@ def test_a_ray_address_where_nothing_listens_is_one_line_at_once(tmp_path, capsy
         with pytest.raises(InputError, match=f"nothing answers at 127.0.0.1:{port}"):
             probe_address(address)
     probe_address("auto")  # not a host:port: left to Ray
+
+
+def test_ray_is_imported_only_with_ray():
+    import subprocess
+    import sys
+
+    code = ("import sys; from app.cli import build_parser; build_parser(); import app.batch.runner, app.batch.pool, "
+            "app.bench.bench_jobs; assert 'ray' not in sys.modules, 'ray imported'")
+    res = subprocess.run([sys.executable, "-c", code], cwd=Path(__file__).resolve().parents[3], capture_output=True, text=True)
+    assert res.returncode == 0, res.stderr
