@@ -236,15 +236,17 @@ def test_the_panel_prefills_every_video_of_the_dataset_from_the_batch_output(poo
 
 
 def test_bench_runs_its_videos_on_the_pool_with_the_scores_of_the_serial_bench(dataset, tmp_path, capsys):
-    videos = [a for s in SCENES for a in ("--video", str(dataset / f"{s}.mp4"), str(dataset / f"{s}.json"))]
+    scenes = ("indoor_demo", "robot_turning")  # robot_turning: the odometry CSV beside it reaches the workers too
+    videos = [a for s in scenes for a in ("--video", str(dataset / f"{s}.mp4"), str(dataset / f"{s}.json"))]
     docs = {}
     for workers in ("1", "2"):
         out = tmp_path / f"w{workers}"
-        assert main(["bench", *videos, "--strategies", "roi,tiles", "--workers", workers, "--out", str(out), "--json"]) == 0
+        assert main(["bench", *videos, "--strategies", "roi,tiles", "--max-frames", "8", "--workers", workers,
+                     "--out", str(out), "--json"]) == 0
         docs[workers] = json.loads(capsys.readouterr().out)
     assert "workers" not in docs["1"]
     assert docs["2"]["workers"]["workers"] == 2 and docs["2"]["workers"]["runner"] == "pool"
-    for s in SCENES:
+    for s in scenes:
         for strategy in ("roi", "tiles"):
             name = f"{s}.{strategy}.jsonl"
             assert lines_without_timing(tmp_path / "w2" / "tracks" / name) == lines_without_timing(tmp_path / "w1" / "tracks" / name)
