@@ -12,6 +12,7 @@ from dataclasses import dataclass, field
 from typing import Literal, Mapping, TypeVar
 
 from .errors import InputError
+from .param_ranges import CORES, UNIT, Flag, Pair, Range, between, count, declare_ranges, positive, ranges_of
 
 # The names a user may give for each choice (CLI choices, API models, config values). Each is
 # resolved once, where the stage is built, into the object that does the work.
@@ -55,6 +56,18 @@ class CameraConfig:
     ankle_height_m: float = 0.10  # k, ref code value
 
 
+# Ranges (pipeline/param_ranges.py): every value is checked against these by check_config, for the
+# command line, the server's sessions and `params` alike; a field left out is only refused when
+# not finite (tests/pipeline/test_param_ranges.py asks every tunable field to declare one).
+declare_ranges(
+    CameraConfig,
+    fov_h_deg=Range(0.0, 360.0, lo_open=True, unit="deg"),
+    fov_v_deg=Range(0.0, 180.0, lo_open=True, unit="deg"),
+    height_m=positive(10.0, "m"),  # a camera on the ground (0) or below it puts everyone at infinity
+    ankle_height_m=between(0.0, 1.0, "m"),  # and below the camera (check_config)
+)
+
+
 @dataclass(frozen=True)
 class DetectorConfig:
     """Pose model and the FULL / TILES / ROI strategies."""
@@ -79,6 +92,27 @@ class DetectorConfig:
     keypoint_threshold: float = 0.3  # a joint counts as seen above this score
     threads: int = 0  # onnxruntime intra-op threads; 0 = every core this process may use
     thread_spinning: bool = True  # busy-wait between ops (faster; False is kinder to a shared CPU)
+
+
+_SIZE = Range(32, 4096, integer=True, unit="px")  # a model input side: 32000 px would need ~34 GiB
+declare_ranges(
+    DetectorConfig,
+    full_size=Pair(_SIZE),
+    tile_count=count(1, 16),
+    tile_overlap_px=Range(0, 1920, integer=True, unit="px"),
+    tile_band=Pair(UNIT, increasing=True),
+    tile_input_size=Pair(Range(32, 4096, integer=True, multiple=32, unit="px"), optional=True),
+    roi_size=Pair(_SIZE),
+    roi_follow_gate_px=between(0.0, 10000.0, "px"),
+    merge_threshold=UNIT,
+    cut_copy_strip_px=between(0.0, 1000.0, "px"),
+    cut_copy_touch_px=between(0.0, 1000.0, "px"),
+    score_threshold=UNIT,
+    nms_iou=UNIT,
+    keypoint_threshold=UNIT,
+    threads=count(0, CORES),
+    thread_spinning=Flag(),
+)
 
 
 @dataclass(frozen=True)
@@ -114,6 +148,30 @@ class TrackerConfig:
     tentative_max_misses: int = 10  # an unconfirmed track missed this many frames in a row is dropped
 
 
+declare_ranges(
+    TrackerConfig,
+    measurement_var_px2=positive(1e6, "px^2"),
+    process_var=positive(100.0),
+    init_pos_var=positive(100.0, "m^2"),
+    init_vel_var=positive(100.0, "(m/s)^2"),
+    init_neck_var=positive(100.0, "m^2"),
+    gate_px=positive(10000.0, "px"),
+    gate_mahalanobis2=positive(10000.0),
+    birth_min_px=between(0.0, 10000.0, "px"),
+    confirm_after=count(0, 1000),
+    delete_trace=positive(1e6),
+    default_person_height_m=positive(3.0, "m"),
+    process_neck_var=between(0.0, 100.0),
+    process_ref_dt_s=positive(10.0, "s"),
+    sigma_alpha=positive(1.0),
+    sigma_beta=between(0.0, 10.0),
+    sigma_kappa=Range(-5.0, 100.0, lo_open=True),  # n + kappa > 0 for the 5-state UKF
+    max_gap_s=positive(3600.0, "s"),
+    protected_delete_factor=positive(100.0),
+    tentative_max_misses=count(1, 10000),
+)
+
+
 @dataclass(frozen=True)
 class TargetConfig:
     """Target choice and re-identification."""
@@ -144,6 +202,24 @@ class TargetConfig:
     choose_after_corrections: int = 6
 
 
+declare_ranges(
+    TargetConfig,
+    ahead_max_range_m=positive(100.0, "m"),
+    ahead_max_bearing_deg=positive(180.0, "deg"),
+    reid_train_samples=count(1, 1000),
+    crop_height_factor=positive(10.0),
+    crop_width_factor=positive(10.0),
+    reid_accept=UNIT,
+    reid_margin=UNIT,
+    same_spot_m=between(0.0, 10.0, "m"),
+    reid_update_min=UNIT,
+    reid_learning_rate=UNIT,
+    lost_after_misses=count(1, 100000),
+    min_crop_px=count(1, 4096),
+    choose_after_corrections=count(1, 1000),
+)
+
+
 @dataclass(frozen=True)
 class EgomotionConfig:
     """Robot pose for the ground frame: odometry, or the yaw seen in the panorama (tracker section)."""
@@ -158,6 +234,18 @@ class EgomotionConfig:
     keyframe_min_score: float = 0.6  # ... or the match against it gets this weak
 
 
+declare_ranges(
+    EgomotionConfig,
+    band=Pair(UNIT, increasing=True),
+    band_width_px=count(16, 4096),
+    band_height_px=count(4, 1024),
+    min_score=between(-1.0, 1.0),
+    max_step_deg=positive(180.0, "deg"),
+    keyframe_deg=positive(180.0, "deg"),
+    keyframe_min_score=between(-1.0, 1.0),
+)
+
+
 @dataclass(frozen=True)
 class ScorerConfig:
     """Matching tracks to ground truth (M1/M2/M3, MOT metrics); docs/scorer.md explains the gate."""
@@ -170,6 +258,16 @@ class ScorerConfig:
     gate_range_rel: float = 0.25
     distance_bin_m: float = 1.0  # error-vs-distance bins (paper Fig. 6-7)
     mot_confirmed_only: bool = True  # MOT metrics count confirmed tracks only
+
+
+declare_ranges(
+    ScorerConfig,
+    gate_bearing_deg=positive(180.0, "deg"),
+    gate_range_abs_m=between(0.0, 100.0, "m"),
+    gate_range_rel=between(0.0, 10.0),
+    distance_bin_m=positive(100.0, "m"),
+    mot_confirmed_only=Flag(),
+)
 
 
 @dataclass(frozen=True)
@@ -189,6 +287,22 @@ class MPLTConfig:
     confirm_hits: int = 3
     max_misses: int = 10
     reid_max_distance: float = 0.5  # Bhattacharyya distance to re-assign a lost target
+
+
+declare_ranges(
+    MPLTConfig,
+    views=count(1, 16),
+    model_input=Pair(Range(32, 4096, integer=True, multiple=32, unit="px"), optional=True),
+    person_height_m=positive(3.0, "m"),
+    process_var=positive(100.0),
+    measurement_var_m2=positive(100.0),
+    gate_m=positive(100.0, "m"),
+    appearance_weight=UNIT,
+    hist_bins=Pair(count(1, 256)),
+    confirm_hits=count(1, 1000),
+    max_misses=count(1, 100000),
+    reid_max_distance=UNIT,
+)
 
 
 @dataclass(frozen=True)
@@ -230,29 +344,77 @@ def tunable_params(config: PanotrackConfig | None = None) -> dict[str, tuple[str
 
 def apply_params(config: PanotrackConfig, params: dict) -> PanotrackConfig:
     """`config` with `params` (accepted name -> value, see tunable_params) put in, each value
-    converted to its field's type; InputError naming an unknown name or a value of the wrong type."""
+    checked against its field's range and type (check_value); InputError naming an unknown name or
+    a bad value."""
     names = tunable_params(config)
     changes: dict[str, dict] = {}
+    if not isinstance(params or {}, Mapping):
+        raise InputError(f"params must be an object of parameter names and values, not {params!r}")
     for key, value in (params or {}).items():
         where = names.get(key)
         if where is None:
             raise InputError(f"params: unknown parameter {key!r} (a field of pipeline.config, e.g. score_threshold or tracker.gate_px)")
         sec, name = where
-        old = getattr(getattr(config, sec), name)
-        try:
-            if isinstance(old, bool):
-                value = value if isinstance(value, bool) else str(value).lower() in ("1", "true", "yes")
-            else:
-                value = type(old)(value)
-        except (TypeError, ValueError):
-            raise InputError(f"params: {key} must be a {type(old).__name__}, not {value!r}") from None
-        names_allowed = _literal_names(type(getattr(config, sec)), name)
-        if names_allowed and value not in names_allowed:
-            raise InputError(f"params: {key} must be one of {', '.join(map(repr, names_allowed))}, not {value!r}")
-        changes.setdefault(sec, {})[name] = value
+        changes.setdefault(sec, {})[name] = check_value(type(getattr(config, sec)), name, value, f"params: {key}")
     for sec, ch in changes.items():
         config = dataclasses.replace(config, **{sec: dataclasses.replace(getattr(config, sec), **ch)})
+    check_config(config, "params: ")
     return config
+
+
+def check_value(section: type, name: str, value, label: str | None = None):
+    """One field's value, converted to the field's type and checked against its declared range
+    (pipeline/param_ranges.py) or Literal names; InputError naming `label` (default section.field)."""
+    label = label or f"{_SECTION_NAMES.get(section, section.__name__)}.{name}"
+    default = getattr(section(), name)
+    spec = ranges_of(section).get(name)
+    allowed = _literal_names(section, name)
+    if allowed:
+        if not isinstance(value, str) or value not in allowed:
+            raise InputError(f"{label} must be one of {', '.join(map(repr, allowed))}, not {value!r}")
+        return value
+    if spec is None:  # no declared range: the field's own type, and finite
+        if isinstance(default, bool):
+            spec = Flag()
+        elif isinstance(default, int):
+            spec = Range(integer=True)
+        elif isinstance(default, float):
+            spec = Range()
+    if isinstance(value, str) and isinstance(spec, Range):
+        try:  # a number given as text (a query string, a form): the same checks as the number
+            value = float(value.strip())
+        except ValueError:
+            raise InputError(f"{label} must be {'an integer' if spec.integer else 'a number'} in {spec.describe()}, "
+                             f"not {value!r}") from None
+    if spec is None:
+        return value
+    out = spec.check(label, value)
+    if isinstance(spec, Range) and not spec.integer and isinstance(default, float):
+        out = float(out)
+    return out
+
+
+def check_config(config: PanotrackConfig, prefix: str = "") -> PanotrackConfig:
+    """Every field of every section against its range (check_value), and the checks across fields;
+    the config itself when it passes, else InputError naming the field (after `prefix`)."""
+    for sec in _sections(config):
+        check_section(getattr(config, sec), f"{prefix}{sec}.")
+    return config
+
+
+def check_section(section, prefix: str = ""):
+    """One section (CameraConfig, DetectorConfig, ...) checked like check_config."""
+    cls = type(section)
+    for f in dataclasses.fields(section):
+        check_value(cls, f.name, getattr(section, f.name), f"{prefix}{f.name}")
+    if isinstance(section, CameraConfig) and not section.ankle_height_m < section.height_m:
+        raise InputError(f"{prefix}ankle_height_m ({section.ankle_height_m:g} m) must be below the camera "
+                         f"(height_m {section.height_m:g} m)")
+    return section
+
+
+_SECTION_NAMES = {CameraConfig: "camera", DetectorConfig: "detector", TrackerConfig: "tracker", TargetConfig: "target",
+                  EgomotionConfig: "egomotion", ScorerConfig: "scorer", MPLTConfig: "mplt"}
 
 
 def _literal_names(section: type, name: str) -> tuple[str, ...]:

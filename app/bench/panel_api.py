@@ -52,7 +52,7 @@ def bench_panel(width: int, height: int, frames: int, repeat: int) -> dict:
         data.mkdir()
         _video(data / "bench.mp4", W, H, N)
         settings = Settings(data_dirs=(data,), annotations_dir=Path(tmp) / "annotations", enable_viser=False, open_default_session=False)
-        with TestClient(create_app(settings)) as c:
+        with TestClient(create_app(settings), base_url="http://127.0.0.1") as c:
             url = "/api/videos/bench.mp4/frames/{}.jpg"
             c.get(url.format(0))
             nxt = iter(range(1, N))

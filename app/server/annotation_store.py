@@ -55,7 +55,10 @@ class AnnotationStore:
         return self.directory / f"{stem}.json"
 
     def exists(self, stem: str) -> bool:
-        return self.path_for(stem).is_file()
+        try:
+            return self.path_for(stem).is_file()
+        except OSError:  # a name too long for the file system has no document
+            return False
 
     def load(self, stem: str, video: str) -> AnnotationSet:
         """The saved document, or an empty one at version 0 (not written until the first save)."""
@@ -121,15 +124,15 @@ def format_document(doc: dict) -> str:
     for i, (key, value) in enumerate(items):
         end = "," if i < len(items) - 1 else ""
         if isinstance(value, list) and value and all(isinstance(x, dict) for x in value):
-            inner = ",\n".join("  " + json.dumps(x) for x in value)
+            inner = ",\n".join("  " + json.dumps(x, allow_nan=False) for x in value)
             lines.append(f" {json.dumps(key)}: [\n{inner}\n ]{end}")
         else:
-            lines.append(f" {json.dumps(key)}: {json.dumps(value)}{end}")
+            lines.append(f" {json.dumps(key)}: {json.dumps(value, allow_nan=False)}{end}")
     return "{\n" + "\n".join(lines) + "\n}\n"
 
 
 def _canonical(body: dict) -> str:
-    return json.dumps(body, sort_keys=True, separators=(",", ":"))
+    return json.dumps(body, sort_keys=True, separators=(",", ":"), allow_nan=False)
 
 
 def _signature(path: Path) -> tuple:

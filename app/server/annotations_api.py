@@ -45,6 +45,7 @@ from pipeline.io.tracks_jsonl import TrackLog, read_tracks
 from .annotation_store import AnnotationStore, VersionConflict
 from .deps import get_panel, get_settings
 from .frame_jpegs import FrameJpegs, VideoInfo
+from .http_names import content_disposition
 from .paths import PathNotAllowed, resolve_data_path
 from .settings import Settings
 from .track_job import TrackJob
@@ -182,7 +183,10 @@ def list_videos(settings: Settings = Depends(get_settings), panel: PanelState = 
             if p.name in seen or p.name.startswith(".") or not _listed(p):
                 continue
             v = Video(p.name, p, p.stem)
-            seen[p.name] = _listing(v, settings, panel)
+            try:
+                seen[p.name] = _listing(v, settings, panel)
+            except OSError:  # a name the file system cannot extend (250 bytes + ".json"), a vanished file
+                continue
     active = panel.sessions.active() if panel.sessions is not None else None
     for name, sess in _watched(panel).items():
         if name not in seen:
@@ -259,7 +263,7 @@ async def put_annotations(
     except VersionConflict as exc:
         return JSONResponse(status_code=409, content={"detail": str(exc), "document": exc.current.to_json()})
     except InputError as exc:  # the file on disk is unreadable: say so, never overwrite it
-        raise HTTPException(500, f"annotation file: {exc}") from None
+        raise HTTPException(409, _unreadable(exc, panel.store)) from None
     return _json({**result.document, "changed": result.changed})
 
 
@@ -440,11 +444,18 @@ def cancel_tracking(name: str, settings: Settings = Depends(get_settings), panel
 # -- helpers ---------------------------------------------------------------------------------
 
 
+def _unreadable(exc: InputError, store: AnnotationStore) -> str:
+    """A saved document that cannot be read (edited by hand, written by an older version): its path
+    and why, and what to do; never overwritten by a save."""
+    return (f"annotation file cannot be read: {str(exc).replace(str(store.directory.parent) + '/', '')} "
+            "(fix or move that file; saves are refused until then)")
+
+
 def _load(panel: PanelState, v: Video) -> AnnotationSet:
     try:
         doc = panel.store.load(v.stem, v.name)
     except InputError as exc:
-        raise HTTPException(500, f"annotation file: {exc}") from None
+        raise HTTPException(409, _unreadable(exc, panel.store)) from None
     if not doc.video:
         doc.video = v.name
     return doc
@@ -461,11 +472,25 @@ async def _read_json(request: Request, limit: int):
         if size > limit:
             raise HTTPException(413, f"body is over the limit of {limit} bytes")
         chunks.append(chunk)
+    return strict_json(b"".join(chunks))
+
+
+def _no_constant(name: str):
+    raise ValueError(f"{name} is not a JSON number")
+
+
+def strict_json(data: bytes):
+    """JSON as the standard has it: NaN and Infinity (which Python's reader accepts) are a 422, as
+    is nesting deeper than the interpreter's recursion limit."""
     try:
-        return json.loads(b"".join(chunks))
+        return json.loads(data, parse_constant=_no_constant)
     except (json.JSONDecodeError, UnicodeDecodeError) as exc:
         where = f" (line {exc.lineno}: {exc.msg})" if isinstance(exc, json.JSONDecodeError) else ""
         raise HTTPException(422, f"body is not valid JSON{where}") from None
+    except ValueError as exc:
+        raise HTTPException(422, f"body: {exc} (NaN and Infinity are not allowed)") from None
+    except RecursionError:
+        raise HTTPException(422, "body: JSON nested too deeply") from None
 
 
 def _validate(raw, v: Video, info: VideoInfo) -> AnnotationSet:
@@ -501,4 +526,4 @@ def _json(doc: dict) -> JSONResponse:
 
 
 def _attachment(filename: str) -> dict:
-    return {"Content-Disposition": f'attachment; filename="{filename}"'}
+    return {"Content-Disposition": content_disposition(filename)}

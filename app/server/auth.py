@@ -8,6 +8,8 @@ browser loads without the query still pass). Compared in constant time.
 from __future__ import annotations
 
 import hmac
+import logging
+import re
 from http.cookies import SimpleCookie
 from urllib.parse import parse_qs
 
@@ -67,3 +69,24 @@ def _with_cookie(send, token: str):
             message = {**message, "headers": headers}
         await send(message)
     return wrapped
+
+
+_TOKEN_IN_URL = re.compile(r"([?&]token=)[^&\s\"]*")
+
+
+class RedactToken(logging.Filter):
+    """`?token=...` in a logged URL (uvicorn's access log prints every request's) becomes `token=***`."""
+
+    def filter(self, record: logging.LogRecord) -> bool:
+        if isinstance(record.args, tuple):
+            record.args = tuple(_TOKEN_IN_URL.sub(r"\1***", a) if isinstance(a, str) else a for a in record.args)
+        elif isinstance(record.msg, str):
+            record.msg = _TOKEN_IN_URL.sub(r"\1***", record.msg)
+        return True
+
+
+def redact_token_in_access_log() -> None:
+    for name in ("uvicorn.access", "uvicorn.error"):
+        logger = logging.getLogger(name)
+        if not any(isinstance(f, RedactToken) for f in logger.filters):
+            logger.addFilter(RedactToken())

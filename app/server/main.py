@@ -24,7 +24,8 @@ from fastapi_offline import FastAPIOffline
 
 from pipeline.errors import PanotrackError
 
-from .auth import TokenMiddleware
+from .auth import TokenMiddleware, redact_token_in_access_log
+from .guard import RequestGuard
 from .deps import get_sessions, get_settings  # noqa: F401  (re-exported for routers)
 from .paths import DataFileNotFound, PathNotAllowed, resolve_data_path  # noqa: F401  (the one safe resolver)
 from .settings import Settings
@@ -85,7 +86,8 @@ def create_app(settings: Settings | None = None, processor_factory=None) -> Fast
     async def user_error(request: Request, exc: PanotrackError) -> JSONResponse:
         """A user's mistake: a 4xx with the one-line message, never a 500."""
         code = 403 if isinstance(exc, PathNotAllowed) else 404 if isinstance(exc, DataFileNotFound) else 400
-        return JSONResponse({"detail": str(exc)}, status_code=code)
+        return JSONResponse({"detail": str(exc), "request_id": request.scope.get("state", {}).get("request_id")},
+                            status_code=code)
 
     from . import annotations_api, robot_api, sessions_api, stream_api, viser_proxy
 
@@ -97,6 +99,7 @@ def create_app(settings: Settings | None = None, processor_factory=None) -> Fast
 
     if settings.token:
         app.add_middleware(TokenMiddleware, token=settings.token)
+    app.add_middleware(RequestGuard, settings=settings)  # last added = outermost: before the token
     if WEB_STATIC.is_dir():
         # last: the static mount at "/" only answers what no router did
         app.mount("/", StaticFiles(directory=WEB_STATIC, html=True), name="web_static")
@@ -108,6 +111,8 @@ def uvicorn_config(app: FastAPI, log_level: str = "info"):
     import uvicorn
 
     settings = getattr(app.state, "settings", None)
-    return uvicorn.Config(app, log_level=log_level, lifespan="on", timeout_graceful_shutdown=3,
-                          ws_ping_interval=20, ws_ping_timeout=20,
-                          ws_per_message_deflate=bool(getattr(settings, "ws_compression", False)))
+    config = uvicorn.Config(app, log_level=log_level, lifespan="on", timeout_graceful_shutdown=3,
+                            ws_ping_interval=20, ws_ping_timeout=20,
+                            ws_per_message_deflate=bool(getattr(settings, "ws_compression", False)))
+    redact_token_in_access_log()  # after Config: it (re)configures uvicorn's loggers
+    return config

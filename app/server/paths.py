@@ -6,11 +6,16 @@ file lies inside one of `settings.data_dirs`. Anything else is an InputError nam
 """
 from __future__ import annotations
 
+import os
 from pathlib import Path, PurePosixPath, PureWindowsPath
 
 from pipeline.errors import InputError
 
 from .settings import Settings
+
+
+NAME_MAX = 255  # bytes in one file name (Linux, macOS); longer is ENAMETOOLONG, never a file
+MAX_PATH_CHARS = 4096
 
 
 class PathNotAllowed(InputError):
@@ -32,11 +37,20 @@ def resolve_data_path(name: str, settings: Settings, *, must_exist: bool = True,
         raise PathNotAllowed(f"{field}: empty file name")
     if "\x00" in name:
         raise PathNotAllowed(f"{field}: invalid character in file name")
+    if len(name) > MAX_PATH_CHARS or any(len(os.fsencode(part)) > NAME_MAX for part in PurePosixPath(name).parts):
+        raise PathNotAllowed(f"{field}: {name[:40]!r}... is too long (a file name is at most {NAME_MAX} bytes)")
     posix, win = PurePosixPath(name), PureWindowsPath(name)
     if posix.is_absolute() or win.is_absolute() or win.drive or name.startswith(("/", "\\")):
         raise PathNotAllowed(f"{field}: {name!r} must be relative to a data folder, not absolute")
     if ".." in posix.parts or ".." in win.parts:
         raise PathNotAllowed(f"{field}: {name!r} may not contain '..'")
+    try:
+        return _resolve(name, settings, must_exist, field)
+    except OSError as exc:  # a loop of symlinks, a path too long once resolved
+        raise PathNotAllowed(f"{field}: {name!r} cannot be opened ({exc.strerror or exc})") from None
+
+
+def _resolve(name: str, settings: Settings, must_exist: bool, field: str) -> Path:
     for root in settings.data_dirs:
         candidate = (root / name).resolve()
         if not _inside(candidate, root):

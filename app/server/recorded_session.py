@@ -350,6 +350,9 @@ class RecordedSession(Session):
             if self.realtime:
                 next_due = max(next_due + 1.0 / (self.frames.fps * speed), time.perf_counter() - 0.5)
 
-    def _release(self) -> None:
-        if not self.alive:
-            self.frames.close()
+    def _release(self) -> None:  # the worker has stopped (Session.close)
+        self.frames.close()
+
+    def _free(self) -> None:
+        super()._free()
+        self._results.clear(), self._index.clear(), self._revs.clear(), self._checkpoints.clear(), self._redo.clear()

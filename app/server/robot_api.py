@@ -22,8 +22,10 @@ from pathlib import Path
 from fastapi import APIRouter, Depends, Query, Response
 
 from .deps import get_sessions
+from .http_names import content_disposition
 from .sessions import Session, SessionManager
 from .sessions_api import get_session
+
 
 router = APIRouter(tags=["robot"])
 
@@ -40,7 +42,7 @@ async def export_rosbag(s: Session = Depends(get_session), images: bool = False,
     name = f"{bag_stem(s)}_panotrack"
     data = await asyncio.to_thread(session_bag_zip, s, name, images, image_width)
     return Response(data, media_type="application/zip",
-                    headers={"Content-Disposition": f'attachment; filename="{name}.zip"'})
+                    headers={"Content-Disposition": content_disposition(f"{name}.zip")})
 
 
 def bag_stem(s: Session) -> str:

@@ -332,6 +332,13 @@ class SceneView:
             self.scene.reset()
             self._status.content = f"**{session.label}**"
 
+    def forget(self, session) -> None:
+        """A deleted session: no longer shown, nor held (its frames and model are freed)."""
+        with self._lock:
+            if self._session is session:
+                self.session_id, self._session = None, None
+                self.scene.reset()
+
     def update(self, session, shown) -> None:
         with self._lock:
             self.scene.update(shown.result, getattr(session, "annotations", None))

@@ -35,6 +35,7 @@ log = logging.getLogger("panotrack.server")
 # /ws/tracks told it about, and by then the tracker has usually moved on by a frame or two.
 # Without them that request would decode the frame from the file again (a seek, on the event loop).
 RECENT_IMAGES = 4
+CLOSE_TIMEOUT_S = 10.0  # a deleted session's threads stop within this (they stop between frames)
 
 
 ProcessorFactory = Callable[[str, dict], Processor]  # (strategy, params) -> processor
@@ -118,6 +119,9 @@ class Session:
         self._stop = threading.Event()
         self._thread: threading.Thread | None = None
         self._publisher: threading.Thread | None = None
+        self._close_lock = threading.Lock()
+        self._worker_done = False
+        self._abandoned = False
         self._shown_seq = 0
         self._recent: deque[tuple[int, np.ndarray]] = deque(maxlen=RECENT_IMAGES)
         self.broadcaster = Broadcaster()
@@ -133,15 +137,36 @@ class Session:
             self._publisher.start()
         return self
 
-    def close(self, timeout: float = 10.0) -> None:
+    def close(self, timeout: float | None = None) -> bool:
+        """Stop the worker and publisher threads (each between two frames) and release the model
+        session, the cached frames and results; False when a thread is still running after
+        `timeout` seconds (one frame that long): it then releases everything itself as it ends."""
         self._stop.set()
         self.broadcaster.publish(("closed", None))
         with self._cond:
             self._cond.notify_all()
+        timeout = CLOSE_TIMEOUT_S if timeout is None else timeout
+        deadline = time.monotonic() + timeout
         for th in (self._thread, self._publisher):
             if th is not None and th is not threading.current_thread():
-                th.join(timeout)
-        self._release()
+                th.join(max(0.0, deadline - time.monotonic()))
+        with self._close_lock:
+            stopped = (self._thread is None or self._worker_done) and not (
+                self._publisher is not None and self._publisher.is_alive() and self._publisher is not threading.current_thread())
+            self._abandoned = not stopped
+        if stopped:
+            self._release()
+            self._free()
+        else:
+            log.warning("session %s: still running %.0f s after it was closed (one frame takes that long); "
+                        "it stops after that frame", self.id, timeout)
+        return stopped
+
+    def _free(self) -> None:
+        """Drop what a closed session holds: the processor (its model session), images, results."""
+        self._processor = None
+        self._recent.clear()
+        self.shown = None
 
     @property
     def alive(self) -> bool:
@@ -156,6 +181,18 @@ class Session:
         except Exception as exc:  # a bug must not kill the server: report it on the session
             log.exception("session %s failed", self.id)
             self._set_state("error", f"internal error: {type(exc).__name__}: {exc}")
+        finally:
+            with self._close_lock:
+                self._worker_done = True
+                abandoned = self._abandoned
+            if abandoned:  # closed while a frame ran longer than close() waited: release it here
+                self._release_when_stopped()
+
+    def _release_when_stopped(self) -> None:
+        if self._publisher is not None and self._publisher is not threading.current_thread():
+            self._publisher.join(CLOSE_TIMEOUT_S)
+        self._release()
+        self._free()
 
     def _release(self) -> None:  # subclasses close their sources
         pass

@@ -103,13 +103,18 @@ class SessionManager:
                 self.scene.update(s, s.shown)
         return s
 
-    def delete(self, session_id: str) -> None:
+    def delete(self, session_id: str) -> bool:
+        """Remove the session and stop it; False when its threads were still running after
+        session.CLOSE_TIMEOUT_S (they stop, and release everything, after the frame they are on)."""
         s = self.get(session_id)
         with self._lock:
             self._sessions.pop(session_id, None)
             if self.active_id == session_id:
                 self.active_id = next(iter(self._sessions), None)
-        s.close()
+        stopped = s.close()
+        if self.scene is not None:
+            self.scene.forget(s)
+        return stopped
 
     def close_all(self) -> None:
         for s in self.list():

@@ -11,7 +11,8 @@ from pathlib import Path
 from typing import Literal
 
 from fastapi import APIRouter, Depends, HTTPException, Query, Response
-from pydantic import BaseModel, Field
+from fastapi.responses import JSONResponse
+from pydantic import BaseModel, ConfigDict, Field
 
 from pipeline.config import STRATEGY_NAMES, PanotrackConfig, StrategyName, apply_params
 from pipeline.errors import InputError
@@ -19,10 +20,12 @@ from pipeline.io.tracks_jsonl import tracks_text
 
 from . import recording
 from .deps import get_sessions, get_settings
+from .http_names import content_disposition
 from .panorama_jpeg import render_overlay
 from .param_catalogue import param_catalogue
 from .recorded_frames import IMAGE_EXT, VIDEO_EXT
 from .session_views import timeline, track_history
+from .session import CLOSE_TIMEOUT_S
 from .sessions import Session, SessionManager
 from .settings import Settings
 
@@ -42,33 +45,45 @@ def looks_like_frames(files: list[str]) -> bool:
     return images >= MIN_FOLDER_FRAMES and images >= MIN_IMAGE_SHARE * len(shown)
 
 
+# The edge's models: NaN / Infinity (which Python's JSON reader accepts) are refused with a 422
+# naming the field, as are unknown fields and over-long strings; values are then checked against
+# their ranges in pipeline/config.py (apply_params).
+STRICT = ConfigDict(allow_inf_nan=False, extra="forbid")
+ParamValue = float | int | str | bool
+MAX_PARAMS = 64
+
+
 class SessionCreate(BaseModel):
-    source: str | None = Field(None, description="file or folder under a data dir, camera index, /dev/videoN or stream URL; "
+    model_config = STRICT
+    source: str | None = Field(None, max_length=4096, description="file or folder under a data dir, camera index, /dev/videoN or stream URL; "
                                                  "null = the default scene")
     strategy: StrategyName | None = None
-    params: dict[str, float | int | str | bool] = Field(default_factory=dict)
+    params: dict[str, ParamValue] = Field(default_factory=dict, max_length=MAX_PARAMS)
     autoplay: bool = True
     realtime: bool = Field(True, description="pace recorded sources at their fps x speed (false: as fast as processing allows)")
-    image_topic: str | None = Field(None, description="a ROS bag's image topic (default: its one panorama topic)")
-    odom_topic: str | None = Field(None, description="a ROS bag's odometry topic or /tf (default: its one Odometry topic, else tf)")
+    image_topic: str | None = Field(None, max_length=1024, description="a ROS bag's image topic (default: its one panorama topic)")
+    odom_topic: str | None = Field(None, max_length=1024, description="a ROS bag's odometry topic or /tf (default: its one Odometry topic, else tf)")
 
 
 class SessionControl(BaseModel):
+    model_config = STRICT
     action: Literal["play", "pause", "step", "seek", "speed", "loop", "activate"]
-    value: float | None = Field(None, description="step: frames (default 1, may be negative); seek: frame index; speed: factor; "
+    value: float | None = Field(None, ge=-1e9, le=1e9, description="step: frames (default 1, may be negative); seek: frame index; speed: factor; "
                                                   "loop: 1 on, 0 off")
 
 
 class TargetHandover(BaseModel):
     """An operator's "follow this one": the target goes to this track of the frame shown."""
 
-    track_id: int | None = Field(..., description="a track of the frame shown, or null to release the target "
+    model_config = STRICT
+    track_id: int | None = Field(..., ge=0, le=2**63 - 1, description="a track of the frame shown, or null to release the target "
                                                   "(nobody is followed until the next hand-over)")
 
 
 class SessionConfig(BaseModel):
+    model_config = STRICT
     strategy: StrategyName | None = None
-    params: dict[str, float | int | str | bool] = Field(default_factory=dict)
+    params: dict[str, ParamValue] = Field(default_factory=dict, max_length=MAX_PARAMS)
 
 
 def get_session(session_id: str, sessions: SessionManager = Depends(get_sessions)) -> Session:
@@ -149,12 +164,16 @@ def session_info(s: Session = Depends(get_session), sessions: SessionManager = D
     return _info(s, sessions)
 
 
-@router.delete("/sessions/{session_id}", status_code=204)
+@router.delete("/sessions/{session_id}", status_code=204, responses={202: {"description": "closed, a frame still finishing"}})
 def delete_session(session_id: str, sessions: SessionManager = Depends(get_sessions)) -> Response:
     try:
-        sessions.delete(session_id)
+        stopped = sessions.delete(session_id)
     except KeyError:
         raise HTTPException(404, f"no session {session_id!r}") from None
+    if not stopped:  # said, not hidden: the session is gone from the list, its frame still runs
+        return JSONResponse({"detail": f"session {session_id} is closed but still finishing a frame that has taken "
+                                       f"over {CLOSE_TIMEOUT_S:g} s; it releases its model and frames when that ends"},
+                            status_code=202)
     return Response(status_code=204)
 
 
@@ -258,7 +277,7 @@ def _panorama_jpeg(s: Session, index: int | None, width: int, quality: int, over
 def export_tracks(s: Session = Depends(get_session)):
     """All processed frames as tracks JSONL (DESIGN.md schema)."""
     return Response(tracks_text(s.results()), media_type="application/x-ndjson",
-                    headers={"Content-Disposition": f'attachment; filename="{_stem(s)}.tracks.jsonl"'})
+                    headers={"Content-Disposition": content_disposition(f"{_stem(s)}.tracks.jsonl")})
 
 
 @router.get("/sessions/{session_id}/recording.viser", response_class=Response)
@@ -266,7 +285,7 @@ async def export_viser(s: Session = Depends(get_session), settings: Settings = D
     """The session's 3D view as a `.viser` recording (play it with /viser/?playbackPath=...)."""
     data = await asyncio.to_thread(recording.session_recording, s, settings.trail_length)
     return Response(data, media_type="application/octet-stream",
-                    headers={"Content-Disposition": f'attachment; filename="{_stem(s)}.viser"'})
+                    headers={"Content-Disposition": content_disposition(f"{_stem(s)}.viser")})
 
 
 @router.get("/sessions/{session_id}/recording.html", response_class=Response)
@@ -275,7 +294,7 @@ async def export_html(s: Session = Depends(get_session), settings: Settings = De
     data = await asyncio.to_thread(recording.session_recording, s, settings.trail_length)
     html = recording.standalone_html(data, title=f"panotrack: {s.label}")
     return Response(html, media_type="text/html",
-                    headers={"Content-Disposition": f'attachment; filename="{_stem(s)}.html"'})
+                    headers={"Content-Disposition": content_disposition(f"{_stem(s)}.html")})
 
 
 def _stem(s: Session) -> str:

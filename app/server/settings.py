@@ -59,6 +59,12 @@ class Settings:
     # live robot outputs of the shown session: a Foxglove WebSocket server, a rosbridge client
     foxglove_port: int | None = None
     rosbridge: str | None = None
+    # -- hardening (guard.py) --
+    allowed_hosts: tuple[str, ...] = ()  # Host names accepted besides the ones bound (`--allowed-host`)
+    # cameras and network streams (rtsp, http, udp, /dev/video*) through the API: only when asked
+    # for (`--allow-sources`); the command line's SOURCE is always allowed
+    allow_sources: bool = False
+    max_body_bytes: int = 1024 * 1024  # any other request body above this gets 413
 
     def __post_init__(self) -> None:
         if self.default_strategy not in STRATEGY_NAMES:
@@ -71,11 +77,29 @@ class Settings:
             )
         if self.foxglove_port is not None and not (0 <= int(self.foxglove_port) <= 65535):
             raise InputError(f"--foxglove-port must be 0..65535, not {self.foxglove_port}")
+        _check_ranges(self)
         object.__setattr__(self, "data_dirs", tuple(Path(d).resolve() for d in self.data_dirs))
         object.__setattr__(self, "annotations_dir", Path(self.annotations_dir).resolve())
         for d in self.data_dirs:
             if not d.is_dir():
                 raise InputError(f"--data-dir {d} is not a folder")
+        if self.annotations_dir.exists() and not self.annotations_dir.is_dir():
+            raise InputError(f"--annotations {self.annotations_dir} is a file, not a folder")
+        object.__setattr__(self, "allowed_hosts", tuple(_host_names(self.allowed_hosts)))
+
+    def allowed_host_names(self) -> "HostNames":
+        """The Host header names this server answers to (guard.py): the bound address; on loopback
+        also localhost, 127.0.0.1 and ::1; on a wildcard address (0.0.0.0, ::) any IP address and
+        this machine's names; plus `allowed_hosts`."""
+        names = {self.host.lower(), *self.allowed_hosts}
+        wildcard = self.host in ("0.0.0.0", "::", "")
+        if is_loopback(self.host):
+            names |= {"localhost", "127.0.0.1", "::1"}
+        if wildcard:
+            import socket
+
+            names |= {socket.gethostname().lower(), socket.getfqdn().lower(), "localhost"}
+        return HostNames(frozenset(names), any_ip=wildcard)
 
     @property
     def token_required(self) -> bool:
@@ -89,3 +113,54 @@ class Settings:
         if overrides.get("model_path") is None and os.environ.get("PANOTRACK_MODEL"):
             overrides["model_path"] = os.environ["PANOTRACK_MODEL"]
         return cls(**{k: v for k, v in overrides.items() if v is not None})
+
+
+@dataclass(frozen=True)
+class HostNames:
+    """A set of host names; with any_ip, every IP literal too (an address cannot be re-pointed
+    by DNS, so it is no rebinding risk)."""
+
+    names: frozenset
+    any_ip: bool = False
+
+    def __contains__(self, name: str) -> bool:
+        if name in self.names:
+            return True
+        if self.any_ip:
+            try:
+                ipaddress.ip_address(name)
+                return True
+            except ValueError:
+                return False
+        return False
+
+
+def _host_names(hosts) -> list[str]:
+    out = []
+    for h in hosts or ():
+        h = str(h).strip().lower()
+        if not h or any(c in h for c in "/ @?#") or len(h) > 253:
+            raise InputError(f"--allowed-host {h!r} must be a host name or address (no scheme, port or path)")
+        out.append(h.strip("[]"))
+    return out
+
+
+def _port(name: str, value, allow_none: bool = False) -> None:
+    if value is None and allow_none:
+        return
+    if isinstance(value, bool) or not isinstance(value, int) or not 0 <= value <= 65535:
+        raise InputError(f"{name} must be a port number 0..65535, not {value!r}")
+
+
+def _check_ranges(s: "Settings") -> None:
+    """Every number of the settings in its range: one line at start-up, never a hang later."""
+    from pipeline.param_ranges import Range
+
+    _port("--port", s.port)
+    _port("--viser-port", s.viser_port)
+    _port("--foxglove-port", s.foxglove_port, allow_none=True)
+    for name, rng in (("trail_length", Range(0, 10000, integer=True)), ("max_sessions", Range(1, 64, integer=True)),
+                      ("live_stall_s", Range(0.1, 3600.0)), ("live_backoff_s", Range(0.01, 60.0)),
+                      ("max_annotation_bytes", Range(1024, 1 << 30, integer=True)),
+                      ("max_body_bytes", Range(1024, 1 << 30, integer=True))):
+        rng.check(name, getattr(s, name))

@@ -18,7 +18,7 @@ from pipeline.errors import InputError, PanotrackError
 from pipeline.io.annotations import AnnotationSet, load_annotations
 from pipeline.io.live_sources import LiveSource, describe, is_live_spec
 
-from .paths import resolve_data_path
+from .paths import PathNotAllowed, resolve_data_path
 from .recorded_frames import RecordedFrames
 from .settings import Settings
 
@@ -56,6 +56,9 @@ def open_source_spec(spec: str | None, settings: Settings, *, trusted: bool = Fa
         return _recorded(video, settings, label=f"default scene ({video.name})", annotation=ann)
     spec = str(spec).strip()
     if is_live_spec(spec):
+        if not trusted and not settings.allow_sources:
+            raise PathNotAllowed(f"source {describe(spec)!r}: cameras and network streams open through the API only "
+                                 "when the server was started with --allow-sources (or give it as serve's SOURCE)")
         kw = {"stall_s": settings.live_stall_s, "backoff_s": settings.live_backoff_s, **(live_kwargs or {})}
         return OpenedSource(spec=spec, label=describe(spec), live=LiveSource(spec, **kw))
     if trusted:

@@ -31,7 +31,7 @@ from pathlib import Path
 import numpy as np
 
 from ..camera import EquirectCamera
-from ..config import CameraConfig
+from ..config import CameraConfig, check_section
 from ..errors import InputError, read_user_text
 from .atomic import atomic_write_json
 
@@ -39,6 +39,11 @@ FORMAT = "panotrack-annotations"
 JOINTS = ("neck", "left_ankle", "right_ankle")
 CATEGORIES = [{"id": 1, "name": "person", "keypoints": list(JOINTS), "skeleton": [[1, 2], [1, 3]]}]
 NOT_LABELLED, OCCLUDED, VISIBLE = 0, 1, 2
+# physical and practical bounds of a document's values (a value outside is a typo, never data)
+MAX_ID = 2**53  # ids, versions: exact in every JSON reader (JavaScript's numbers included)
+MAX_IMAGE_SIDE = 65536
+MAX_POSITION_M = 1000.0
+MAX_NECK_HEIGHT_M = 3.0
 
 
 @dataclass
@@ -201,15 +206,10 @@ def parse_annotations(data, where: str = "annotations") -> AnnotationSet:
     cam = data.get("camera") or {}
     if not isinstance(cam, dict):
         raise InputError(f"{where}: field 'camera' must be an object")
-    try:
-        camera = CameraConfig(
-            fov_h_deg=float(cam.get("fov_h_deg", 360.0)),
-            fov_v_deg=float(cam.get("fov_v_deg", 180.0)),
-            height_m=float(cam.get("height_m", 1.2)),
-            ankle_height_m=float(cam.get("ankle_height_m", 0.10)),
-        )
-    except (TypeError, ValueError):
-        raise InputError(f"{where}: field 'camera' holds a non-number") from None
+    defaults = CameraConfig()
+    camera = check_section(CameraConfig(**{k: _number(cam, k, f"{where}: camera", getattr(defaults, k))
+                                           for k in ("fov_h_deg", "fov_v_deg", "height_m", "ankle_height_m")}),
+                           f"{where}: camera: ")
 
     images: dict[int, ImageInfo] = {}
     for i, im in enumerate(data["images"]):
@@ -220,9 +220,11 @@ def parse_annotations(data, where: str = "annotations") -> AnnotationSet:
         w, h = _int(im, "width", f), _int(im, "height", f)
         if iid < 0 or w <= 0 or h <= 0:
             raise InputError(f"{f}: id must be >= 0 and width/height > 0")
-        t = im.get("t")
+        if w > MAX_IMAGE_SIDE or h > MAX_IMAGE_SIDE:
+            raise InputError(f"{f}: width/height must be at most {MAX_IMAGE_SIDE}")
+        t = _number(im, "t", f, None)
         extra = {k: v for k, v in im.items() if k not in ("id", "frame", "width", "height", "t")}
-        images[iid] = ImageInfo(iid, w, h, None if t is None else float(t), extra)
+        images[iid] = ImageInfo(iid, w, h, t, extra)
 
     anns: list[PersonAnnotation] = []
     known = {"id", "image_id", "track_id", "is_target", "keyframe", "keypoints", "num_keypoints", "out_of_view", "position", "neck_height"}
@@ -248,27 +250,34 @@ def parse_annotations(data, where: str = "annotations") -> AnnotationSet:
         if arr[0, 0] >= info.width or arr[1, 0] >= info.width or arr[2, 0] >= info.width:
             arr[:, 0] = np.mod(arr[:, 0], info.width)
         pos = a.get("position")
-        if pos is not None and (not isinstance(pos, list) or len(pos) != 2):
-            raise InputError(f"{f}: 'position' must be [x, y]")
+        if pos is not None and (not isinstance(pos, list) or len(pos) != 2 or not all(_finite(x) for x in pos)
+                                or not all(abs(x) <= MAX_POSITION_M for x in pos)):
+            raise InputError(f"{f}: 'position' must be [x, y], finite numbers of metres within ±{MAX_POSITION_M:g}")
+        neck = _number(a, "neck_height", f, None)
+        if neck is not None and not 0 <= neck <= MAX_NECK_HEIGHT_M:
+            raise InputError(f"{f}: 'neck_height' must be in [0, {MAX_NECK_HEIGHT_M:g}] m, not {neck!r}")
+        track_id = _int(a, "track_id", f)
+        if not 0 <= track_id <= MAX_ID:
+            raise InputError(f"{f}: 'track_id' must be an integer in [0, {MAX_ID}], not {track_id}")
         anns.append(
             PersonAnnotation(
                 image_id=image_id,
-                track_id=_int(a, "track_id", f),
+                track_id=track_id,
                 keypoints=arr,
                 is_target=bool(a.get("is_target", False)),
                 keyframe=bool(a.get("keyframe", True)),
                 out_of_view=bool(a.get("out_of_view", False)),
-                id=int(a.get("id", i + 1)),
+                id=_int(a, "id", f) if "id" in a else i + 1,
                 position=None if pos is None else (float(pos[0]), float(pos[1])),
-                neck_height=None if a.get("neck_height") is None else float(a["neck_height"]),
+                neck_height=neck,
                 extra={k: v for k, v in a.items() if k not in known},
             )
         )
     tid = data.get("target_track_id")
-    if tid is not None and (not isinstance(tid, int) or isinstance(tid, bool)):
-        raise InputError(f"{where}: 'target_track_id' must be an integer or null")
+    if tid is not None and (not isinstance(tid, int) or isinstance(tid, bool) or not 0 <= tid <= MAX_ID):
+        raise InputError(f"{where}: 'target_track_id' must be an integer in [0, {MAX_ID}] or null")
     version = data.get("version", 0)
-    if not isinstance(version, int) or isinstance(version, bool) or version < 0:
+    if not isinstance(version, int) or isinstance(version, bool) or not 0 <= version <= MAX_ID:
         raise InputError(f"{where}: 'version' must be a non-negative integer")
     extra = {k: v for k, v in data.items() if k not in ("format", "version", "video", "camera", "target_track_id", "images", "annotations", "categories")}
     return AnnotationSet(
@@ -291,6 +300,25 @@ def _int(obj: dict, key: str, where: str) -> int:
     if key not in obj:
         raise InputError(f"{where}: missing field '{key}'")
     v = obj[key]
-    if isinstance(v, bool) or not isinstance(v, (int, float)) or (isinstance(v, float) and not v.is_integer()):
-        raise InputError(f"{where}: field '{key}' must be an integer")
+    if not _finite(v) or (isinstance(v, float) and not v.is_integer()) or abs(v) > MAX_ID:
+        raise InputError(f"{where}: field '{key}' must be an integer (at most {MAX_ID})")
     return int(v)
+
+
+def _finite(v) -> bool:
+    return isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v)
+
+
+def _number(obj: dict, key: str, where: str, default):
+    """obj[key] as a finite float (default when absent or null); InputError naming the field."""
+    v = obj.get(key)
+    if v is None:
+        return default
+    if not _finite(v):
+        raise InputError(f"{where}: field '{key}' must be a finite number, not {v!r}")
+    return float(v)
+
+
+def dumps_strict(obj, **kw) -> str:
+    """json.dumps that refuses NaN and Infinity (never written: no JSON reader but Python's takes them)."""
+    return json.dumps(obj, allow_nan=False, **kw)

@@ -56,7 +56,10 @@ class TracksWriter:
         return self
 
     def write(self, result: FrameResult) -> None:
-        self._fh.write(track_line(result, self.with_detections))
+        try:
+            self._fh.write(track_line(result, self.with_detections))
+        except OSError as exc:
+            raise InputError(f"{self.path}: cannot write ({exc.strerror or exc}); the file is unchanged") from None
         self.frames += 1
 
     def __exit__(self, exc_type, exc, tb) -> None:
@@ -64,8 +67,14 @@ class TracksWriter:
             if exc_type is None:
                 self._fh.flush()
                 os.fsync(self._fh.fileno())
+        except OSError as err:  # a full disk: nothing under the final name, the old file intact
+            exc_type = type(err)
+            raise InputError(f"{self.path}: cannot write ({err.strerror or err}); the file is unchanged") from None
         finally:
-            self._fh.close()
+            try:
+                self._fh.close()
+            except OSError:
+                exc_type = exc_type or OSError
             self._out.__exit__(exc_type, exc, tb)  # an exception removes the temp file
         if exc_type is None:
             self._out.commit()

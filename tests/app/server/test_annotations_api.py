@@ -42,7 +42,7 @@ def env(tmp_path, video_bytes):
     settings = settings_for(tmp_path, max_annotation_bytes=200_000)
     (settings.data_dirs[0] / VIDEO).write_bytes(video_bytes)
     (settings.data_dirs[0] / "notes.txt").write_text("not a video")
-    with TestClient(create_app(settings)) as client:
+    with TestClient(create_app(settings), base_url="http://127.0.0.1") as client:
         yield client, settings
 
 
@@ -182,7 +182,7 @@ def test_unchanged_document_is_not_rewritten(env):
 def test_a_restarted_server_serves_the_saved_document(env, tmp_path):
     client, settings = env
     put(client, doc_with([person(3, track=2)]))
-    with TestClient(create_app(settings)) as fresh:
+    with TestClient(create_app(settings), base_url="http://127.0.0.1") as fresh:
         d = fresh.get(f"/api/annotations/{VIDEO}").json()
     assert d["version"] == 1 and d["annotations"][0]["image_id"] == 3 and d["annotations"][0]["track_id"] == 2
 
@@ -474,7 +474,7 @@ def test_track_job_writes_the_tracks_file_only_when_complete(tmp_path, video_byt
     (settings.data_dirs[0] / VIDEO).write_bytes(video_bytes)
     app = create_app(settings, processor_factory=lambda strategy, params: _SlowCounter(strategy))
     out = settings.annotations_dir / "clip.tracks.jsonl"
-    with TestClient(app) as client:
+    with TestClient(app, base_url="http://127.0.0.1") as client:
         assert client.get(f"/api/videos/{VIDEO}/track").json() == {"state": "idle"}
         assert client.post(f"/api/videos/{VIDEO}/track?strategy=magic").status_code == 422
         r = client.post(f"/api/videos/{VIDEO}/track?strategy=tiles")
@@ -501,7 +501,7 @@ def test_track_job_runs_the_real_tracker(tmp_path, video_bytes):
     check_model(None)  # fails (not skips) when the model is missing
     settings = settings_for(tmp_path)
     (settings.data_dirs[0] / VIDEO).write_bytes(video_bytes)
-    with TestClient(create_app(settings)) as client:
+    with TestClient(create_app(settings), base_url="http://127.0.0.1") as client:
         client.post(f"/api/videos/{VIDEO}/track?strategy=full")
         info = _wait_state(client, f"/api/videos/{VIDEO}/track", timeout=120)
     assert info["state"] == "done", info
@@ -529,7 +529,7 @@ def test_prefill_from_a_server_session_playing_the_video(tmp_path, video_bytes):
     settings = settings_for(tmp_path)
     (settings.data_dirs[0] / VIDEO).write_bytes(video_bytes)
     app = create_app(settings, processor_factory=lambda strategy, params: _TargetEverywhere(strategy))
-    with TestClient(app) as client:
+    with TestClient(app, base_url="http://127.0.0.1") as client:
         assert client.get(f"/api/annotations/{VIDEO}/prefill/2").status_code == 404
         r = client.post("/api/sessions", json={"source": VIDEO, "strategy": "tiles", "realtime": False})
         assert r.status_code == 201, r.text

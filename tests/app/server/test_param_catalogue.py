@@ -42,6 +42,6 @@ def test_every_tunable_parameter_is_listed_with_its_default_and_a_description():
 
 def test_the_page_gets_the_catalogue_from_api_info(tmp_path):
     s = Settings(data_dirs=(tmp_path,), annotations_dir=tmp_path / "a", open_default_session=False, enable_viser=False)
-    with TestClient(create_app(s)) as c:
+    with TestClient(create_app(s), base_url="http://127.0.0.1") as c:
         params = c.get("/api/info").json()["params"]
     assert params == [dict(p) for p in param_catalogue()]

@@ -34,7 +34,7 @@ def data(tmp_path):
 def make_client(data, factory=None, **kw):
     s = Settings(data_dirs=(data,), annotations_dir=data / "ann", open_default_session=False,
                  enable_viser=kw.pop("enable_viser", False), **kw)
-    return TestClient(create_app(s, processor_factory=factory or FakeFactory()))
+    return TestClient(create_app(s, processor_factory=factory or FakeFactory()), base_url="http://127.0.0.1")
 
 
 def create(c, source="walk.avi", **body):
@@ -232,8 +232,8 @@ def test_list_delete_and_unknown_session(data):
 def test_tracks_websocket_streams_frame_results_and_two_clients_and_disconnects(data):
     with make_client(data, FakeFactory(delay_s=0.01)) as c:
         sid = create(c, autoplay=False)["id"]
-        with c.websocket_connect(f"/ws/tracks?session={sid}&detections=1") as ws1, \
-                c.websocket_connect("/ws/tracks?status=0") as ws2:
+        with c.websocket_connect(f"ws://127.0.0.1/ws/tracks?session={sid}&detections=1") as ws1, \
+                c.websocket_connect("ws://127.0.0.1/ws/tracks?status=0") as ws2:
             first = ws1.receive_json()
             assert first["type"] == "status" and first["id"] == sid
             c.post(f"/api/sessions/{sid}/control", json={"action": "play"})
@@ -248,7 +248,7 @@ def test_tracks_websocket_streams_frame_results_and_two_clients_and_disconnects(
             assert m2["type"] == "frame"  # status messages off for this client
         # both clients gone mid-stream: the session keeps going
         wait_state(c, sid, lambda j: j["state"] == "ended", "end after clients left")
-        with c.websocket_connect("/ws/tracks?session=nope") as ws:
+        with c.websocket_connect("ws://127.0.0.1/ws/tracks?session=nope") as ws:
             assert ws.receive_json() == {"type": "error", "detail": "no session 'nope'"}
 
 
@@ -262,7 +262,7 @@ def test_token_required_off_loopback_and_checked_everywhere(data):
         assert c.get("/api/sessions", headers={"X-Panotrack-Token": "s3cret"}).status_code == 200
         assert c.get("/api/sessions", headers={"Authorization": "Bearer s3cret"}).status_code == 200
         with pytest.raises(Exception):
-            with c.websocket_connect("/ws/tracks") as ws:
+            with c.websocket_connect("ws://127.0.0.1/ws/tracks") as ws:
                 ws.receive_json()
         r = c.get("/api/info?token=s3cret")
         assert r.status_code == 200 and "panotrack_token" in r.headers.get("set-cookie", "")
@@ -278,8 +278,8 @@ def test_app_with_viser_serves_client_and_proxies_its_websocket(data):
         wait_state(c, sid, lambda j: j["state"] == "ended", "end")
         assert c.get("/viser/").status_code == 200
         proto = [f"viser-v{viser.__version__}"]
-        with c.websocket_connect("/viser/ws", subprotocols=proto) as ws, \
-                c.websocket_connect("/viser/ws", subprotocols=proto) as ws2:  # two tabs
+        with c.websocket_connect("ws://127.0.0.1/viser/ws", subprotocols=proto) as ws, \
+                c.websocket_connect("ws://127.0.0.1/viser/ws", subprotocols=proto) as ws2:  # two tabs
             assert ws.accepted_subprotocol == proto[0]
             assert len(ws.receive_bytes()) > 0 and len(ws2.receive_bytes()) > 0  # viser's messages, proxied
         scene = c.app.state.scene

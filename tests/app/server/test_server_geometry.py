@@ -96,7 +96,7 @@ def test_params_are_typed_and_unknown_ones_named():
     assert cfg.detector.score_threshold == 0.4 and cfg.detector.tile_overlap_px == 200
     with pytest.raises(InputError, match="nope"):
         apply_params(PanotrackConfig(), {"nope": 1})
-    with pytest.raises(InputError, match="tile_overlap_px must be a int"):
+    with pytest.raises(InputError, match="tile_overlap_px must be an integer"):
         apply_params(PanotrackConfig(), {"tile_overlap_px": "wide"})
     assert "height_m" not in tunable_params()  # the camera cannot change under a running tracker
 

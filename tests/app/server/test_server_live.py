@@ -91,8 +91,8 @@ def test_a_source_that_ends_is_reopened_with_backoff_and_says_so():
 
 def _client(tmp_path, factory):
     s = Settings(data_dirs=(tmp_path,), annotations_dir=tmp_path / "ann", open_default_session=False, enable_viser=False,
-                 live_stall_s=0.6, live_backoff_s=0.1)
-    return TestClient(create_app(s, processor_factory=factory))
+                 live_stall_s=0.6, live_backoff_s=0.1, allow_sources=True)
+    return TestClient(create_app(s, processor_factory=factory), base_url="http://127.0.0.1")
 
 
 def test_mjpeg_stream_that_stalls_and_comes_back_keeps_the_session_alive(tmp_path):

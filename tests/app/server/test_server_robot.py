@@ -61,7 +61,7 @@ def data(tmp_path):
 
 def client(data, factory=None, **kw):
     s = Settings(data_dirs=(data,), annotations_dir=data / "ann", open_default_session=False, enable_viser=False, **kw)
-    return TestClient(create_app(s, processor_factory=factory or OdometryFactory()))
+    return TestClient(create_app(s, processor_factory=factory or OdometryFactory()), base_url="http://127.0.0.1")
 
 
 def test_bags_are_listed_as_sources_and_open_with_their_odometry(data):
@@ -249,12 +249,12 @@ def test_serve_bag_opens_it_at_start_up_with_the_topic_flags(data):
     factory = OdometryFactory()
     s = Settings(data_dirs=(data,), annotations_dir=data / "ann", enable_viser=False, source=str(data / "run"),
                  image_topic="/theta/image/compressed", odom_topic="/odom")
-    with TestClient(create_app(s, processor_factory=factory)) as c:
+    with TestClient(create_app(s, processor_factory=factory), base_url="http://127.0.0.1") as c:
         sessions = c.get("/api/sessions").json()
         assert len(sessions) == 1 and sessions[0]["frame_count"] == N
         wait_until(lambda: factory.odometry, what="the session's pipeline")
         assert factory.odometry[0].source == "/odom"
     bad = Settings(data_dirs=(data,), annotations_dir=data / "ann", enable_viser=False, source=str(data / "run"),
                    image_topic="/front/image_raw")
-    with TestClient(create_app(bad, processor_factory=factory)) as c:
+    with TestClient(create_app(bad, processor_factory=factory), base_url="http://127.0.0.1") as c:
         assert "image topic /front/image_raw is not in the bag" in c.get("/api/info").json()["startup_error"]

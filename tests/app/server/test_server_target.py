@@ -29,7 +29,7 @@ def client(tmp_path):
     write_video(data / "walk.avi", n=FRAMES)
     s = Settings(data_dirs=(data,), annotations_dir=tmp_path / "ann", open_default_session=False, enable_viser=False)
     factory = FakeFactory(kind=HandOverFake)
-    with TestClient(create_app(s, processor_factory=factory)) as c:
+    with TestClient(create_app(s, processor_factory=factory), base_url="http://127.0.0.1") as c:
         yield c, factory
 
 
@@ -121,8 +121,8 @@ def test_a_person_clicked_in_the_3d_view_reaches_the_pages_not_the_robots(client
     sid = c.post("/api/sessions", json={"source": "walk.avi", "autoplay": False}).json()["id"]
     info_when(c, sid, lambda j: j["frame"] == 0, "first frame")
     session = c.app.state.sessions.get(sid)
-    with c.websocket_connect(f"/ws/tracks?session={sid}&ui=1&status=0") as page, \
-            c.websocket_connect(f"/ws/tracks?session={sid}&status=0") as robot:
+    with c.websocket_connect(f"ws://127.0.0.1/ws/tracks?session={sid}&ui=1&status=0") as page, \
+            c.websocket_connect(f"ws://127.0.0.1/ws/tracks?session={sid}&status=0") as robot:
         assert page.receive_json()["type"] == "frame" and robot.receive_json()["type"] == "frame"  # the frame shown
         session.broadcaster.publish(("select", 2))  # what SceneView does on a click
         session.broadcaster.publish(("closed", None))
