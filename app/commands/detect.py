@@ -9,12 +9,12 @@ from pathlib import Path
 import cv2
 
 from pipeline.camera import EquirectCamera
-from pipeline.config import STRATEGY_NAMES, CameraConfig, DetectorConfig
+from pipeline.config import STRATEGY_NAMES, CameraConfig, DetectorConfig, check_section
 from pipeline.detection.draw import draw_detections
 from pipeline.detection.pose import PoseEstimator
 from pipeline.detection.strategies import make_strategy
 from pipeline.errors import InputError
-from pipeline.io.atomic import atomic_write_bytes, atomic_write_json
+from pipeline.io.atomic import atomic_write_bytes, atomic_write_json, writable_target
 from pipeline.io.sources import Frame
 from pipeline.types import DetectionResult
 
@@ -50,6 +50,8 @@ def parse_size(text: str, what: str) -> tuple[int, int]:
         raise InputError(f"{what} {text!r} must look like 544x352") from None
     if w <= 0 or h <= 0 or w % 32 or h % 32:
         raise InputError(f"{what} {text!r}: both sides must be positive multiples of 32")
+    if w > 4096 or h > 4096:  # a 32000x32000 input would need ~34 GiB
+        raise InputError(f"{what} {text!r}: each side must be at most 4096")
     return w, h
 
 
@@ -69,9 +71,18 @@ def run(args) -> int:
     if args.max_frames is not None and args.max_frames <= 0:
         raise InputError("--max-frames must be a positive number of frames")
     cam_cfg = CameraConfig() if args.fov is None else replace(CameraConfig(), fov_h_deg=args.fov[0], fov_v_deg=args.fov[1])
+    check_section(cam_cfg, f"--fov {' '.join(f'{v:g}' for v in args.fov)}: " if args.fov else "")
     det_cfg = DetectorConfig(thread_spinning=not args.no_spinning)
     if args.tile_input:
         det_cfg = replace(det_cfg, tile_input_size=parse_size(args.tile_input, "--tile-input"))
+        check_section(det_cfg, f"--tile-input {args.tile_input}: ")
+    # the outputs are checked before any work: a folder, a read-only place, an image type OpenCV cannot write
+    if args.out:
+        writable_target(args.out, "--out")
+    if args.overlay:
+        writable_target(args.overlay, "--overlay")
+        if not cv2.haveImageWriter(args.overlay if Path(args.overlay).suffix else args.overlay + ".png"):
+            raise InputError(f"--overlay {args.overlay}: OpenCV cannot write that image type (use .png or .jpg)")
     os.environ.setdefault("OPENCV_FFMPEG_LOGLEVEL", "-8")  # FFmpeg's own chatter about bad frames
     frames, described, src = frames_of(args)  # a bad input fails before the model loads
     try:
@@ -111,7 +122,10 @@ def run(args) -> int:
         "frames": records,
     }
     if args.overlay and last is not None:
-        ok, buf = cv2.imencode(Path(args.overlay).suffix or ".png", draw_detections(last[0].image, last[1]))
+        try:
+            ok, buf = cv2.imencode(Path(args.overlay).suffix or ".png", draw_detections(last[0].image, last[1]))
+        except cv2.error:
+            ok = False
         if not ok:
             raise InputError(f"--overlay {args.overlay}: cannot encode an image with that suffix")
         atomic_write_bytes(args.overlay, buf.tobytes())

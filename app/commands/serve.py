@@ -38,6 +38,12 @@ def register(sub) -> None:
                    help="play a recorded SOURCE at once (default: wait on its first frame until the page, or a "
                         "client's play request, starts it)")
     p.add_argument("--viser-port", type=int, default=0, help="internal port of the 3D view on 127.0.0.1 (default: any free)")
+    p.add_argument("--allowed-host", action="append", default=None, metavar="NAME",
+                   help="also answer requests for this Host name (repeatable; e.g. the robot's DNS name behind a "
+                        "proxy). Others get 400: a page elsewhere cannot reach this server by re-pointing its DNS")
+    p.add_argument("--allow-sources", action="store_true",
+                   help="let API clients open cameras and network streams (rtsp, http, udp, /dev/video*); "
+                        "default: only files under --data-dir (SOURCE on this command line is always allowed)")
     p.add_argument("--log-level", default="warning", choices=("debug", "info", "warning", "error"))
     p.add_argument("--foxglove-port", type=int, default=None, metavar="PORT",
                    help="also run a Foxglove WebSocket server on PORT (loopback only: it cannot check a token) "
@@ -66,6 +72,21 @@ def bind_socket(host: str, port: int) -> socket.socket:
     return sock
 
 
+def _check_first_frame(opened) -> None:
+    """A recorded SOURCE whose first frame cannot be tracked (1x1 px, not a panorama) is refused
+    now, in one line, not after the page has opened."""
+    from pipeline.camera import check_frame_size
+
+    first = opened.frames.read_next()
+    if first is None:
+        raise InputError(f"SOURCE {opened.label}: no readable frame")
+    h, w = first[2].shape[:2]
+    try:
+        check_frame_size(w, h)
+    except InputError as exc:
+        raise InputError(f"SOURCE {opened.label}: {exc}") from None
+
+
 def _threads_left(grace_s: float) -> list[str]:
     """Threads other than main still alive after a grace period (idle pool workers wind down)."""
     deadline = time.monotonic() + grace_s
@@ -91,6 +112,7 @@ def _serve(args) -> int:
         source=args.source, viser_port=args.viser_port, autoplay=args.play,
         image_topic=args.image_topic, odom_topic=args.odom_topic, odom_frame=args.odom_frame, base_frame=args.base_frame,
         foxglove_port=args.foxglove_port, rosbridge=args.rosbridge,
+        allowed_hosts=tuple(args.allowed_host or ()), allow_sources=args.allow_sources or None,
     )
     say = (lambda s: None) if args.json else (lambda s: print(s, flush=True))
     # cheap checks first, each a one-line error: the robot outputs, the SOURCE, the port, the model; then the scene
@@ -105,7 +127,10 @@ def _serve(args) -> int:
         raise InputError(f"--rosbridge {settings.rosbridge!r} must be a WebSocket URL such as ws://robot:9090")
     opened = open_source_spec(args.source, settings, trusted=True) if args.source is not None else None
     if opened is not None and opened.frames is not None:
-        opened.frames.close()
+        try:
+            _check_first_frame(opened)
+        finally:
+            opened.frames.close()
     sock = bind_socket(settings.host, settings.port)
     try:
         model_store.check_model(settings.model_path)

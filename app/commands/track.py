@@ -12,6 +12,7 @@ import numpy as np
 
 from pipeline.config import STRATEGY_NAMES, AssociationName, EgomotionMode, PanotrackConfig, TargetRuleName
 from pipeline.errors import InputError
+from pipeline.io.atomic import writable_target
 from pipeline.io.tracks_jsonl import TracksWriter, run_video
 
 from ..robot_io import (ImageKeeper, add_bag_input_flags, add_robot_output_flags, csv_odometry, input_odometry,
@@ -49,6 +50,7 @@ def run(args) -> int:
 
     if args.max_frames is not None and args.max_frames <= 0:
         raise InputError("--max-frames must be a positive number of frames")
+    writable_target(args.out, "--out")  # a folder or a read-only place: said before any work
     config = PanotrackConfig()
     if args.association:
         config = replace(config, tracker=replace(config.tracker, association=args.association))

@@ -13,11 +13,13 @@ Composition only (FastAPI "bigger applications"): routers per resource, shared s
 """
 from __future__ import annotations
 
+import json
 import logging
 from contextlib import asynccontextmanager
 from pathlib import Path
 
 from fastapi import FastAPI, Request
+from fastapi.exceptions import RequestValidationError
 from fastapi.responses import JSONResponse
 from fastapi.staticfiles import StaticFiles
 from fastapi_offline import FastAPIOffline
@@ -89,6 +91,15 @@ def create_app(settings: Settings | None = None, processor_factory=None) -> Fast
         return JSONResponse({"detail": str(exc), "request_id": request.scope.get("state", {}).get("request_id")},
                             status_code=code)
 
+    @app.exception_handler(RequestValidationError)
+    async def invalid_request(request: Request, exc: RequestValidationError) -> JSONResponse:
+        """FastAPI's 422, with each offending input echoed only when it is JSON (a NaN the client
+        sent would make the answer itself unencodable) and a one-line summary naming the fields."""
+        errors = [_plain_error(e) for e in exc.errors()]
+        summary = "; ".join(f"{'.'.join(map(str, e['loc']))}: {e['msg']}" for e in errors[:5])
+        return JSONResponse({"detail": errors, "summary": summary,
+                             "request_id": request.scope.get("state", {}).get("request_id")}, status_code=422)
+
     from . import annotations_api, robot_api, sessions_api, stream_api, viser_proxy
 
     app.include_router(sessions_api.router, prefix="/api")
@@ -104,6 +115,18 @@ def create_app(settings: Settings | None = None, processor_factory=None) -> Fast
         # last: the static mount at "/" only answers what no router did
         app.mount("/", StaticFiles(directory=WEB_STATIC, html=True), name="web_static")
     return app
+
+
+def _plain_error(e: dict) -> dict:
+    out = {"loc": list(e.get("loc", ())), "msg": str(e.get("msg", "")), "type": str(e.get("type", ""))}
+    if "input" in e:
+        try:
+            json.dumps(e["input"], allow_nan=False)
+            text = json.dumps(e["input"])
+            out["input"] = e["input"] if len(text) <= 200 else text[:200] + "..."
+        except (TypeError, ValueError):
+            out["input"] = repr(e["input"])[:200]
+    return out
 
 
 def uvicorn_config(app: FastAPI, log_level: str = "info"):

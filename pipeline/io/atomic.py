@@ -24,15 +24,15 @@ def writable_target(path: str | os.PathLike, what: str = "output") -> Path:
     """`path` as a file that can be created or replaced; its folder is created. InputError otherwise."""
     path = Path(path)
     if path.is_dir():
-        raise InputError(f"{path}: is a folder; the {what} must be a file name")
+        raise InputError(f"{what} {path}: is a folder, not a file name")
     if len(os.fsencode(path.name)) > 255:
-        raise InputError(f"{path.name[:40]}...: file name is over 255 bytes")
+        raise InputError(f"{what} {path.name[:40]}...: the file name is over 255 bytes")
     try:
         path.parent.mkdir(parents=True, exist_ok=True)
     except OSError as exc:
-        raise InputError(f"{path}: cannot create its folder ({exc.strerror or exc})") from None
+        raise InputError(f"{what} {path}: cannot create its folder ({exc.strerror or exc})") from None
     if not os.access(path.parent, os.W_OK | os.X_OK):
-        raise InputError(f"{path}: its folder {path.parent} is not writable")
+        raise InputError(f"{what} {path}: its folder {path.parent} is not writable")
     return path
 
 
