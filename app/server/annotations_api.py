@@ -52,6 +52,25 @@ from .track_job import TrackJob
 
 router = APIRouter(tags=["annotations"])
 
+# The annotation document (DESIGN.md) as the OpenAPI schema says it: routes that read it
+# themselves (size limit, strict JSON, 422 naming the field) still document it, so clients and
+# the API fuzz test (tests/app/server/test_fuzz_api.py) know its shape.
+_NUMBER = {"type": "number"}
+DOCUMENT_BODY = {"requestBody": {"required": True, "content": {"application/json": {"schema": {
+    "type": "object", "required": ["version", "images", "annotations"],
+    "properties": {
+        "format": {"type": "string"}, "version": {"type": "integer", "minimum": 0}, "video": {"type": "string"},
+        "camera": {"type": "object", "properties": {k: _NUMBER for k in ("fov_h_deg", "fov_v_deg", "height_m", "ankle_height_m")}},
+        "target_track_id": {"type": ["integer", "null"]},
+        "images": {"type": "array", "items": {"type": "object", "required": ["id", "width", "height"], "properties": {
+            "id": {"type": "integer"}, "width": {"type": "integer"}, "height": {"type": "integer"}, "t": _NUMBER}}},
+        "annotations": {"type": "array", "items": {"type": "object", "required": ["image_id", "track_id", "keypoints"],
+                                                   "properties": {
+            "image_id": {"type": "integer"}, "track_id": {"type": "integer"}, "is_target": {"type": "boolean"},
+            "keypoints": {"type": "array", "items": _NUMBER, "minItems": 9, "maxItems": 9},
+            "position": {"type": "array", "items": _NUMBER}, "neck_height": _NUMBER}}},
+    }}}}}}
+
 VIDEO_SUFFIXES = (".mp4", ".avi", ".mkv", ".mov", ".webm", ".m4v", ".mpg", ".mpeg")
 TRACKS_SUFFIX = ".tracks.jsonl"
 
@@ -247,7 +266,7 @@ def get_annotations(name: str, settings: Settings = Depends(get_settings), panel
     return _json(_load(panel, v).to_json())
 
 
-@router.put("/annotations/{name}")
+@router.put("/annotations/{name}", openapi_extra=DOCUMENT_BODY)
 async def put_annotations(
     name: str, request: Request, settings: Settings = Depends(get_settings), panel: PanelState = Depends(get_panel)
 ):
@@ -267,7 +286,7 @@ async def put_annotations(
     return _json({**result.document, "changed": result.changed})
 
 
-@router.post("/annotations/{name}/interpolate")
+@router.post("/annotations/{name}/interpolate", openapi_extra=DOCUMENT_BODY)
 async def interpolate(
     name: str,
     request: Request,
@@ -364,7 +383,7 @@ def export_coco(name: str, settings: Settings = Depends(get_settings), panel: Pa
     return Response(body, media_type="application/json", headers=_attachment(f"{v.stem}.coco.json"))
 
 
-@router.get("/annotations/{name}/export/csv")
+@router.get("/annotations/{name}/export/csv", response_class=Response, responses={200: {"content": {"text/csv": {}}}})
 def export_csv(
     name: str, target_only: bool = False, settings: Settings = Depends(get_settings), panel: PanelState = Depends(get_panel)
 ):

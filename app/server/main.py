@@ -79,6 +79,7 @@ def create_app(settings: Settings | None = None, processor_factory=None) -> Fast
         "a JSON WebSocket of frame results (/ws/tracks) and a 3D viser view (/viser/).",
         lifespan=lifespan,
     )
+    app.openapi = lambda: _openapi(app)
     app.state.settings = settings
     app.state.sessions = None
     app.state.scene = None
@@ -115,6 +116,22 @@ def create_app(settings: Settings | None = None, processor_factory=None) -> Fast
         # last: the static mount at "/" only answers what no router did
         app.mount("/", StaticFiles(directory=WEB_STATIC, html=True), name="web_static")
     return app
+
+
+def _openapi(app: FastAPI) -> dict:
+    """FastAPI's schema, with the 422 answer as this app gives it: `detail` is the list of field
+    errors (a body or query the models refuse) or one line naming the field (a route's own check)."""
+    if app.openapi_schema is None:
+        from fastapi.openapi.utils import get_openapi
+
+        schema = get_openapi(title=app.title, version=app.version, description=app.description, routes=app.routes)
+        err = schema.get("components", {}).get("schemas", {}).get("HTTPValidationError")
+        if err is not None:
+            err["properties"]["detail"] = {"anyOf": [err["properties"]["detail"], {"type": "string"}]}
+            err["properties"]["summary"] = {"type": "string"}
+            err["properties"]["request_id"] = {"type": ["string", "null"]}
+        app.openapi_schema = schema
+    return app.openapi_schema
 
 
 def _plain_error(e: dict) -> dict:
