@@ -26,7 +26,14 @@ import { STEP_KEY, bindToolbar } from "./toolbar.js";
 import { imageAt, screenAt } from "./viewport.js";
 
 const S = createState();
-const TOKEN = new URLSearchParams(location.search).get("token");
+// As in the live view (js/viewer/main.js): the token opened the page, the HttpOnly cookie the
+// server set then carries it; it leaves the address bar and no URL carries it again.
+const QUERY = new URLSearchParams(location.search);
+const TOKEN = null;
+if (QUERY.get("token")) {
+  QUERY.delete("token");
+  history.replaceState(history.state, "", location.pathname + (QUERY.size ? `?${QUERY}` : "") + location.hash);
+}
 const api = createApi(TOKEN);
 
 // one redraw per animation frame, however many changes asked for it

@@ -24,7 +24,15 @@ import { $, banner } from "./status.js";
 import { bindTransport } from "./transport.js";
 
 const QUERY = new URLSearchParams(location.search);
+// The token opened the page once (?token=...); the server answered with an HttpOnly cookie that
+// every later request of this origin carries (images, downloads, WebSockets), so the token leaves
+// the address bar and no URL carries it again (no history, no logs, no Referer). Fetches also
+// send it as a header.
 const TOKEN = QUERY.get("token");
+if (TOKEN) {
+  QUERY.delete("token");
+  history.replaceState(history.state, "", location.pathname + (QUERY.size ? `?${QUERY}` : "") + location.hash);
+}
 
 // the page's one mutable object; the browser tests read it as window.__panotrack
 const state = { session: null, info: null, ws: null, wsRetry: FIRST_RETRY_MS, lastFrame: null, results: new Map(),
@@ -36,7 +44,7 @@ window.__panotrack = state;
 const app = Object.freeze({
   state,
   api: createApi(TOKEN),
-  withToken: (url) => withToken(url, TOKEN),
+  withToken: (url) => withToken(url, null), // the cookie carries it (see TOKEN above)
   wsBase: (location.protocol === "https:" ? "wss://" : "ws://") + location.host,
 });
 
