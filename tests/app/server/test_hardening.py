@@ -157,6 +157,8 @@ def test_image_time_must_be_a_number_and_deep_nesting_is_a_422(api):
     deep = '{"version": 0, "images": [], "annotations": [], "x": ' + "[" * 100_000 + "]" * 100_000 + "}"
     r = raw(c, "PUT", "/api/annotations/clip.mp4", deep)
     assert r.status_code == 422 and "deeply" in r.json()["detail"]
+    r = raw(c, "POST", "/api/sessions", '{"source": ' + "[" * 100_000 + "]" * 100_000 + "}")
+    assert 400 <= r.status_code < 500
 
 
 @pytest.mark.parametrize("body", ['{"action": "seek", "value": NaN}', '{"action": "seek", "value": Infinity}',
