@@ -14,6 +14,9 @@ import time
 from dataclasses import asdict, dataclass, field
 
 
+END_IDLE_S = 3.0
+
+
 @dataclass
 class Sample:
     cycle: int
@@ -62,7 +65,8 @@ def sample(cycle: int) -> Sample:
 def run_soak(client, source: str, cycles: int = 200, warmup: int = 20, every: int = 50,
              timeout_s: float = 60.0) -> SoakReport:
     """Each cycle: POST /api/sessions (played at once, as fast as processing allows), wait for
-    the end of the source, DELETE it (204 required). Samples at 0, `warmup`, every `every` and the end."""
+    the end of the source, DELETE it (204 required). Samples at 0, `warmup`, every `every` (each
+    after 0.5 s idle) and at the end (after END_IDLE_S idle)."""
     t0 = time.perf_counter()
     report = SoakReport(cycles, 0, 0.0, [sample(0)])
     for i in range(1, cycles + 1):
@@ -84,8 +88,10 @@ def run_soak(client, source: str, cycles: int = 200, warmup: int = 20, every: in
         r = client.delete(f"/api/sessions/{sid}")
         if r.status_code != 204:
             raise RuntimeError(f"cycle {i}: delete answered {r.status_code}: {r.text}")
-        if i == warmup or i % every == 0 or i == cycles:
+        if i == warmup or i % every == 0:
             time.sleep(0.5)  # idle pool workers wind down, as between a robot's runs
             report.samples.append(sample(i))
     report.seconds = time.perf_counter() - t0
+    time.sleep(END_IDLE_S)  # the end: the server idle, as after a robot's day
+    report.samples.append(sample(cycles))
     return report

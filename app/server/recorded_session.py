@@ -354,5 +354,6 @@ class RecordedSession(Session):
         self.frames.close()
 
     def _free(self) -> None:
+        for kept in (self._results, self._index, self._revs, self._checkpoints, self._redo):
+            kept.clear()
         super()._free()
-        self._results.clear(), self._index.clear(), self._revs.clear(), self._checkpoints.clear(), self._redo.clear()
