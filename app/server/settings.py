@@ -90,7 +90,7 @@ class Settings:
     def allowed_host_names(self) -> "HostNames":
         """The Host header names this server answers to (guard.py): the bound address; on loopback
         also localhost, 127.0.0.1 and ::1; on a wildcard address (0.0.0.0, ::) any IP address and
-        this machine's names; plus `allowed_hosts`."""
+        this machine's names (hostname, hostname.local, FQDN); plus `allowed_hosts`."""
         names = {self.host.lower(), *self.allowed_hosts}
         wildcard = self.host in ("0.0.0.0", "::", "")
         if is_loopback(self.host):
@@ -98,7 +98,8 @@ class Settings:
         if wildcard:
             import socket
 
-            names |= {socket.gethostname().lower(), socket.getfqdn().lower(), "localhost"}
+            host = socket.gethostname().lower()
+            names |= {host, f"{host}.local", socket.getfqdn().lower(), "localhost"}  # .local: mDNS (avahi)
         return HostNames(frozenset(names), any_ip=wildcard)
 
     @property

@@ -315,3 +315,13 @@ def test_session_bodies_have_a_limit(api):
     r = raw(c, "POST", "/api/sessions", big)
     assert r.status_code == 413
     assert c.get("/api/sessions").json() == []
+
+
+def test_a_wildcard_bind_answers_any_address_and_the_machines_names_but_no_other_name(tmp_path):
+    import socket
+
+    names = Settings(host="0.0.0.0", token="t", data_dirs=(tmp_path,), annotations_dir=tmp_path / "a").allowed_host_names()
+    assert "192.168.1.20" in names and "::1" in names and socket.gethostname().lower() in names
+    assert f"{socket.gethostname().lower()}.local" in names and "evil.example" not in names
+    loop = Settings(data_dirs=(tmp_path,), annotations_dir=tmp_path / "a").allowed_host_names()
+    assert "192.168.1.20" not in loop and "localhost" in loop
