@@ -15,7 +15,8 @@ from functools import lru_cache
 
 from pipeline.config import PanotrackConfig
 
-from pipeline.config import tunable_params
+from pipeline.config import _literal_names, tunable_params
+from pipeline.param_ranges import ranges_of
 
 
 def field_comments(cls) -> dict[str, str]:
@@ -46,7 +47,7 @@ def field_comments(cls) -> dict[str, str]:
 
 @lru_cache(maxsize=1)
 def param_catalogue() -> tuple[dict, ...]:
-    """[{name, section, default, type, description}] for every name tunable_params accepts
+    """[{name, section, default, type, description, range}] for every name tunable_params accepts
     (plain names, and the dotted form only where a plain name is ambiguous), sorted by name."""
     cfg = PanotrackConfig()
     names = tunable_params(cfg)
@@ -57,9 +58,14 @@ def param_catalogue() -> tuple[dict, ...]:
         if "." in name and field in plain:
             continue  # the short form is listed; both are accepted
         value = getattr(getattr(cfg, sec), field)
+        cls = type(getattr(cfg, sec))
+        spec, names_allowed = ranges_of(cls).get(field), _literal_names(cls, field)
         out.append({
             "name": name, "section": sec, "default": value, "type": type(value).__name__,
             "description": comments[sec].get(field, ""),
+            # what the value may be (pipeline/config.py's declare_ranges, or the field's names)
+            "range": " | ".join(map(repr, names_allowed)) if names_allowed else spec.describe() if hasattr(spec, "describe")
+            else "true or false" if isinstance(value, bool) else "",
         })
     return tuple(out)
 
