@@ -325,3 +325,11 @@ def test_a_wildcard_bind_answers_any_address_and_the_machines_names_but_no_other
     assert f"{socket.gethostname().lower()}.local" in names and "evil.example" not in names
     loop = Settings(data_dirs=(tmp_path,), annotations_dir=tmp_path / "a").allowed_host_names()
     assert "192.168.1.20" not in loop and "localhost" in loop
+
+
+def test_the_parameter_list_says_each_range(api):
+    c, _ = api
+    params = {p["name"]: p for p in c.get("/api/info").json()["params"]}
+    assert params["threads"]["range"].startswith("[0, ") and "cores" in params["threads"]["range"]
+    assert params["score_threshold"]["range"] == "[0, 1]" and params["association"]["range"] == "'gnn' | 'greedy'"
+    assert all(p["range"] for p in params.values()), [n for n, p in params.items() if not p["range"]]
