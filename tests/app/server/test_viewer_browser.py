@@ -134,7 +134,7 @@ def test_legend_help_readout_words_and_parameters(server, page):
     rows = page.locator("#param-list tr")
     assert rows.count() > 30
     row = page.locator("#param-list tr", has_text="score_threshold = 0.25")
-    assert "person box confidence" in row.inner_text()
+    assert "person box confidence" in row.inner_text() and "[0, 1]" in row.inner_text()  # and its range
 
 
 def test_loop_seek_marks_and_transport(server, page):

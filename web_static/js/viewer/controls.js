@@ -11,7 +11,7 @@ export function parseParam(text) {
 }
 
 /** Fill the parameter box's suggestions and the list under "parameters you can set" from
- *  GET /api/info's params: [{name, default, description}]. */
+ *  GET /api/info's params: [{name, default, description, range}]. */
 export function showParams(params) {
   $("param-names").innerHTML = "";
   const list = $("param-list");
@@ -22,7 +22,7 @@ export function showParams(params) {
     $("param-names").appendChild(o);
     const tr = list.insertRow();
     tr.insertCell().textContent = `${p.name} = ${p.default}`;
-    tr.insertCell().textContent = p.description || "";
+    tr.insertCell().textContent = (p.description || "") + (p.range ? ` (${p.range})` : "");
   }
   const example = params.find((p) => p.name === "score_threshold") || params[0];
   if (example) $("param").placeholder = `${example.name}=${example.default}`;
