@@ -88,7 +88,7 @@ def run_soak(client, source: str, cycles: int = 200, warmup: int = 20, every: in
         r = client.delete(f"/api/sessions/{sid}")
         if r.status_code != 204:
             raise RuntimeError(f"cycle {i}: delete answered {r.status_code}: {r.text}")
-        if i == warmup or i % every == 0:
+        if i < cycles and (i == warmup or i % every == 0):
             time.sleep(0.5)  # idle pool workers wind down, as between a robot's runs
             report.samples.append(sample(i))
     report.seconds = time.perf_counter() - t0
