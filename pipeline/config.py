@@ -368,7 +368,7 @@ def check_value(section: type, name: str, value, label: str | None = None):
     label = label or f"{_SECTION_NAMES.get(section, section.__name__)}.{name}"
     default = getattr(section(), name)
     spec = ranges_of(section).get(name)
-    allowed = _literal_names(section, name)
+    allowed = literal_names(section, name)
     if allowed:
         if not isinstance(value, str) or value not in allowed:
             raise InputError(f"{label} must be one of {', '.join(map(repr, allowed))}, not {value!r}")
@@ -417,7 +417,7 @@ _SECTION_NAMES = {CameraConfig: "camera", DetectorConfig: "detector", TrackerCon
                   EgomotionConfig: "egomotion", ScorerConfig: "scorer", MPLTConfig: "mplt"}
 
 
-def _literal_names(section: type, name: str) -> tuple[str, ...]:
+def literal_names(section: type, name: str) -> tuple[str, ...]:
     """The values a Literal-typed config field allows (() for any other field)."""
     hint = typing.get_type_hints(section)[name]
     args = typing.get_args(hint) if typing.get_origin(hint) is not Literal else (hint,)

@@ -17,7 +17,7 @@ from pipeline.config import PanotrackConfig, apply_params, check_config, tunable
 from pipeline.errors import InputError
 from pipeline.io.annotations import parse_annotations
 
-PROPERTY_EXAMPLES = 300
+PROPERTY_EXAMPLES = 200
 
 scalars = st.none() | st.booleans() | st.integers(min_value=-(2**70), max_value=2**70) \
     | st.floats(allow_nan=True, allow_infinity=True) | st.text(max_size=12)

@@ -15,7 +15,7 @@ from functools import lru_cache
 
 from pipeline.config import PanotrackConfig
 
-from pipeline.config import _literal_names, tunable_params
+from pipeline.config import literal_names, tunable_params
 from pipeline.param_ranges import ranges_of
 
 
@@ -59,7 +59,7 @@ def param_catalogue() -> tuple[dict, ...]:
             continue  # the short form is listed; both are accepted
         value = getattr(getattr(cfg, sec), field)
         cls = type(getattr(cfg, sec))
-        spec, names_allowed = ranges_of(cls).get(field), _literal_names(cls, field)
+        spec, names_allowed = ranges_of(cls).get(field), literal_names(cls, field)
         out.append({
             "name": name, "section": sec, "default": value, "type": type(value).__name__,
             "description": comments[sec].get(field, ""),

@@ -7,7 +7,7 @@ import dataclasses
 
 import pytest
 
-from pipeline.config import (CameraConfig, DetectorConfig, MPLTConfig, PanotrackConfig, ScorerConfig, _literal_names,
+from pipeline.config import (CameraConfig, DetectorConfig, MPLTConfig, PanotrackConfig, ScorerConfig, literal_names,
                              apply_params, check_config, check_section, tunable_params)
 from pipeline.errors import InputError
 from pipeline.param_ranges import Flag, Pair, Range, ranges_of, usable_cores
@@ -17,7 +17,7 @@ def test_every_tunable_parameter_declares_its_range_or_is_an_enum():
     """A new field in pipeline/config.py must say its range next to its section (declare_ranges)."""
     cfg = PanotrackConfig()
     missing = {f"{sec}.{field}" for sec, field in tunable_params(cfg).values()
-               if field not in ranges_of(type(getattr(cfg, sec))) and not _literal_names(type(getattr(cfg, sec)), field)}
+               if field not in ranges_of(type(getattr(cfg, sec))) and not literal_names(type(getattr(cfg, sec)), field)}
     assert not missing, f"no range declared for: {sorted(missing)}"
 
 

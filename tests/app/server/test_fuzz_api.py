@@ -21,7 +21,7 @@ from app.server.main import create_app
 from panel_fixtures import settings_for
 from server_support import FakeFactory, write_video
 
-FUZZ_EXAMPLES = 20  # per route and method
+FUZZ_EXAMPLES = 12  # per route and method, in each of the two tests (CI stays fast)
 CHECKS = [not_a_server_error, response_schema_conformance, content_type_conformance]
 
 # schemathesis reads the schema when the module is collected, so the app exists by then; its

@@ -4,6 +4,7 @@ come back to its threads and keep its memory flat after warm-up (issue 16 goal: 
 `pytest -m soak -s tests/app/server/test_soak.py` prints the figures README "Reliability" quotes."""
 from __future__ import annotations
 
+import dataclasses
 import json
 import os
 
@@ -22,7 +23,8 @@ WARMUP = 20
 @pytest.mark.soak
 @pytest.mark.model
 def test_200_sessions_leave_memory_and_threads_flat(tmp_path):
-    s = settings_for(tmp_path)
+    # the 3D view on, as `serve` runs (PANOTRACK_SOAK_VISER=0: without it)
+    s = dataclasses.replace(settings_for(tmp_path), enable_viser=os.environ.get("PANOTRACK_SOAK_VISER", "1") != "0")
     make_video(s.data_dirs[0] / "short.mp4", frames=10)
     with TestClient(create_app(s), base_url="http://127.0.0.1") as c:
         report = run_soak(c, "short.mp4", cycles=CYCLES, warmup=WARMUP)
