@@ -22,6 +22,9 @@ BirthRuleName = Literal["ref", "gated"]  # pipeline.tracking.tracker.BIRTH_RULES
 FilterBackendName = Literal["batched", "filterpy"]  # pipeline.tracking.filters.FILTER_BACKENDS
 TargetRuleName = Literal["first", "closest_ahead"]  # pipeline.tracking.target.TARGET_RULES
 EgomotionMode = Literal["visual", "none"]
+# pipeline.detection.backends / backend_choice: "auto" = the fastest that passes the accuracy check here
+BackendName = Literal["auto", "onnxruntime", "openvino"]
+PrecisionName = Literal["auto", "fp32", "bf16", "int8"]
 STRATEGY_NAMES: tuple[str, ...] = typing.get_args(StrategyName)
 
 # Pixel lengths in this file are for a panorama PIXEL_REF_WIDTH columns wide (the paper's and
@@ -77,7 +80,11 @@ class DetectorConfig:
     score_threshold: float = 0.25  # person box confidence
     nms_iou: float = 0.45  # overlap above which the pose model's duplicate boxes are suppressed (NMS)
     keypoint_threshold: float = 0.3  # a joint counts as seen above this score
-    threads: int = 0  # onnxruntime intra-op threads; 0 = every core this process may use
+    threads: int = 0  # inference threads (onnxruntime intra-op, OpenVINO); 0 = every core this process may use
+    # Inference runtime and precision (README, Speed): "auto" = the fastest backend x precision
+    # that agrees with onnxruntime fp32 on this machine, measured once and cached.
+    backend: BackendName = "auto"
+    precision: PrecisionName = "auto"
     thread_spinning: bool = True  # busy-wait between ops (faster; False is kinder to a shared CPU)
 
 

@@ -1,16 +1,19 @@
-"""Multi-person 2D pose estimation with a YOLO pose model in ONNX (onnxruntime, CPU).
+"""Multi-person 2D pose estimation with a YOLO pose model in ONNX (onnxruntime or OpenVINO).
 
 Contract of `PoseEstimator.infer(images, input_size)`:
   every image (H_i x W_i x 3 BGR uint8) is letterboxed into input_size = (w, h), both multiples
   of 32: scaled by r_i = min(w / W_i, h / H_i), centred, padded with grey 114. All images go to the
-  model in ONE session.run (a batch [N, 3, h, w], RGB, /255). The output [N, 56, A] holds per
+  model in ONE inference (a batch [N, 3, h, w], RGB, /255; backends.py turns the uint8 BGR batch
+  into that). The output [N, 56, A] holds per
   anchor (cx, cy, bw, bh, score, 17 x (x, y, s)) in input pixels; anchors with score >= the
   threshold survive non-maximum suppression and are mapped back into each image's own pixels:
       u = (x - pad_x) / r_i,   v = (y - pad_y) / r_i.
   Returns one list of Skeleton per image, best score first.
 
 An estimator keeps its input buffers between calls (same batch shape -> no new allocation), so
-one instance serves one thread at a time.
+one instance serves one thread at a time. The runtime is `config.backend` x `config.precision`
+(backends.py; "auto" is resolved by backend_choice.py): a backend that cannot run here is an error
+when asked for by name, and under "auto" a fallback to onnxruntime said in one line.
 """
 from __future__ import annotations
 
@@ -25,7 +28,8 @@ import numpy as np
 from ..config import DetectorConfig
 from ..errors import InputError, ModelError
 from ..types import Skeleton
-from . import model_store
+from . import backend_choice, model_store
+from .backends import BackendUnavailable, InferenceBackend, open_backend
 
 LETTERBOX_FILL = 114  # the grey the YOLO models were trained with
 NUM_KEYPOINTS = 17
@@ -78,54 +82,50 @@ def check_image(image, what: str = "image") -> None:
 
 
 class PoseEstimator:
-    """YOLO pose model on onnxruntime's CPU provider."""
+    """YOLO pose model on one inference backend (backends.py)."""
 
-    def __init__(self, model_path: str | os.PathLike | None = None, config: DetectorConfig = DetectorConfig()):
-        import onnxruntime as ort
-
+    def __init__(self, model_path: str | os.PathLike | None = None, config: DetectorConfig = DetectorConfig(),
+                 check_frames: "backend_choice.CheckFrames | None" = None):
         info = model_store.check_model(model_path)
         self.model_path: Path = info.path
         self.config = config
-        opts = ort.SessionOptions()
-        # All of this process's cores for one inference at a time; inter-op parallelism only adds
-        # contention on a 2-core machine.
-        opts.intra_op_num_threads = config.threads or available_cores()
-        opts.inter_op_num_threads = 1
-        opts.execution_mode = ort.ExecutionMode.ORT_SEQUENTIAL
-        opts.graph_optimization_level = ort.GraphOptimizationLevel.ORT_ENABLE_ALL
-        if not config.thread_spinning:
-            # Idle worker threads sleep instead of busy-waiting: kinder to a shared machine.
-            opts.add_session_config_entry("session.intra_op.allow_spinning", "0")
+        self.threads = config.threads or available_cores()
+        name, precision = backend_choice.resolve(config.backend, config.precision, info.path, config.threads, check_frames)
         try:
-            self.session = ort.InferenceSession(str(info.path), sess_options=opts, providers=["CPUExecutionProvider"])
-        except Exception as exc:
-            raise ModelError(f"pose model {info.path} cannot be loaded ({str(exc).splitlines()[0][:160]})") from None
+            self.backend: InferenceBackend = open_backend(name, precision, info.path, self.threads, config.thread_spinning)
+        except BackendUnavailable as exc:
+            if config.backend != "auto" or name == "onnxruntime":
+                raise
+            backend_choice.say_once(f"backend auto: {exc}; using onnxruntime")
+            self.backend = open_backend("onnxruntime", "fp32", info.path, self.threads, config.thread_spinning)
         self.input_name = info.input_name
-        # Per batch shape (N, w, h): uint8 letterbox canvases [N, h, w, 3], the float32 model input
-        # [N, 3, h, w], and where each slot's image last sat. ROI alternates two shapes per frame.
-        self._buffers_by_shape: dict[tuple[int, int, int], tuple[np.ndarray, np.ndarray, list]] = {}
+        # Per batch shape (N, w, h): uint8 letterbox canvases [N, h, w, 3] (the backend's input) and
+        # where each slot's image last sat. ROI alternates two shapes per frame.
+        self._buffers_by_shape: dict[tuple[int, int, int], tuple[np.ndarray, list]] = {}
+
+    def describe(self) -> dict:
+        """What runs the model: {"backend", "precision", "device", "threads"}."""
+        b = self.backend
+        return {"backend": b.name, "precision": b.precision, "device": b.device, "threads": self.threads}
 
     # -- pre-processing ------------------------------------------------------------------------
     MAX_BUFFER_SHAPES = 8
 
-    def _buffers(self, n: int, in_w: int, in_h: int) -> tuple[np.ndarray, np.ndarray, list]:
+    def _buffers(self, n: int, in_w: int, in_h: int) -> tuple[np.ndarray, list]:
         key = (n, in_w, in_h)
         bufs = self._buffers_by_shape.get(key)
         if bufs is None:
             if len(self._buffers_by_shape) >= self.MAX_BUFFER_SHAPES:
                 self._buffers_by_shape.pop(next(iter(self._buffers_by_shape)))
-            bufs = (
-                np.full((n, in_h, in_w, 3), LETTERBOX_FILL, dtype=np.uint8),
-                np.empty((n, 3, in_h, in_w), dtype=np.float32),
-                [None] * n,
-            )
+            bufs = (np.full((n, in_h, in_w, 3), LETTERBOX_FILL, dtype=np.uint8), [None] * n)
             self._buffers_by_shape[key] = bufs
         return bufs
 
     def preprocess(self, images: list[np.ndarray], input_size: tuple[int, int]) -> tuple[np.ndarray, list[Letterbox]]:
-        """Letterbox every image into one [N, 3, h, w] float32 RGB batch (a reused buffer)."""
+        """Letterbox every image into one uint8 [N, h, w, 3] BGR batch (a reused buffer: the next
+        call with the same batch shape overwrites it)."""
         in_w, in_h = input_size
-        canvas, blob, pads = self._buffers(len(images), in_w, in_h)
+        canvas, pads = self._buffers(len(images), in_w, in_h)
         boxes: list[Letterbox] = []
         for i, img in enumerate(images):
             lb, nw, nh = letterbox_geometry(img.shape[1], img.shape[0], input_size)
@@ -141,18 +141,23 @@ class PoseEstimator:
             else:
                 dst[...] = cv2.resize(img, (nw, nh), interpolation=cv2.INTER_LINEAR)
             boxes.append(lb)
-        # BGR -> RGB, HWC -> CHW and /255 in one strided pass into the reused float buffer.
-        np.multiply(canvas[..., ::-1].transpose(0, 3, 1, 2), np.float32(1.0 / 255.0), out=blob)
-        return blob, boxes
+        return canvas, boxes
 
     # -- inference -----------------------------------------------------------------------------
-    def run(self, blob: np.ndarray) -> np.ndarray:
-        """One session.run on a [N, 3, h, w] batch -> raw output [N, 56, A]."""
-        out = self.session.run(None, {self.input_name: blob})[0]
-        if out.ndim != 3 or out.shape[0] != blob.shape[0] or out.shape[1] != model_store.POSE_CHANNELS:
+    def run(self, batch: np.ndarray) -> np.ndarray:
+        """One inference on a uint8 [N, h, w, 3] BGR batch -> raw output [N, 56, A]."""
+        try:
+            out = self.backend.run(batch)
+        except BackendUnavailable as exc:  # OpenVINO compiles each new input shape on first use
+            if self.config.backend != "auto" or self.backend.name == "onnxruntime":
+                raise
+            backend_choice.say_once(f"backend auto: {exc}; using onnxruntime")
+            self.backend = open_backend("onnxruntime", "fp32", self.model_path, self.threads, self.config.thread_spinning)
+            out = self.backend.run(batch)
+        if out.ndim != 3 or out.shape[0] != batch.shape[0] or out.shape[1] != model_store.POSE_CHANNELS:
             raise ModelError(
                 f"pose model {self.model_path} returned shape {list(out.shape)}; expected "
-                f"[{blob.shape[0]}, {model_store.POSE_CHANNELS}, anchors]"
+                f"[{batch.shape[0]}, {model_store.POSE_CHANNELS}, anchors]"
             )
         return out
 
@@ -212,9 +217,9 @@ class PoseEstimator:
         for k, img in enumerate(images):
             check_image(img, f"image {k}")
         t0 = time.perf_counter()
-        blob, letterboxes = self.preprocess(images, input_size)
+        batch, letterboxes = self.preprocess(images, input_size)
         t1 = time.perf_counter()
-        out = self.run(blob)
+        out = self.run(batch)
         t2 = time.perf_counter()
         skeletons = self.decode(out, letterboxes, source)
         t3 = time.perf_counter()

@@ -160,6 +160,7 @@ def cut_person(photo: np.ndarray, keypoints: np.ndarray, box) -> tuple[np.ndarra
 
 def build_cutouts(cache: Path | None = None, model_path=None) -> list[CutOut]:
     """Locate the whole people in the photo with the pose model, cut them out, cache them."""
+    from ..config import DetectorConfig
     from ..detection.pose import PoseEstimator
 
     path = photo_path(cache)
@@ -167,7 +168,8 @@ def build_cutouts(cache: Path | None = None, model_path=None) -> list[CutOut]:
     if photo is None:
         raise PanotrackError(f"cannot decode the sample photo {path}; run `panotrack model fetch --force`")
     H, W = photo.shape[:2]
-    skeletons = PoseEstimator(model_path).infer([photo], input_size=POSE_INPUT)[0]
+    # the reference backend: the cut-outs do not depend on which runtime this machine prefers
+    skeletons = PoseEstimator(model_path, DetectorConfig(backend="onnxruntime")).infer([photo], input_size=POSE_INPUT)[0]
     joints = [KP[n] for n in ("left_shoulder", "right_shoulder", "left_ankle", "right_ankle", "left_hip", "right_hip")]
     whole = [
         s
