@@ -86,6 +86,52 @@ def time_strategy(
     return StrategyTiming(name, n_frames, ms, count / max(1, n_frames))
 
 
+def time_interleaved(
+    runners: list[tuple[dict, str, PoseEstimator]],
+    config: DetectorConfig,
+    frames: list[np.ndarray],
+    n_frames: int,
+    warmup: int = 3,
+) -> list[StrategyTiming]:
+    """`time_strategy` for several (label, strategy, estimator) at once, interleaved: frame k goes
+    through every runner in turn before frame k + 1, so a load change on a shared machine hits
+    all of them alike. Each timing's `extra` is its label (e.g. backend and precision)."""
+    strategies = [make_strategy(name, est, config) for _, name, est in runners]
+    H, W = frames[0].shape[:2]
+    camera = EquirectCamera(W, H)
+    rows: list[list[dict]] = [[] for _ in runners]
+    counts = [0] * len(runners)
+    for k in range(warmup + n_frames):
+        for i, strategy in enumerate(strategies):
+            r = strategy.detect(frames[k % len(frames)], camera)
+            if k >= warmup:
+                rows[i].append(r.timing_ms)
+                counts[i] += len(r.detections)
+    out = []
+    for (label, name, _), rr, c in zip(runners, rows, counts):
+        ms = {s: float(np.mean([row.get(s, 0.0) for row in rr])) for s in STAGES}
+        ms["total_median"] = float(np.median([row["total"] for row in rr]))
+        best = min(rr, key=lambda row: row["total"])
+        ms["total_best"] = float(best["total"])
+        ms["inference_best"] = float(best.get("inference", 0.0))
+        out.append(StrategyTiming(name, n_frames, ms, c / max(1, n_frames), dict(label)))
+    return out
+
+
+def backend_rows(timings: list[StrategyTiming], auto: tuple[str, str] | None) -> list[dict]:
+    """One row per backend x precision x strategy, with the ratio of its frames/s to onnxruntime
+    fp32's on the same strategy (same run) and whether it is what `auto` picks here."""
+    ref = {t.strategy: t.fps for t in timings if (t.extra.get("backend"), t.extra.get("precision")) == ("onnxruntime", "fp32")}
+    rows = []
+    for t in timings:
+        row = t.to_json()
+        key = (row.get("backend"), row.get("precision"))
+        row["ratio_to_onnxruntime_fp32"] = round(t.fps / ref[t.strategy], 3) if t.strategy in ref and ref[t.strategy] > 0 else None
+        row["auto"] = auto is not None and key == tuple(auto)
+        rows.append(row)
+    return rows
+
+
 @dataclass
 class TileSizeResult:
     size: tuple[int, int]
@@ -253,10 +299,22 @@ def markdown(doc: dict) -> str:
     ]
     for t in doc["strategies"]:
         lines.append(
-            f"| {t['strategy'].upper()} | " + " | ".join(f"{t['ms'][s]:.1f}" for s in STAGES)
+            f"| {t['strategy'].upper()} ({t.get('backend', '?')} {t.get('precision', '')}) | " + " | ".join(f"{t['ms'][s]:.1f}" for s in STAGES)
             + f" | {t['fps']:.1f} | {100 * t['model_share']:.1f} % | {100 * t['non_model_share']:.1f} % "
             + f"| {t['ms']['total_best']:.1f} ({t['ms']['inference_best']:.1f}) | {t['fps_best_frame']:.1f} | {t['detections_per_frame']:.1f} |"
         )
+    if "backends" in doc:
+        lines += [
+            "",
+            f"Backends side by side (interleaved, same frames; auto = {' '.join(doc['auto'])} here):",
+            "",
+            *_table_head(["backend", "precision", "strategy", "model ms", "total ms", "frames/s", "x onnxruntime fp32", "non-model share"]),
+        ]
+        for r in doc["backends"]:
+            ratio = r["ratio_to_onnxruntime_fp32"]
+            lines.append(f"| {r['backend']}{' (auto)' if r['auto'] else ''} | {r['precision']} | {r['strategy'].upper()} | "
+                         f"{r['ms']['inference']:.1f} | {r['ms']['total']:.1f} | {r['fps']:.1f} | "
+                         f"{'-' if ratio is None else f'{ratio:.2f}'} | {100 * r['non_model_share']:.1f} % |")
     if "tile_sizes" in doc:
         ctx = doc["recall_context"]
         hf = list(doc["tile_sizes"][0]["recall_by_hfov_deg"])

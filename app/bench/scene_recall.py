@@ -186,14 +186,18 @@ def run_recall(
     cutouts=None,
     bands=BANDS,
     progress=None,
+    detector=None,
 ) -> RecallReport:
     """Render the band frames and run FULL, TILES and ROI on them (the real model)."""
     from pipeline.detection.pose import PoseEstimator
     from pipeline.detection.strategies import make_strategy
     from pipeline.scenes.people import scene_people
 
-    estimator = PoseEstimator(model_path)
-    strategies = {name: make_strategy(name, estimator) for name in STRATEGY_NAMES}
+    from pipeline.config import DetectorConfig
+
+    detector = detector or DetectorConfig()
+    estimator = PoseEstimator(model_path, detector)
+    strategies = {name: make_strategy(name, estimator, detector) for name in STRATEGY_NAMES}
     prepared = [PreparedCutOut.of(c) for c in (cutouts if cutouts is not None else scene_people(model_path=model_path))]
     stats = [BandStats(tuple(b)) for b in bands]
     detect_ms = {k: 0.0 for k in strategies}

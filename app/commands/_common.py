@@ -33,3 +33,41 @@ def progress_bar(total: int | None, desc: str, quiet: bool = False):
     show = not quiet and (sys.stderr.isatty() or os.environ.get("PANOTRACK_PROGRESS") == "1")
     return tqdm(total=total, desc=desc, unit="frame", disable=not show, file=sys.stderr, dynamic_ncols=True,
                 mininterval=0.5, smoothing=0.1)
+
+
+# -- inference backend (README, Speed) ------------------------------------------------------------
+
+
+def add_backend_flags(parser: argparse.ArgumentParser) -> None:
+    from pipeline.detection.backends import BACKEND_NAMES, PRECISION_NAMES
+
+    # plain strings checked in backend_config: a bad value is one `panotrack: error:` line
+    parser.add_argument("--backend", default=None, metavar="{" + ",".join(BACKEND_NAMES) + "}",
+                        help="inference runtime (default: $PANOTRACK_BACKEND, else auto = the fastest that agrees with "
+                             "onnxruntime fp32 on this machine, measured once and cached)")
+    parser.add_argument("--precision", default="auto", metavar="{" + ",".join(PRECISION_NAMES) + "}",
+                        help="inference precision where the backend has a choice (default auto; int8 is not provisioned)")
+
+
+def backend_config(args, detector=None):
+    """`detector` (a DetectorConfig) with the --backend / --precision / $PANOTRACK_BACKEND choice;
+    with auto, the choice is measured now if this machine and model have none cached yet (the
+    check frames are rendered scenes), so every estimator the command builds finds it."""
+    from dataclasses import replace
+
+    from pipeline.config import DetectorConfig
+    from pipeline.detection import backend_choice
+    from pipeline.detection.backends import BACKEND_NAMES, PRECISION_NAMES
+    from pipeline.errors import InputError
+
+    from ..backend_check import check_frames
+
+    detector = detector or DetectorConfig()
+    backend = getattr(args, "backend", None) or detector.backend
+    precision = getattr(args, "precision", None) or detector.precision
+    if backend not in BACKEND_NAMES:
+        raise InputError(f"--backend must be one of {', '.join(BACKEND_NAMES)}, not {backend!r}")
+    if precision not in PRECISION_NAMES:
+        raise InputError(f"--precision must be one of {', '.join(PRECISION_NAMES)}, not {precision!r}")
+    backend_choice.resolve(backend, precision, getattr(args, "model", None), detector.threads, frames_fn=check_frames)
+    return replace(detector, backend=backend, precision=precision)

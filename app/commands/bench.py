@@ -14,7 +14,7 @@ from pipeline.scoring.report import ordering_markdown, table1_markdown
 
 from ..bench.paper_comparison import BenchVideo, machine, rescore, run_bench, write_report
 from ..robot_io import add_bag_input_flags
-from ._common import add_json_flag, add_model_flag, print_json, progress_bar
+from ._common import add_backend_flags, add_json_flag, add_model_flag, backend_config, print_json, progress_bar
 
 STRATEGIES = (*STRATEGY_NAMES, "mplt")
 DEFAULT_STRATEGIES = ",".join(STRATEGIES)
@@ -46,6 +46,7 @@ def register(sub) -> None:
                    help="score the tracks of an earlier bench in DIR again (no tracking; its FPS are kept)")
     add_bag_input_flags(p)
     add_model_flag(p)
+    add_backend_flags(p)
     add_json_flag(p)
     p.set_defaults(func=_run)
 
@@ -84,7 +85,7 @@ def _videos(args, log) -> list[BenchVideo]:
     return vids
 
 
-def _processor_factory(model):
+def _processor_factory(model, detector=None):
     """strategy -> a fresh per-video processor; one pose model session per strategy (same model)."""
     from pipeline.baselines.mplt import MPLTBaseline
     from pipeline.detection.pose import PoseEstimator
@@ -93,7 +94,7 @@ def _processor_factory(model):
 
     def make(strategy: str, video: BenchVideo):
         if strategy not in sessions:
-            sessions[strategy] = PoseEstimator(model)
+            sessions[strategy] = PoseEstimator(model, detector) if detector is not None else PoseEstimator(model)
         estimator = sessions[strategy]
         if strategy == "mplt":
             return MPLTBaseline(estimator=estimator).process
@@ -133,7 +134,7 @@ def _run(args) -> int:
     videos = _videos(args, log)
     t0 = time.time()
     with progress_bar(_frames_to_do(videos, args.max_frames, args.stride), "bench", quiet=args.json) as bar:
-        runs = run_bench(videos, strategies, _processor_factory(args.model), out, args.max_frames, args.gt_source,
+        runs = run_bench(videos, strategies, _processor_factory(args.model, backend_config(args)), out, args.max_frames, args.gt_source,
                          ScorerConfig(), bar.write if not args.json else log, args.stride, bar.update)
     meta = {"max_frames": args.max_frames, "stride": args.stride, "gt_source": args.gt_source, "machine": machine(),
             "wall_s": round(time.time() - t0, 1)}

@@ -5,14 +5,15 @@ from __future__ import annotations
 import time
 from dataclasses import replace
 
-from app.bench.detection_timing import BENCH_SIZE, bench_frames, machine, markdown, recall_study, scene_recall_study, time_strategy
+from app.bench.detection_timing import (BENCH_SIZE, backend_rows, bench_frames, machine, markdown, recall_study,
+                                        scene_recall_study, time_interleaved, time_strategy)
 from pipeline.config import STRATEGY_NAMES, DetectorConfig
 from pipeline.detection.pose import PoseEstimator
 from pipeline.detection.strategies import DEFAULT_TILE_INPUT
 from pipeline.errors import InputError
 from pipeline.io.atomic import atomic_write_text
 
-from ._common import add_json_flag, add_model_flag, print_json
+from ._common import add_backend_flags, add_json_flag, add_model_flag, backend_config, print_json
 from .detect import parse_size
 
 DEFAULT_TILE_SIZES = "480x320,512x320,544x352,576x352,640x384,640x416,480x416,640x544"
@@ -29,12 +30,15 @@ def register(sub) -> None:
     p.add_argument("--recall-scenes", type=int, default=0, metavar="N",
                    help="also measure recall per tile input size on N rendered frames per distance band (exact ground truth)")
     p.add_argument("--tile-sizes", default=DEFAULT_TILE_SIZES, metavar="WxH,...", help=f"sizes for --recall (default {DEFAULT_TILE_SIZES})")
-    p.add_argument("--threads", type=int, default=0, metavar="N", help="onnxruntime threads (default: all cores)")
+    p.add_argument("--threads", type=int, default=0, metavar="N", help="inference threads (default: all cores)")
     p.add_argument("--no-spinning", action="store_true",
                    help="idle onnxruntime threads sleep instead of busy-waiting (slower alone, faster on a busy CPU)")
     p.add_argument("--tile-input", default=None, metavar="WxH", help=f"TILES model input per tile (default {DEFAULT_TILE_INPUT[0]}x{DEFAULT_TILE_INPUT[1]})")
+    p.add_argument("--compare-backends", action="store_true",
+                   help="time every available backend x precision side by side (interleaved), with the ratio to onnxruntime fp32")
     p.add_argument("--md", metavar="FILE", default=None, help="also write the tables as Markdown to FILE")
     add_model_flag(p)
+    add_backend_flags(p)
     add_json_flag(p)
     p.set_defaults(func=run)
 
@@ -48,9 +52,12 @@ def run(args) -> int:
         raise InputError(f"--strategies: {', '.join(bad) or 'none given'}; choose from {', '.join(STRATEGY_NAMES)}")
     sizes = [parse_size(s.strip(), "--tile-sizes") for s in args.tile_sizes.split(",") if s.strip()]
     log = (lambda s: None) if args.json else (lambda s: print(f"[bench-detect] {s}", flush=True))
+    if args.threads < 0:
+        raise InputError("--threads must be >= 0 (0 = every core)")
     config = DetectorConfig(threads=args.threads, thread_spinning=not args.no_spinning)
     if args.tile_input:
         config = replace(config, tile_input_size=parse_size(args.tile_input, "--tile-input"))
+    config = backend_config(args, config)
     estimator = PoseEstimator(args.model, config)
     frames, described = bench_frames(args.input, max(args.frames, 1))
     before = machine()
@@ -59,6 +66,7 @@ def run(args) -> int:
     for name in names:
         log(f"timing {name} on {args.frames} frames")
         timings.append(time_strategy(name, estimator, config, frames, args.frames, args.warmup))
+        timings[-1].extra.update(backend=estimator.describe()["backend"], precision=estimator.describe()["precision"])
     doc = {
         "input": described,
         "frame_size": list(BENCH_SIZE),
@@ -66,8 +74,11 @@ def run(args) -> int:
         "tile_input": "x".join(map(str, config.tile_input_size or DEFAULT_TILE_INPUT)),
         "thread_spinning": config.thread_spinning,
         "machine_before": before,
+        "backend": estimator.describe(),
         "strategies": [t.to_json() for t in timings],
     }
+    if args.compare_backends:
+        doc["auto"], doc["backends"] = compare_backends(args, config, names, frames, log)
     if args.recall:
         results, others = recall_study(estimator, config, sizes, log=log)
         doc["tile_sizes"] = [r.to_json() for r in results]
@@ -86,3 +97,21 @@ def run(args) -> int:
         if args.md:
             print(f"tables written to {args.md}")
     return 0
+
+
+def compare_backends(args, config: DetectorConfig, names: list[str], frames, log) -> tuple[list[str], list[dict]]:
+    """Every available backend x precision, all strategies, interleaved frame by frame."""
+    from pipeline.detection import backend_choice
+
+    runners = []
+    for be, prec in backend_choice.candidates():
+        try:
+            est = PoseEstimator(args.model, replace(config, backend=be, precision=prec))
+        except backend_choice.BackendUnavailable as exc:
+            log(f"{be} {prec}: not available ({exc})")
+            continue
+        label = {"backend": be, "precision": est.describe()["precision"]}
+        runners += [(label, name, est) for name in names]
+    log(f"timing {len(runners)} backend x strategy runs, interleaved, on {args.frames} frames")
+    auto = backend_choice.resolve("auto", "auto", args.model, config.threads)
+    return list(auto), backend_rows(time_interleaved(runners, config, frames, args.frames, args.warmup), auto)

@@ -19,7 +19,7 @@ from pipeline.io.sources import Frame
 from pipeline.types import DetectionResult
 
 from ..robot_io import add_bag_input_flags, open_input
-from ._common import add_json_flag, add_model_flag, print_json
+from ._common import add_backend_flags, add_json_flag, add_model_flag, backend_config, print_json
 
 SAMPLE_NAME = "sample panorama (bus.jpg and zidane.jpg reprojected, one person on the seam)"
 
@@ -39,6 +39,7 @@ def register(sub) -> None:
                    help="idle onnxruntime threads sleep instead of busy-waiting (slower alone, faster on a busy CPU)")
     add_bag_input_flags(p, odometry=False)
     add_model_flag(p)
+    add_backend_flags(p)
     add_json_flag(p)
     p.set_defaults(func=run)
 
@@ -75,6 +76,7 @@ def run(args) -> int:
     os.environ.setdefault("OPENCV_FFMPEG_LOGLEVEL", "-8")  # FFmpeg's own chatter about bad frames
     frames, described, src = frames_of(args)  # a bad input fails before the model loads
     try:
+        det_cfg = backend_config(args, det_cfg)
         estimator = PoseEstimator(args.model, det_cfg)
     except BaseException:
         if src is not None:

@@ -16,24 +16,45 @@ def register(sub) -> None:
     f.add_argument("--cache", metavar="DIR", default=None, help="cache folder (default: $PANOTRACK_CACHE or ~/.cache/panotrack)")
     add_json_flag(f)
     f.set_defaults(func=_fetch)
-    c = msub.add_parser("check", help="validate the model that would be used")
+    c = msub.add_parser("check", help="validate the model that would be used, and measure `--backend auto` here")
     add_model_flag(c)
+    c.add_argument("--remeasure", action="store_true", help="measure the backends again even if a choice is cached")
     add_json_flag(c)
     c.set_defaults(func=_check)
 
 
 def _fetch(args) -> int:
     log = (lambda s: None) if args.json else print
-    path = model_store.fetch(Path(args.cache) if args.cache else None, force=args.force, log=log)
+    cache = Path(args.cache) if args.cache else None
+    path = model_store.fetch(cache, force=args.force, log=log)
+    # provisioning time: measure which backend `auto` is on this machine (once; cached)
+    choice = _backend_choice(path, args.force, log, cache)
     if args.json:
-        print_json({"model": str(path), "sha256": model_store.sha256_file(path)})
+        print_json({"model": str(path), "sha256": model_store.sha256_file(path), "backend_auto": choice})
     return 0
+
+
+def _backend_choice(model, force: bool, log, cache=None) -> dict:
+    from pipeline.detection import backend_choice
+
+    from ..backend_check import check_frames
+
+    identity = backend_choice.identity_for(model, 0)
+    choice = None if force else backend_choice.load_choice(identity, cache)
+    if choice is None:
+        choice = backend_choice.measure_and_cache(model, check_frames, cache=cache, say=log)
+    else:
+        log(f"backend auto = {' '.join(choice.best())} (measured earlier; `model check --remeasure` measures again)")
+    return {"choice": list(choice.best()), "measured": choice.to_json()["measured"],
+            "cache": str(backend_choice.choice_path(identity, cache))}
 
 
 def _check(args) -> int:
     info = model_store.check_model(args.model)
-    if args.json:
-        print_json({"model": str(info.path), "input": info.input_name, "from_cache": info.from_cache})
-    else:
+    log = (lambda s: None) if args.json else print
+    if not args.json:
         print(f"model OK: {info.path}")
+    choice = _backend_choice(info.path, args.remeasure, log)
+    if args.json:
+        print_json({"model": str(info.path), "input": info.input_name, "from_cache": info.from_cache, "backend_auto": choice})
     return 0

@@ -5,7 +5,7 @@ import sys
 
 from pipeline.errors import InputError
 
-from ._common import add_json_flag, add_model_flag, print_json
+from ._common import add_backend_flags, add_json_flag, add_model_flag, backend_config, print_json
 
 
 def register(sub) -> None:
@@ -16,6 +16,7 @@ def register(sub) -> None:
     p.add_argument("--frames", metavar="N", default="8", help="rendered frames per distance band (4 people each; default 8)")
     p.add_argument("--seed", metavar="N", default="0", help="random seed of the placements (default 0)")
     add_model_flag(p)
+    add_backend_flags(p)
     add_json_flag(p)
     p.set_defaults(func=_run)
 
@@ -38,7 +39,8 @@ def _run(args) -> int:
     progress = None
     if not args.json and sys.stderr.isatty():
         progress = lambda i, n: print(f"\rframes {i}/{n}", end="" if i < n else "\n", file=sys.stderr)
-    report = run_recall(frames_per_band=frames, seed=seed, model_path=args.model, progress=progress)
+    detector = backend_config(args)
+    report = run_recall(frames_per_band=frames, seed=seed, model_path=args.model, progress=progress, detector=detector)
     if args.json:
         print_json(report.to_json())
     else:

@@ -16,7 +16,7 @@ from pipeline.config import STRATEGY_NAMES
 from pipeline.errors import InputError
 
 from ..robot_io import add_bag_input_flags, add_robot_output_flags
-from ._common import add_json_flag, add_model_flag, print_json
+from ._common import add_backend_flags, add_json_flag, add_model_flag, backend_config, print_json
 
 
 def register(sub) -> None:
@@ -45,6 +45,7 @@ def register(sub) -> None:
     add_bag_input_flags(p)
     add_robot_output_flags(p, bag=False)
     add_model_flag(p)
+    add_backend_flags(p)
     add_json_flag(p)
     p.set_defaults(func=_serve)
 
@@ -91,6 +92,7 @@ def _serve(args) -> int:
         source=args.source, viser_port=args.viser_port, autoplay=args.play,
         image_topic=args.image_topic, odom_topic=args.odom_topic, odom_frame=args.odom_frame, base_frame=args.base_frame,
         foxglove_port=args.foxglove_port, rosbridge=args.rosbridge,
+        backend=args.backend, precision=args.precision,
     )
     say = (lambda s: None) if args.json else (lambda s: print(s, flush=True))
     # cheap checks first, each a one-line error: the robot outputs, the SOURCE, the port, the model; then the scene
@@ -109,6 +111,8 @@ def _serve(args) -> int:
     sock = bind_socket(settings.host, settings.port)
     try:
         model_store.check_model(settings.model_path)
+        # `auto` measured now (first run on this machine) rather than under a session's first frame
+        backend_config(args)
         if opened is None:
             say("panotrack: preparing the default scene (rendered once, then cached)...")
             opened = open_source_spec(None, settings, trusted=True)

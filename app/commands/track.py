@@ -16,7 +16,7 @@ from pipeline.io.tracks_jsonl import TracksWriter, run_video
 
 from ..robot_io import (ImageKeeper, add_bag_input_flags, add_robot_output_flags, csv_odometry, input_odometry,
                         input_summary, open_input, robot_outputs)
-from ._common import add_json_flag, add_model_flag, print_json, progress_bar
+from ._common import add_backend_flags, add_json_flag, add_model_flag, backend_config, print_json, progress_bar
 
 
 def register(sub) -> None:
@@ -39,6 +39,7 @@ def register(sub) -> None:
     add_bag_input_flags(p)
     add_robot_output_flags(p)
     add_model_flag(p)
+    add_backend_flags(p)
     add_json_flag(p)
     p.set_defaults(func=run)
 
@@ -54,6 +55,7 @@ def run(args) -> int:
         config = replace(config, tracker=replace(config.tracker, association=args.association))
     if args.target_rule:
         config = replace(config, target=replace(config.target, rule=args.target_rule))
+    config = replace(config, detector=backend_config(args, config.detector))
     os.environ.setdefault("OPENCV_FFMPEG_LOGLEVEL", "-8")
     csv = csv_odometry(args)
     src = open_input(args, args.input)
@@ -108,7 +110,8 @@ def run(args) -> int:
         "confirmed_tracks": len(track_ids),
         "target_ids": target_ids,
         "target_id_changes": max(0, len(target_ids) - 1),
-        "fps": round(n / wall, 2),
+        "fps": round(n / wall, 2),  # end to end: decode, detection, tracking, writing
+        "backend": estimator.describe(),
         "timing_ms_median": {k: round(float(np.median(v)), 3) for k, v in timings.items()},
         **{k: v for k, v in pipe.summary().items() if k != "frames"},
         **input_summary(src),

@@ -52,6 +52,8 @@ def pipeline_factory(settings: Settings):
     session. odometry: a ROS bag's own (source_open.OpenedSource.odometry)."""
 
     def make(strategy: str, params: dict, odometry=None):
+        # the server's backend and precision unless the session asks for others
+        params = {"detector.backend": settings.backend, "precision": settings.precision, **(params or {})}
         try:
             return SessionPipeline(strategy, params, settings.model_path, odometry)
         except ImportError as exc:

@@ -35,6 +35,10 @@ class Settings:
     annotations_dir: Path = field(default_factory=lambda: Path("annotations"))
     cache_dir: Path | None = None  # rendered default scene; None = pipeline.detection.model_store's default (~/.cache/panotrack)
     model_path: str | None = None  # None = $PANOTRACK_MODEL, else the cache
+    # inference runtime and precision of every session (a session's params `detector.backend` /
+    # `precision` override them); "auto" = $PANOTRACK_BACKEND, else the measured choice (README, Speed)
+    backend: str = "auto"
+    precision: str = "auto"
     default_strategy: str = "tiles"
     source: str | None = None  # the session opened at start-up (None = the default scene)
     open_default_session: bool = True  # False in API tests that make their own sessions
@@ -69,6 +73,12 @@ class Settings:
             raise InputError(
                 f"--host {self.host} is not loopback: a --token is required (or set PANOTRACK_TOKEN)"
             )
+        from pipeline.detection.backends import BACKEND_NAMES, PRECISION_NAMES
+
+        if self.backend not in BACKEND_NAMES:
+            raise InputError(f"--backend must be one of {', '.join(BACKEND_NAMES)}, not {self.backend!r}")
+        if self.precision not in PRECISION_NAMES:
+            raise InputError(f"--precision must be one of {', '.join(PRECISION_NAMES)}, not {self.precision!r}")
         if self.foxglove_port is not None and not (0 <= int(self.foxglove_port) <= 65535):
             raise InputError(f"--foxglove-port must be 0..65535, not {self.foxglove_port}")
         object.__setattr__(self, "data_dirs", tuple(Path(d).resolve() for d in self.data_dirs))

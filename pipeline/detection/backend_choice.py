@@ -36,7 +36,7 @@ from ..errors import InputError
 from ..io.atomic import atomic_write_json
 from ..types import Detection
 from . import model_store
-from .backends import INT8_MISSING, BackendUnavailable
+from .backends import BACKEND_NAMES, INT8_MISSING, BackendUnavailable
 
 log = logging.getLogger("panotrack.backend")
 REFERENCE = ("onnxruntime", "fp32")
@@ -305,7 +305,12 @@ def measure_and_cache(model_path, frames_fn: CheckFrames, threads: int = 0, cach
 def resolve(backend: str, precision: str, model_path, threads: int = 0, frames_fn: CheckFrames | None = None,
             cache: Path | None = None) -> tuple[str, str]:
     """The concrete (backend, precision) for a request; "auto" parts come from the cached choice,
-    measured now when frames_fn is given and nothing is cached."""
+    measured now when frames_fn is given and nothing is cached. "auto" defers to
+    $PANOTRACK_BACKEND when that is set (as the model path defers to $PANOTRACK_MODEL)."""
+    if backend == "auto":
+        backend = env_backend()
+        if backend not in BACKEND_NAMES:
+            raise InputError(f"$PANOTRACK_BACKEND must be one of {', '.join(BACKEND_NAMES)}, not {backend!r}")
     if precision == "int8":
         raise BackendUnavailable(INT8_MISSING)
     if backend != "auto":
@@ -315,7 +320,8 @@ def resolve(backend: str, precision: str, model_path, threads: int = 0, frames_f
     identity = identity_for(model_path, threads)
     choice = load_choice(identity, cache)
     if choice is None and frames_fn is not None:
-        choice = measure_and_cache(model_path, frames_fn, threads, cache, say=lambda s: log.info(s))
+        say_once("backend auto: measuring the backends once for this machine and model (about 20 s; cached afterwards)")
+        choice = measure_and_cache(model_path, frames_fn, threads, cache, say=log.info)
     if choice is None:
         say_once("backend auto: no measured choice for this machine and model yet (`panotrack model check` measures it); "
                  "using onnxruntime")
@@ -335,5 +341,5 @@ def env_backend(default: str = "auto") -> str:
     return os.environ.get("PANOTRACK_BACKEND") or default
 
 
-__all__ = ["Agreement", "Choice", "Measured", "agreement", "candidates", "measure", "measure_and_cache", "resolve",
+__all__ = ["BackendUnavailable", "Agreement", "Choice", "Measured", "agreement", "candidates", "measure", "measure_and_cache", "resolve",
            "load_choice", "machine_identity", "cache_key", "choice_path", "env_backend", "say_once"]

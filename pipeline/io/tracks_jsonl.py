@@ -12,13 +12,16 @@ One JSON object per processed frame (`FrameResult.to_json`): `frame` (int >= 0),
 - `read_tracks(path)` -> TrackLog: every line validated (only `frame`, `image_size`, `tracks`
   and each track's `id`, `x`, `y` are required); every problem an InputError naming the file,
   the line and the field. Lines become the shared `FrameResult` / `TrackOutput` values again.
-- `run_video(pipeline, source, on_frame)`: every frame of a source through a pipeline, in order.
+- `run_video(pipeline, source, on_frame)`: every frame of a source through a pipeline, in order
+  (the source decoded on a reader thread a frame or two ahead, so decoding overlaps the model).
 """
 from __future__ import annotations
 
 import json
 import math
 import os
+import queue
+import threading
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Callable, Iterable
@@ -71,11 +74,36 @@ class TracksWriter:
             self._out.commit()
 
 
+PREFETCH_FRAMES = 2  # frames decoded ahead of the pipeline (bounded: memory stays flat)
+
+
 def run_video(pipeline: Processor, source: Iterable[Frame], on_frame: Callable[[FrameResult], None] | None = None,
-              max_frames: int | None = None) -> int:
+              max_frames: int | None = None, prefetch: int = PREFETCH_FRAMES) -> int:
     """Feed the source's frames to `pipeline.process` in order, handing each result to `on_frame`
     (which may raise to stop: the writer around the loop then keeps nothing); at most
-    `max_frames` frames. -> the number of frames processed."""
+    `max_frames` frames. -> the number of frames processed.
+
+    With prefetch >= 1 the source is read on a reader thread, up to `prefetch` frames ahead, so
+    decoding frame n+1 (OpenCV/FFmpeg release the GIL) overlaps the model on frame n. Same
+    frames, same order, none dropped: the queue blocks the reader instead. An exception of the
+    source is raised here, in the caller's thread, after the frames before it were processed;
+    when the loop stops early (max_frames, an exception) the reader is stopped and joined before
+    this returns, so the caller may close the source. prefetch=0: the plain serial loop."""
+    if prefetch <= 0:
+        return _run_serial(pipeline, source, on_frame, max_frames)
+    n = 0
+    with _Prefetcher(source, prefetch) as frames:
+        for frame in frames:
+            result = pipeline.process(frame.image, frame.index, frame.t)
+            n += 1
+            if on_frame is not None:
+                on_frame(result)
+            if max_frames is not None and n >= max_frames:
+                break
+    return n
+
+
+def _run_serial(pipeline, source, on_frame, max_frames) -> int:
     n = 0
     for frame in source:
         result = pipeline.process(frame.image, frame.index, frame.t)
@@ -85,6 +113,59 @@ def run_video(pipeline: Processor, source: Iterable[Frame], on_frame: Callable[[
         if max_frames is not None and n >= max_frames:
             break
     return n
+
+
+class _Prefetcher:
+    """Iterates `source` on a daemon thread into a bounded queue; iterating the prefetcher yields
+    the same items in order and re-raises the source's exception where it happened."""
+
+    _END = object()
+
+    def __init__(self, source: Iterable, depth: int):
+        self._source = source
+        self._queue: queue.Queue = queue.Queue(maxsize=depth)
+        self._stop = threading.Event()
+        self._thread = threading.Thread(target=self._read, name="panotrack-reader", daemon=True)
+
+    def __enter__(self) -> "_Prefetcher":
+        self._thread.start()
+        return self
+
+    def _put(self, item) -> bool:
+        while not self._stop.is_set():
+            try:
+                self._queue.put(item, timeout=0.1)
+                return True
+            except queue.Full:
+                continue
+        return False
+
+    def _read(self) -> None:
+        try:
+            for item in self._source:
+                if not self._put(("item", item)):
+                    return
+            self._put(("end", None))
+        except BaseException as exc:  # handed to the consumer, raised there
+            self._put(("error", exc))
+
+    def __iter__(self):
+        while True:
+            kind, item = self._queue.get()
+            if kind == "end":
+                return
+            if kind == "error":
+                raise item
+            yield item
+
+    def __exit__(self, exc_type, exc, tb) -> None:
+        self._stop.set()
+        while self._thread.is_alive():  # unblock a reader waiting on a full queue
+            try:
+                self._queue.get_nowait()
+            except queue.Empty:
+                pass
+            self._thread.join(timeout=0.05)
 
 
 @dataclass
