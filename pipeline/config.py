@@ -81,10 +81,8 @@ class DetectorConfig:
     nms_iou: float = 0.45  # overlap above which the pose model's duplicate boxes are suppressed (NMS)
     keypoint_threshold: float = 0.3  # a joint counts as seen above this score
     threads: int = 0  # inference threads (onnxruntime intra-op, OpenVINO); 0 = every core this process may use
-    # Inference runtime and precision (README, Speed): "auto" = the fastest backend x precision
-    # that agrees with onnxruntime fp32 on this machine, measured once and cached.
-    backend: BackendName = "auto"
-    precision: PrecisionName = "auto"
+    backend: BackendName = "auto"  # inference runtime: "onnxruntime", "openvino" or "auto" (the fastest that agrees with onnxruntime fp32 here; README, Speed)
+    precision: PrecisionName = "auto"  # "fp32", "bf16" (OpenVINO) or "auto" (the backend's measured best); "int8" is not provisioned
     thread_spinning: bool = True  # busy-wait between ops (faster; False is kinder to a shared CPU)
 
 

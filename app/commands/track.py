@@ -36,6 +36,8 @@ def register(sub) -> None:
                    help="who becomes the target (default: first person detected, as in the paper)")
     p.add_argument("--max-frames", type=int, default=None, metavar="N", help="stop after N frames")
     p.add_argument("--detections", action="store_true", help="also write each frame's raw detections")
+    p.add_argument("--prefetch", type=int, default=2, metavar="N",
+                   help="frames decoded ahead on a reader thread while the model runs (default 2; 0 = serial loop)")
     add_bag_input_flags(p)
     add_robot_output_flags(p)
     add_model_flag(p)
@@ -50,6 +52,8 @@ def run(args) -> int:
 
     if args.max_frames is not None and args.max_frames <= 0:
         raise InputError("--max-frames must be a positive number of frames")
+    if not 0 <= args.prefetch <= 64:
+        raise InputError(f"--prefetch must be 0..64 frames, not {args.prefetch}")
     config = PanotrackConfig()
     if args.association:
         config = replace(config, tracker=replace(config.tracker, association=args.association))
@@ -93,7 +97,7 @@ def run(args) -> int:
                     target_ids.append(res.target_id)
                 bar.update(1)
 
-            n = run_video(pipe, frames, on_frame, max_frames=args.max_frames)
+            n = run_video(pipe, frames, on_frame, max_frames=args.max_frames, prefetch=args.prefetch)
             if n == 0:
                 raise InputError(f"{args.input}: no frame could be read")
             outputs.close()  # the bag is finished (and renamed) before the tracks file
