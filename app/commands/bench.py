@@ -85,16 +85,19 @@ def _videos(args, log) -> list[BenchVideo]:
     return vids
 
 
-def _processor_factory(model, detector=None):
+def _processor_factory(model, args=None):
     """strategy -> a fresh per-video processor; one pose model session per strategy (same model)."""
     from pipeline.baselines.mplt import MPLTBaseline
     from pipeline.detection.pose import PoseEstimator
 
     sessions: dict[str, PoseEstimator] = {}
+    detector = []  # --backend / --precision, resolved when the first model is needed
 
     def make(strategy: str, video: BenchVideo):
         if strategy not in sessions:
-            sessions[strategy] = PoseEstimator(model, detector) if detector is not None else PoseEstimator(model)
+            if not detector:
+                detector.append(backend_config(args))
+            sessions[strategy] = PoseEstimator(model, detector[0])
         estimator = sessions[strategy]
         if strategy == "mplt":
             return MPLTBaseline(estimator=estimator).process
@@ -134,7 +137,7 @@ def _run(args) -> int:
     videos = _videos(args, log)
     t0 = time.time()
     with progress_bar(_frames_to_do(videos, args.max_frames, args.stride), "bench", quiet=args.json) as bar:
-        runs = run_bench(videos, strategies, _processor_factory(args.model, backend_config(args)), out, args.max_frames, args.gt_source,
+        runs = run_bench(videos, strategies, _processor_factory(args.model, args), out, args.max_frames, args.gt_source,
                          ScorerConfig(), bar.write if not args.json else log, args.stride, bar.update)
     meta = {"max_frames": args.max_frames, "stride": args.stride, "gt_source": args.gt_source, "machine": machine(),
             "wall_s": round(time.time() - t0, 1)}

@@ -175,7 +175,7 @@ class OpenVinoBackend:
     def run(self, batch: np.ndarray) -> np.ndarray:
         n, h, w, _ = batch.shape
         req = self._request((n, h, w))
-        req.infer({0: batch})
+        req.infer({0: batch}, share_inputs=True)  # the letterbox buffer itself, no copy (infer is synchronous)
         return req.get_output_tensor(0).data
 
 

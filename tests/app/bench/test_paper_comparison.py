@@ -63,7 +63,7 @@ def test_run_bench_scores_every_strategy(tmp_path, video):
 
 def test_bench_command_writes_markdown_json_and_plots(tmp_path, video, monkeypatch, capsys):
     procs = {"full": oracle(0.3), "roi": oracle(0.05), "tiles": oracle(0.1), "mplt": blind}
-    monkeypatch.setattr(bench_cmd, "_processor_factory", lambda model: (lambda s, v: procs[s]))
+    monkeypatch.setattr(bench_cmd, "_processor_factory", lambda model, args=None: (lambda s, v: procs[s]))
     out = tmp_path / "b"
     before = video.annotations.read_bytes()
     rc = main(["bench", "--video", str(video.video), str(video.annotations), "--out", str(out), "--gt-source", "exact", "--json"])
@@ -140,7 +140,7 @@ def test_bench_json_holds_no_machine_paths_and_rescores_from_them(tmp_path, monk
     write_annotations(scene.annotations, [person(f, 1, x, y, target=True, cam=CAM) for f, (x, y) in enumerate(PATH)],
                       range(len(PATH)), size=(W, H))
     procs = {"roi": oracle(0.05)}
-    monkeypatch.setattr(bench_cmd, "_processor_factory", lambda model: (lambda s, v: procs[s]))
+    monkeypatch.setattr(bench_cmd, "_processor_factory", lambda model, args=None: (lambda s, v: procs[s]))
     out = tmp_path / "b"
     assert main(["bench", "--video", str(scene.video), str(scene.annotations), "--strategies", "roi", "--out", str(out),
                  "--gt-source", "exact", "--json"]) == 0
@@ -164,7 +164,7 @@ def test_committed_results_hold_no_machine_paths():
 
 def test_bench_shows_a_progress_bar_with_the_total_and_the_time_left(tmp_path, video, monkeypatch, capsys):
     procs = {"roi": oracle(0.05), "tiles": oracle(0.1)}
-    monkeypatch.setattr(bench_cmd, "_processor_factory", lambda model: (lambda s, v: procs[s]))
+    monkeypatch.setattr(bench_cmd, "_processor_factory", lambda model, args=None: (lambda s, v: procs[s]))
     monkeypatch.setenv("PANOTRACK_PROGRESS", "1")  # as on a terminal
     rc = main(["bench", "--video", str(video.video), str(video.annotations), "--strategies", "roi,tiles",
                "--out", str(tmp_path / "b"), "--gt-source", "exact", "--stride", "2"])
