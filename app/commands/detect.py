@@ -108,6 +108,7 @@ def run(args) -> int:
         "input": described,
         "strategy": args.strategy,
         "model": str(estimator.model_path),
+        "backend": estimator.describe(),
         "frames_processed": len(records),
         "frames_skipped": 0 if src is None else src.skipped,
         "frames": records,
