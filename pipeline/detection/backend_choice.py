@@ -4,7 +4,10 @@ The accuracy check (`agreement`): every candidate runs the real strategies (FULL
 its crop on the reference's first person) on the same check frames as onnxruntime fp32, the
 reference. Detections are paired per frame by box IoU (u unwrapped across the seam), greedily,
 best first; the candidate passes when
-    - it finds the same people: as many detections per frame, each paired at IoU >= 0.5, and
+    - it finds the same people: at least MIN_MATCH (98 %) of the detections of either side are
+      paired at IoU >= 0.5 (the issue allows recall to move by 2 points: reduced precision flips
+      the odd detection whose score sits at the threshold, which "exactly the same" would
+      punish), and
     - median |box corner difference| <= 1 px and median keypoint distance <= 1 px (joints seen
       above the keypoint threshold in both), over all pairs of all frames and strategies.
 Speed: every candidate, the reference included, runs the frames in turn (interleaved passes, so
@@ -42,7 +45,8 @@ log = logging.getLogger("panotrack.backend")
 REFERENCE = ("onnxruntime", "fp32")
 TOLERANCE_PX = 1.0
 MIN_IOU = 0.5
-CHOICE_VERSION = 1
+MIN_MATCH = 0.98
+CHOICE_VERSION = 2
 
 CheckFrames = Callable[[], Sequence[np.ndarray]]  # BGR panoramas with people in them
 
@@ -60,16 +64,24 @@ def say_once(message: str) -> None:
 class Agreement:
     reference_detections: int
     paired: int
-    same_detections: bool
+    same_detections: bool  # exactly: every detection of both sides paired
     box_median_px: float
     keypoint_median_px: float
+    candidate_detections: int = -1  # -1: as many as the reference
 
-    def passes(self, tolerance_px: float = TOLERANCE_PX) -> bool:
-        return (self.same_detections and self.box_median_px <= tolerance_px
+    @property
+    def match_rate(self) -> float:
+        """paired / the larger side's count (1.0 when neither side found anyone)."""
+        n = max(self.reference_detections, self.candidate_detections)
+        return self.paired / n if n > 0 else 1.0
+
+    def passes(self, tolerance_px: float = TOLERANCE_PX, min_match: float = MIN_MATCH) -> bool:
+        return (self.match_rate >= min_match and self.box_median_px <= tolerance_px
                 and self.keypoint_median_px <= tolerance_px)
 
     def to_json(self) -> dict:
-        return {"reference_detections": self.reference_detections, "paired": self.paired,
+        return {"reference_detections": self.reference_detections, "candidate_detections": self.candidate_detections,
+                "paired": self.paired, "match_rate": round(self.match_rate, 4),
                 "same_detections": self.same_detections, "box_median_px": round(self.box_median_px, 3),
                 "keypoint_median_px": round(self.keypoint_median_px, 3), "passes": self.passes()}
 
@@ -96,9 +108,10 @@ def agreement(reference: Sequence[Sequence[Detection]], candidate: Sequence[Sequ
     same = True
     box_d: list[float] = []
     kp_d: list[float] = []
-    n_ref = paired = 0
+    n_ref = n_cand = paired = 0
     for ref, cand in zip(reference, candidate):
         n_ref += len(ref)
+        n_cand += len(cand)
         same &= len(ref) == len(cand)
         pairs = sorted(((box_iou(r.box, _unwrap(c.box, r.box[0], width)), i, j)
                         for i, r in enumerate(ref) for j, c in enumerate(cand)), reverse=True)
@@ -116,7 +129,7 @@ def agreement(reference: Sequence[Sequence[Detection]], candidate: Sequence[Sequ
         paired += len(used_r)
         same &= len(used_r) == len(ref)
     med = lambda xs: float(np.median(xs)) if xs else 0.0  # noqa: E731
-    return Agreement(n_ref, paired, bool(same), med(box_d), med(kp_d))
+    return Agreement(n_ref, paired, bool(same), med(box_d), med(kp_d), n_cand)
 
 
 # -- the cache ----------------------------------------------------------------------------------
@@ -275,7 +288,8 @@ def measure(model_path, frames: Sequence[np.ndarray], threads: int, passes: int 
         ag = agreement(outputs[0], outputs[k], W)
         m.agreement, m.passes = ag.to_json(), ag.passes()
         say(f"{m.backend} {m.precision}: {m.ms:.0f} ms per pass, boxes {ag.box_median_px:.2f} px, keypoints "
-            f"{ag.keypoint_median_px:.2f} px, same detections {ag.same_detections} -> {'ok' if m.passes else 'rejected'}")
+            f"{ag.keypoint_median_px:.2f} px, {ag.paired} of {ag.reference_detections} reference / "
+            f"{ag.candidate_detections} own detections paired -> {'ok' if m.passes else 'rejected'}")
     return results
 
 

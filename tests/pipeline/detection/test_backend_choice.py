@@ -64,6 +64,22 @@ def test_a_missed_or_extra_person_is_not_the_same_detections():
     assert ag.paired == 0 and not ag.passes()
 
 
+def test_one_flipped_detection_in_fifty_passes_two_do_not():
+    # reduced precision may flip a detection whose score sits at the threshold: the issue allows
+    # recall to move by 2 points, so 49 of 50 paired (98 %) passes and 48 of 50 (96 %) does not
+    people = [[det((40 * i, 300, 40 * i + 30, 480))] for i in range(50)]
+    one_missing = people[:-1] + [[]]
+    ag = bc.agreement(people, one_missing, W)
+    assert (ag.paired, ag.candidate_detections, ag.match_rate) == (49, 49, 0.98)
+    assert not ag.same_detections and ag.passes()
+    ag = bc.agreement(people, people[:-2] + [[], []], W)
+    assert ag.match_rate == 0.96 and not ag.passes()
+    # an extra detection counts against the larger side: 50 paired of 52 found = 0.96
+    extra = [[d[0], moved(d[0], 0, 200)] if i < 2 else d for i, d in enumerate(people)]
+    ag = bc.agreement(people, extra, W)
+    assert ag.candidate_detections == 52 and ag.match_rate == pytest.approx(50 / 52) and not ag.passes()
+
+
 def test_a_person_on_the_seam_is_paired_across_it():
     ref = det((1900, 300, 1940, 480))  # u1 past W: the box wraps
     cand = moved(ref, -1920.0 + 0.5)  # the same person with u0 reported as -19.5 (+0.5 px)
