@@ -158,3 +158,17 @@ def test_openvino_bf16_finds_the_same_people_within_a_pixel(reference, photos):
     ag = backend_choice.agreement(as_det(ref), as_det(got), width=0)
     assert ag.same_detections and ag.paired >= 5
     assert ag.box_median_px <= 1.0 and ag.keypoint_median_px <= 1.0
+
+
+@pytest.mark.model
+def test_measure_runs_every_candidate_against_the_reference():
+    from pipeline.scenes.photo_panoramas import default_sample
+
+    frame = default_sample().image  # 1920x960, people around the seam
+    results = backend_choice.measure(None, [frame], threads=2, passes=1, say=lambda s: None)
+    by = {(m.backend, m.precision): m for m in results}
+    assert set(by) == set(backend_choice.candidates())
+    ref = by[("onnxruntime", "fp32")]
+    assert ref.passes and ref.agreement["box_median_px"] == 0.0 and ref.agreement["reference_detections"] >= 3
+    fp32 = by[("openvino", "fp32")]
+    assert fp32.passes and fp32.agreement["box_median_px"] < 0.05 and 0 < fp32.ms < float("inf")
