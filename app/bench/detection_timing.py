@@ -290,7 +290,8 @@ def markdown(doc: dict) -> str:
     m0, m1 = doc["machine_before"], doc["machine_after"]
     lines = [
         f"Frames: {doc['input']}, {doc['frame_size'][0]}x{doc['frame_size'][1]} ({doc['distinct_frames']} distinct); "
-        f"TILES input {doc['tile_input']} per tile; onnxruntime thread spinning {'on' if doc['thread_spinning'] else 'off'}; "
+        + (f"model on {doc['backend']['backend']} {doc['backend']['precision']}, {doc['backend']['threads']} threads; " if "backend" in doc else "")
+        + f"TILES input {doc['tile_input']} per tile; onnxruntime thread spinning {'on' if doc['thread_spinning'] else 'off'}; "
         f"{m0['cores']} cores, load average (1/5/15 min) "
         f"{m0['load_avg_1_5_15']} before, {m1['load_avg_1_5_15']} after.",
         "",
@@ -299,7 +300,7 @@ def markdown(doc: dict) -> str:
     ]
     for t in doc["strategies"]:
         lines.append(
-            f"| {t['strategy'].upper()} ({t.get('backend', '?')} {t.get('precision', '')}) | " + " | ".join(f"{t['ms'][s]:.1f}" for s in STAGES)
+            f"| {t['strategy'].upper()} | " + " | ".join(f"{t['ms'][s]:.1f}" for s in STAGES)
             + f" | {t['fps']:.1f} | {100 * t['model_share']:.1f} % | {100 * t['non_model_share']:.1f} % "
             + f"| {t['ms']['total_best']:.1f} ({t['ms']['inference_best']:.1f}) | {t['fps_best_frame']:.1f} | {t['detections_per_frame']:.1f} |"
         )
