@@ -296,8 +296,17 @@ def measure(model_path, frames: Sequence[np.ndarray], threads: int, passes: int 
 def identity_for(model_path, threads: int) -> dict:
     from .pose import available_cores
 
-    info = model_store.check_model(model_path)
-    return machine_identity(model_store.sha256_file(info.path), threads or available_cores())
+    path, _ = model_store.resolve_model_path(model_path)
+    if not path.is_file():
+        model_store.check_model(model_path)  # the missing-model error with its fixing command
+    st = path.stat()
+    return machine_identity(_sha256(str(path.resolve()), st.st_size, st.st_mtime_ns), threads or available_cores())
+
+
+@lru_cache(maxsize=16)
+def _sha256(path: str, size: int, mtime_ns: int) -> str:
+    """The model's sha256, hashed once per file version (size and mtime are part of the key)."""
+    return model_store.sha256_file(Path(path))
 
 
 def measure_and_cache(model_path, frames_fn: CheckFrames, threads: int = 0, cache: Path | None = None, say=print) -> Choice:
