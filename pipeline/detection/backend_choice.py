@@ -39,7 +39,7 @@ from ..errors import InputError
 from ..io.atomic import atomic_write_json
 from ..types import Detection
 from . import model_store
-from .backends import BACKEND_NAMES, INT8_MISSING, BackendUnavailable
+from .backends import BACKEND_NAMES, INT8_MISSING, BackendUnavailable, import_openvino
 
 log = logging.getLogger("panotrack.backend")
 REFERENCE = ("onnxruntime", "fp32")
@@ -149,7 +149,7 @@ def runtime_versions() -> dict[str, str]:
     out = {}
     for mod in ("onnxruntime", "openvino"):
         try:
-            out[mod] = __import__(mod).__version__
+            out[mod] = (import_openvino() if mod == "openvino" else __import__(mod)).__version__
         except ImportError:
             out[mod] = "missing"
     return out
@@ -221,7 +221,7 @@ def candidates() -> list[tuple[str, str]]:
     """Every backend x precision worth trying here, the reference first."""
     out = [REFERENCE]
     try:
-        import openvino as ov
+        ov = import_openvino()
     except ImportError:
         return out
     caps = ov.Core().get_property("CPU", "OPTIMIZATION_CAPABILITIES")

@@ -109,6 +109,16 @@ class OnnxRuntimeBackend:
 
 # -- OpenVINO -----------------------------------------------------------------------------------
 
+
+def import_openvino():
+    """openvino, with its usage telemetry opted out: reading a model otherwise starts a thread
+    that sends usage data to Intel (a tracker on a robot phones nobody, and the thread would
+    outlive the server)."""
+    os.environ.setdefault("OPENVINO_TELEMETRY_OPTOUT", "1")
+    import openvino
+
+    return openvino
+
 OV_PRECISION = {"fp32": "f32", "bf16": "bf16"}
 
 
@@ -128,7 +138,7 @@ class OpenVinoBackend:
 
     def __init__(self, model_path: str | os.PathLike, threads: int, precision: str = "auto", warm_shape=(1, 320, 640)):
         try:
-            import openvino as ov
+            ov = import_openvino()
         except ImportError as exc:
             raise BackendUnavailable(f"backend openvino is not installed ({_first_line(exc)}); pip install openvino") from None
         if precision == "int8":

@@ -148,8 +148,12 @@ def test_openvino_fp32_gives_onnxruntimes_raw_output(reference, photos, size, n)
 
 @pytest.mark.model
 def test_openvino_bf16_finds_the_same_people_within_a_pixel(reference, photos):
+    import threading
+
     ov = PoseEstimator(None, DetectorConfig(backend="openvino", precision="bf16"))
     assert ov.describe()["precision"] == "bf16"
+    # OpenVINO's usage telemetry is opted out: no thread that phones home and outlives a server
+    assert "openvino_telemetry_sender" not in [t.name for t in threading.enumerate()]
     ref = reference.infer(photos, (640, 640))
     got = ov.infer(photos, (640, 640))
     from pipeline.types import Detection
