@@ -134,7 +134,7 @@ def openvino_config(threads: int, precision: str | None) -> dict:
 class OpenVinoBackend:
     name = "openvino"
     device = "cpu"
-    MAX_SHAPES = 8  # compiled models kept (ROI uses two shapes, TILES one, FULL one)
+    MAX_SHAPES = 12  # compiled models kept (ROI uses two shapes, TILES one; bench-detect --recall ten)
 
     def __init__(self, model_path: str | os.PathLike, threads: int, precision: str = "auto", warm_shape=(1, 320, 640)):
         try:
