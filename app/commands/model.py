@@ -39,7 +39,7 @@ def _backend_choice(model, force: bool, log, cache=None) -> dict:
 
     from ..backend_check import check_frames
 
-    identity = backend_choice.identity_for(model, 0)
+    identity = backend_choice.identity_for(model)
     choice = None if force else backend_choice.load_choice(identity, cache)
     if choice is None:
         choice = backend_choice.measure_and_cache(model, check_frames, cache=cache, say=log)

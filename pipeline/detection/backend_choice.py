@@ -14,7 +14,7 @@ Speed: every candidate, the reference included, runs the frames in turn (interle
 a load change hits all alike); its figure is its fastest pass in ms (the nearest to a quiet run).
 
 The choice is measured once per machine and model and cached as JSON in
-`<cache>/backends/choice-<key>.json`, key = sha256 of (CPU model, usable cores, the model's
+`<cache>/backends/choice-<key>.json`, key = sha256 of (CPU model, usable cores of the machine, the model's
 sha256, the onnxruntime and OpenVINO versions): another CPU, core count, model or runtime
 measures again. It is measured by `panotrack model fetch` / `model check` or on first use by a
 command (which renders the check frames: pipeline/detection never imports the scenes); without
@@ -293,14 +293,16 @@ def measure(model_path, frames: Sequence[np.ndarray], threads: int, passes: int 
     return results
 
 
-def identity_for(model_path, threads: int) -> dict:
+def identity_for(model_path) -> dict:
+    """The machine (CPU model, usable cores: not the threads one estimator is given, so a batch
+    worker with one thread finds the machine's choice) and the model file."""
     from .pose import available_cores
 
     path, _ = model_store.resolve_model_path(model_path)
     if not path.is_file():
         model_store.check_model(model_path)  # the missing-model error with its fixing command
     st = path.stat()
-    return machine_identity(_sha256(str(path.resolve()), st.st_size, st.st_mtime_ns), threads or available_cores())
+    return machine_identity(_sha256(str(path.resolve()), st.st_size, st.st_mtime_ns), available_cores())
 
 
 @lru_cache(maxsize=16)
@@ -312,7 +314,7 @@ def _sha256(path: str, size: int, mtime_ns: int) -> str:
 def measure_and_cache(model_path, frames_fn: CheckFrames, threads: int = 0, cache: Path | None = None, say=print) -> Choice:
     from .pose import available_cores
 
-    identity = identity_for(model_path, threads)
+    identity = identity_for(model_path)
     frames = list(frames_fn())
     say(f"measuring the backends on {len(frames)} check frames (once per machine and model)")
     measured = measure(model_path, frames, threads or available_cores(), say=say)
@@ -340,7 +342,7 @@ def resolve(backend: str, precision: str, model_path, threads: int = 0, frames_f
         return backend, precision
     if precision not in ("auto", "fp32", "bf16"):
         raise InputError(f"precision must be one of 'auto', 'fp32', 'bf16', 'int8', not {precision!r}")
-    identity = identity_for(model_path, threads)
+    identity = identity_for(model_path)
     choice = load_choice(identity, cache)
     if choice is None and frames_fn is not None:
         say_once("backend auto: measuring the backends once for this machine and model (about 20 s; cached afterwards)")

@@ -154,7 +154,7 @@ def test_best_is_the_fastest_that_passes():
 
 @pytest.fixture
 def fake_identity(monkeypatch):
-    monkeypatch.setattr(bc, "identity_for", lambda model, threads: ID)
+    monkeypatch.setattr(bc, "identity_for", lambda model: ID)
     monkeypatch.delenv("PANOTRACK_BACKEND", raising=False)
     bc.say_once.cache_clear()
 
