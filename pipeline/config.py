@@ -23,6 +23,9 @@ BirthRuleName = Literal["ref", "gated"]  # pipeline.tracking.tracker.BIRTH_RULES
 FilterBackendName = Literal["batched", "filterpy"]  # pipeline.tracking.filters.FILTER_BACKENDS
 TargetRuleName = Literal["first", "closest_ahead"]  # pipeline.tracking.target.TARGET_RULES
 EgomotionMode = Literal["visual", "none"]
+# pipeline.detection.backends / backend_choice: "auto" = the fastest that passes the accuracy check here
+BackendName = Literal["auto", "onnxruntime", "openvino"]
+PrecisionName = Literal["auto", "fp32", "bf16", "int8"]
 STRATEGY_NAMES: tuple[str, ...] = typing.get_args(StrategyName)
 
 # Pixel lengths in this file are for a panorama PIXEL_REF_WIDTH columns wide (the paper's and
@@ -90,7 +93,9 @@ class DetectorConfig:
     score_threshold: float = 0.25  # person box confidence
     nms_iou: float = 0.45  # overlap above which the pose model's duplicate boxes are suppressed (NMS)
     keypoint_threshold: float = 0.3  # a joint counts as seen above this score
-    threads: int = 0  # onnxruntime intra-op threads; 0 = every core this process may use
+    threads: int = 0  # inference threads (onnxruntime intra-op, OpenVINO); 0 = every core this process may use
+    backend: BackendName = "auto"  # inference runtime: "onnxruntime", "openvino" or "auto" (the fastest that agrees with onnxruntime fp32 here; README, Speed)
+    precision: PrecisionName = "auto"  # "fp32", "bf16" (OpenVINO) or "auto" (the backend's measured best); "int8" is not provisioned
     thread_spinning: bool = True  # busy-wait between ops (faster; False is kinder to a shared CPU)
 
 

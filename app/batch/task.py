@@ -69,8 +69,8 @@ class WorkerContext:
         return self._estimators[k]
 
     def inference_threads(self) -> int:
-        """What onnxruntime was really told (the sessions' own options), 0 before any session."""
-        return max((e.session.get_session_options().intra_op_num_threads for e in self._estimators.values()), default=0)
+        """What the inference backend was told (each estimator's own setting), 0 before any session."""
+        return max((e.describe()["threads"] for e in self._estimators.values()), default=0)
 
     def started(self, name: str) -> None:
         self._report("start", name, os.getpid())
