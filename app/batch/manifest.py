@@ -14,7 +14,7 @@ record that vouches for a mix of old and new files.
     DIR/<name>.rosbag2/         with --out-bags: the ROS 2 bag `track --out-bag` writes
 
 Temp files: every output goes through pipeline/io/atomic.py or the bag writer, whose temp names
-are hidden (`.<stem>.partial<suffix>`, `.<name>.<random>.tmp`, `.<name>.rosbag2.<random>.partial/`);
+are hidden (`.<stem>.partial-<pid>-<random><suffix>`, `.<name>.<random>.tmp`, `.<name>.rosbag2.<random>.partial/`);
 `remove_partials` deletes those a killed run left behind.
 """
 from __future__ import annotations
@@ -135,7 +135,8 @@ def remove_partials(out: Path, names) -> list[Path]:
         prefixes.append((f".{bag_name(name)}.", ".partial"))  # bag_writer's temp folder
         for f in (tracks_name(name), summary_name(name), score_name(name), f"{name}{RECORD_SUFFIX}"):
             stem, suffix = f.rsplit(".", 1)
-            prefixes.append((f".{stem}.partial.{suffix}", None))  # AtomicOutput
+            prefixes.append((f".{stem}.partial.{suffix}", None))  # AtomicOutput (before unique names)
+            prefixes.append((f".{stem}.partial-", f".{suffix}"))  # AtomicOutput: .STEM.partial-<pid>-<random>.SUFFIX
             prefixes.append((f".{f}.", ".tmp"))  # atomic_write_bytes' mkstemp
     for p in out.iterdir():
         if not p.name.startswith("."):

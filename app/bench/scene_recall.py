@@ -194,17 +194,18 @@ def run_recall(
     cutouts=None,
     bands=BANDS,
     progress=None,
-    config: DetectorConfig | None = None,
+    detector=None,
 ) -> RecallReport:
     """Render the band frames and run FULL, TILES and ROI on them (the real model)."""
     from pipeline.detection.pose import PoseEstimator
     from pipeline.detection.strategies import make_strategy
     from pipeline.scenes.people import scene_people
 
-    config = config or DetectorConfig()
-    estimator = PoseEstimator(model_path)
-    roi_cfg = replace(config, roi_looks=0, roi_budget_ms=0.0)  # the target's crop alone
-    strategies = {name: make_strategy(name, estimator, roi_cfg if name == "roi" else config) for name in STRATEGY_NAMES}
+
+    detector = detector or DetectorConfig()
+    estimator = PoseEstimator(model_path, detector)
+    roi_cfg = replace(detector, roi_looks=0, roi_budget_ms=0.0)  # the target's crop alone
+    strategies = {name: make_strategy(name, estimator, roi_cfg if name == "roi" else detector) for name in STRATEGY_NAMES}
     strategies["roi_fixed"] = make_strategy("roi", estimator, replace(roi_cfg, roi_zoom_ref_px=0.0))
     prepared = [PreparedCutOut.of(c) for c in (cutouts if cutouts is not None else scene_people(model_path=model_path))]
     stats = [BandStats(tuple(b)) for b in bands]

@@ -14,7 +14,8 @@ from pipeline.scoring.report import ordering_markdown, table1_markdown
 
 from ..bench.paper_comparison import BenchVideo, machine, processor_factory, rescore, run_bench, write_report
 from ..robot_io import add_bag_input_flags
-from ._common import add_json_flag, add_model_flag, add_roi_flags, print_json, progress_bar, roi_config
+from ._common import (add_backend_flags, add_json_flag, add_model_flag, add_roi_flags, backend_config, print_json,
+                      progress_bar, roi_config)
 
 STRATEGIES = (*STRATEGY_NAMES, "mplt")
 DEFAULT_STRATEGIES = ",".join(STRATEGIES)
@@ -53,6 +54,7 @@ def register(sub) -> None:
     add_roi_flags(p)
     add_bag_input_flags(p)
     add_model_flag(p)
+    add_backend_flags(p)
     add_json_flag(p)
     p.set_defaults(func=_run)
 
@@ -91,15 +93,18 @@ def _videos(args, log) -> list[BenchVideo]:
     return vids
 
 
-def _processor_factory(model, config=None):
+def _processor_factory(model, args=None, config=None):
     """strategy -> a fresh per-video processor; one pose model session per strategy (same model)."""
     from pipeline.detection.pose import PoseEstimator
 
     sessions: dict[str, PoseEstimator] = {}
+    detector = []  # --backend / --precision, resolved when the first model is needed
 
     def estimator_for(strategy: str):
         if strategy not in sessions:
-            sessions[strategy] = PoseEstimator(model)
+            if not detector:
+                detector.append(backend_config(args))
+            sessions[strategy] = PoseEstimator(model, detector[0])
         return sessions[strategy]
 
     return processor_factory(estimator_for, config)
@@ -129,7 +134,7 @@ def _run(args) -> int:
             runs, plan = run_bench_jobs(videos, strategies, args.model, out, args.max_frames, args.gt_source, args.stride,
                                         args.workers, args.ray, bar.update)
         else:
-            runs, plan = run_bench(videos, strategies, _processor_factory(args.model, config), out, args.max_frames, args.gt_source,
+            runs, plan = run_bench(videos, strategies, _processor_factory(args.model, args, config), out, args.max_frames, args.gt_source,
                                    ScorerConfig(), bar.write if not args.json else log, args.stride, bar.update), None
     meta = {"max_frames": args.max_frames, "stride": args.stride, "gt_source": args.gt_source, "machine": machine(),
             "looks": args.looks, "budget_ms": args.budget_ms,

@@ -5,7 +5,7 @@ import sys
 
 from pipeline.errors import InputError
 
-from ._common import add_json_flag, add_model_flag, print_json
+from ._common import add_backend_flags, add_json_flag, add_model_flag, backend_config, print_json
 
 
 def register(sub) -> None:
@@ -19,6 +19,7 @@ def register(sub) -> None:
     p.add_argument("--bands", metavar="A-B,...", default=None,
                    help="distance bands in metres (default: 1-2,2-4,4-6,6-8,8-10,10-12,12-15)")
     add_model_flag(p)
+    add_backend_flags(p)
     add_json_flag(p)
     p.set_defaults(func=_run)
 
@@ -56,15 +57,13 @@ def _run(args) -> int:
         progress = lambda i, n: print(f"\rframes {i}/{n}", end="" if i < n else "\n", file=sys.stderr)
     from dataclasses import replace
 
-    from pipeline.config import DetectorConfig
-
     from .detect import parse_size
 
-    config = DetectorConfig()
+    detector = backend_config(args)
     if args.tile_input:
-        config = replace(config, tile_input_size=parse_size(args.tile_input, "--tile-input"))
+        detector = replace(detector, tile_input_size=parse_size(args.tile_input, "--tile-input"))
     kwargs = {"bands": _bands(args.bands)} if args.bands else {}
-    report = run_recall(frames_per_band=frames, seed=seed, model_path=args.model, progress=progress, config=config, **kwargs)
+    report = run_recall(frames_per_band=frames, seed=seed, model_path=args.model, progress=progress, detector=detector, **kwargs)
     if args.json:
         print_json(report.to_json())
     else:

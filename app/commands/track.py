@@ -12,11 +12,13 @@ import numpy as np
 
 from pipeline.config import STRATEGY_NAMES, AssociationName, EgomotionMode, PanotrackConfig, TargetRuleName
 from pipeline.errors import InputError
+from pipeline.io.atomic import writable_target
 from pipeline.io.tracks_jsonl import TracksWriter, run_video
 
 from ..robot_io import (ImageKeeper, add_bag_input_flags, add_robot_output_flags, csv_odometry, input_odometry,
                         input_summary, open_input, robot_outputs)
-from ._common import add_json_flag, add_model_flag, add_roi_flags, print_json, progress_bar, roi_config
+from ._common import (add_backend_flags, add_json_flag, add_model_flag, add_roi_flags, backend_config, print_json,
+                      progress_bar, roi_config)
 
 
 def register(sub) -> None:
@@ -36,10 +38,13 @@ def register(sub) -> None:
                    help="who becomes the target (default: first person detected, as in the paper)")
     p.add_argument("--max-frames", type=int, default=None, metavar="N", help="stop after N frames")
     p.add_argument("--detections", action="store_true", help="also write each frame's raw detections")
+    p.add_argument("--prefetch", type=int, default=2, metavar="N",
+                   help="frames decoded ahead on a reader thread while the model runs (default 2; 0 = serial loop)")
     add_roi_flags(p)
     add_bag_input_flags(p)
     add_robot_output_flags(p)
     add_model_flag(p)
+    add_backend_flags(p)
     add_json_flag(p)
     p.set_defaults(func=run)
 
@@ -50,11 +55,15 @@ def run(args) -> int:
 
     if args.max_frames is not None and args.max_frames <= 0:
         raise InputError("--max-frames must be a positive number of frames")
+    writable_target(args.out, "--out")  # a folder or a read-only place: said before any work
+    if not 0 <= args.prefetch <= 64:
+        raise InputError(f"--prefetch must be 0..64 frames, not {args.prefetch}")
     config = PanotrackConfig()
     if args.association:
         config = replace(config, tracker=replace(config.tracker, association=args.association))
     if args.target_rule:
         config = replace(config, target=replace(config.target, rule=args.target_rule))
+    config = replace(config, detector=backend_config(args, config.detector))
     config = roi_config(args, config)
     os.environ.setdefault("OPENCV_FFMPEG_LOGLEVEL", "-8")
     csv = csv_odometry(args)
@@ -93,7 +102,7 @@ def run(args) -> int:
                     target_ids.append(res.target_id)
                 bar.update(1)
 
-            n = run_video(pipe, frames, on_frame, max_frames=args.max_frames)
+            n = run_video(pipe, frames, on_frame, max_frames=args.max_frames, prefetch=args.prefetch)
             if n == 0:
                 raise InputError(f"{args.input}: no frame could be read")
             outputs.close()  # the bag is finished (and renamed) before the tracks file
@@ -110,7 +119,8 @@ def run(args) -> int:
         "confirmed_tracks": len(track_ids),
         "target_ids": target_ids,
         "target_id_changes": max(0, len(target_ids) - 1),
-        "fps": round(n / wall, 2),
+        "fps": round(n / wall, 2),  # end to end: decode, detection, tracking, writing
+        "backend": estimator.describe(),
         "timing_ms_median": {k: round(float(np.median(v)), 3) for k, v in timings.items()},
         **{k: v for k, v in pipe.summary().items() if k != "frames"},
         **input_summary(src),

@@ -46,11 +46,31 @@ from pipeline.io.tracks_jsonl import TrackLog, read_tracks
 from .annotation_store import AnnotationStore, VersionConflict
 from .deps import get_panel, get_settings
 from .frame_jpegs import FrameJpegs, VideoInfo
+from .http_names import content_disposition
 from .paths import PathNotAllowed, resolve_data_path
 from .settings import Settings
 from .track_job import TrackJob
 
 router = APIRouter(tags=["annotations"])
+
+# The annotation document (DESIGN.md) as the OpenAPI schema says it: routes that read it
+# themselves (size limit, strict JSON, 422 naming the field) still document it, so clients and
+# the API fuzz test (tests/app/server/test_fuzz_api.py) know its shape.
+_NUMBER = {"type": "number"}
+DOCUMENT_BODY = {"requestBody": {"required": True, "content": {"application/json": {"schema": {
+    "type": "object", "required": ["version", "images", "annotations"],
+    "properties": {
+        "format": {"type": "string"}, "version": {"type": "integer", "minimum": 0}, "video": {"type": "string"},
+        "camera": {"type": "object", "properties": {k: _NUMBER for k in ("fov_h_deg", "fov_v_deg", "height_m", "ankle_height_m")}},
+        "target_track_id": {"type": ["integer", "null"]},
+        "images": {"type": "array", "items": {"type": "object", "required": ["id", "width", "height"], "properties": {
+            "id": {"type": "integer"}, "width": {"type": "integer"}, "height": {"type": "integer"}, "t": _NUMBER}}},
+        "annotations": {"type": "array", "items": {"type": "object", "required": ["image_id", "track_id", "keypoints"],
+                                                   "properties": {
+            "image_id": {"type": "integer"}, "track_id": {"type": "integer"}, "is_target": {"type": "boolean"},
+            "keypoints": {"type": "array", "items": _NUMBER, "minItems": 9, "maxItems": 9},
+            "position": {"type": "array", "items": _NUMBER}, "neck_height": _NUMBER}}},
+    }}}}}}
 
 VIDEO_SUFFIXES = (".mp4", ".avi", ".mkv", ".mov", ".webm", ".m4v", ".mpg", ".mpeg")
 TRACKS_SUFFIX = ".tracks.jsonl"
@@ -186,7 +206,10 @@ def list_videos(settings: Settings = Depends(get_settings), panel: PanelState = 
             if p.name in seen or p.name.startswith(".") or not _listed(p):
                 continue
             v = Video(p.name, p, p.stem)
-            seen[p.name] = _listing(v, settings, panel)
+            try:
+                seen[p.name] = _listing(v, settings, panel)
+            except OSError:  # a name the file system cannot extend (250 bytes + ".json"), a vanished file
+                continue
     active = panel.sessions.active() if panel.sessions is not None else None
     for name, sess in _watched(panel).items():
         if name not in seen:
@@ -247,7 +270,7 @@ def get_annotations(name: str, settings: Settings = Depends(get_settings), panel
     return _json(_load(panel, v).to_json())
 
 
-@router.put("/annotations/{name}")
+@router.put("/annotations/{name}", openapi_extra=DOCUMENT_BODY)
 async def put_annotations(
     name: str, request: Request, settings: Settings = Depends(get_settings), panel: PanelState = Depends(get_panel)
 ):
@@ -263,11 +286,11 @@ async def put_annotations(
     except VersionConflict as exc:
         return JSONResponse(status_code=409, content={"detail": str(exc), "document": exc.current.to_json()})
     except InputError as exc:  # the file on disk is unreadable: say so, never overwrite it
-        raise HTTPException(500, f"annotation file: {exc}") from None
+        raise HTTPException(409, _unreadable(exc, panel.store)) from None
     return _json({**result.document, "changed": result.changed})
 
 
-@router.post("/annotations/{name}/interpolate")
+@router.post("/annotations/{name}/interpolate", openapi_extra=DOCUMENT_BODY)
 async def interpolate(
     name: str,
     request: Request,
@@ -364,7 +387,7 @@ def export_coco(name: str, settings: Settings = Depends(get_settings), panel: Pa
     return Response(body, media_type="application/json", headers=_attachment(f"{v.stem}.coco.json"))
 
 
-@router.get("/annotations/{name}/export/csv")
+@router.get("/annotations/{name}/export/csv", response_class=Response, responses={200: {"content": {"text/csv": {}}}})
 def export_csv(
     name: str, target_only: bool = False, settings: Settings = Depends(get_settings), panel: PanelState = Depends(get_panel)
 ):
@@ -444,11 +467,18 @@ def cancel_tracking(name: str, settings: Settings = Depends(get_settings), panel
 # -- helpers ---------------------------------------------------------------------------------
 
 
+def _unreadable(exc: InputError, store: AnnotationStore) -> str:
+    """A saved document that cannot be read (edited by hand, written by an older version): its path
+    and why, and what to do; never overwritten by a save."""
+    return (f"annotation file cannot be read: {str(exc).replace(str(store.directory.parent) + '/', '')} "
+            "(fix or move that file; saves are refused until then)")
+
+
 def _load(panel: PanelState, v: Video) -> AnnotationSet:
     try:
         doc = panel.store.load(v.stem, v.name)
     except InputError as exc:
-        raise HTTPException(500, f"annotation file: {exc}") from None
+        raise HTTPException(409, _unreadable(exc, panel.store)) from None
     if not doc.video:
         doc.video = v.name
     return doc
@@ -465,11 +495,25 @@ async def _read_json(request: Request, limit: int):
         if size > limit:
             raise HTTPException(413, f"body is over the limit of {limit} bytes")
         chunks.append(chunk)
+    return strict_json(b"".join(chunks))
+
+
+def _no_constant(name: str):
+    raise ValueError(f"{name} is not a JSON number")
+
+
+def strict_json(data: bytes):
+    """JSON as the standard has it: NaN and Infinity (which Python's reader accepts) are a 422, as
+    is nesting deeper than the interpreter's recursion limit."""
     try:
-        return json.loads(b"".join(chunks))
+        return json.loads(data, parse_constant=_no_constant)
     except (json.JSONDecodeError, UnicodeDecodeError) as exc:
         where = f" (line {exc.lineno}: {exc.msg})" if isinstance(exc, json.JSONDecodeError) else ""
         raise HTTPException(422, f"body is not valid JSON{where}") from None
+    except ValueError as exc:
+        raise HTTPException(422, f"body: {exc} (NaN and Infinity are not allowed)") from None
+    except RecursionError:
+        raise HTTPException(422, "body: JSON nested too deeply") from None
 
 
 def _validate(raw, v: Video, info: VideoInfo) -> AnnotationSet:
@@ -505,4 +549,4 @@ def _json(doc: dict) -> JSONResponse:
 
 
 def _attachment(filename: str) -> dict:
-    return {"Content-Disposition": f'attachment; filename="{filename}"'}
+    return {"Content-Disposition": content_disposition(filename)}

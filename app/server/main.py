@@ -13,18 +13,21 @@ Composition only (FastAPI "bigger applications"): routers per resource, shared s
 """
 from __future__ import annotations
 
+import json
 import logging
 from contextlib import asynccontextmanager
 from pathlib import Path
 
 from fastapi import FastAPI, Request
+from fastapi.exceptions import RequestValidationError
 from fastapi.responses import JSONResponse
 from fastapi.staticfiles import StaticFiles
 from fastapi_offline import FastAPIOffline
 
 from pipeline.errors import PanotrackError
 
-from .auth import TokenMiddleware
+from .auth import TokenMiddleware, redact_token_in_access_log
+from .guard import RequestGuard
 from .deps import get_sessions, get_settings  # noqa: F401  (re-exported for routers)
 from .paths import DataFileNotFound, PathNotAllowed, resolve_data_path  # noqa: F401  (the one safe resolver)
 from .settings import Settings
@@ -76,6 +79,7 @@ def create_app(settings: Settings | None = None, processor_factory=None) -> Fast
         "a JSON WebSocket of frame results (/ws/tracks) and a 3D viser view (/viser/).",
         lifespan=lifespan,
     )
+    app.openapi = lambda: _openapi(app)
     app.state.settings = settings
     app.state.sessions = None
     app.state.scene = None
@@ -85,7 +89,17 @@ def create_app(settings: Settings | None = None, processor_factory=None) -> Fast
     async def user_error(request: Request, exc: PanotrackError) -> JSONResponse:
         """A user's mistake: a 4xx with the one-line message, never a 500."""
         code = 403 if isinstance(exc, PathNotAllowed) else 404 if isinstance(exc, DataFileNotFound) else 400
-        return JSONResponse({"detail": str(exc)}, status_code=code)
+        return JSONResponse({"detail": str(exc), "request_id": request.scope.get("state", {}).get("request_id")},
+                            status_code=code)
+
+    @app.exception_handler(RequestValidationError)
+    async def invalid_request(request: Request, exc: RequestValidationError) -> JSONResponse:
+        """FastAPI's 422, with each offending input echoed only when it is JSON (a NaN the client
+        sent would make the answer itself unencodable) and a one-line summary naming the fields."""
+        errors = [_plain_error(e) for e in exc.errors()]
+        summary = "; ".join(f"{'.'.join(map(str, e['loc']))}: {e['msg']}" for e in errors[:5])
+        return JSONResponse({"detail": errors, "summary": summary,
+                             "request_id": request.scope.get("state", {}).get("request_id")}, status_code=422)
 
     from . import annotations_api, robot_api, sessions_api, stream_api, viser_proxy
 
@@ -97,10 +111,39 @@ def create_app(settings: Settings | None = None, processor_factory=None) -> Fast
 
     if settings.token:
         app.add_middleware(TokenMiddleware, token=settings.token)
+    app.add_middleware(RequestGuard, settings=settings)  # last added = outermost: before the token
     if WEB_STATIC.is_dir():
         # last: the static mount at "/" only answers what no router did
         app.mount("/", StaticFiles(directory=WEB_STATIC, html=True), name="web_static")
     return app
+
+
+def _openapi(app: FastAPI) -> dict:
+    """FastAPI's schema, with the 422 answer as this app gives it: `detail` is the list of field
+    errors (a body or query the models refuse) or one line naming the field (a route's own check)."""
+    if app.openapi_schema is None:
+        from fastapi.openapi.utils import get_openapi
+
+        schema = get_openapi(title=app.title, version=app.version, description=app.description, routes=app.routes)
+        err = schema.get("components", {}).get("schemas", {}).get("HTTPValidationError")
+        if err is not None:
+            err["properties"]["detail"] = {"anyOf": [err["properties"]["detail"], {"type": "string"}]}
+            err["properties"]["summary"] = {"type": "string"}
+            err["properties"]["request_id"] = {"type": ["string", "null"]}
+        app.openapi_schema = schema
+    return app.openapi_schema
+
+
+def _plain_error(e: dict) -> dict:
+    out = {"loc": list(e.get("loc", ())), "msg": str(e.get("msg", "")), "type": str(e.get("type", ""))}
+    if "input" in e:
+        try:
+            json.dumps(e["input"], allow_nan=False)
+            text = json.dumps(e["input"])
+            out["input"] = e["input"] if len(text) <= 200 else text[:200] + "..."
+        except (TypeError, ValueError):
+            out["input"] = repr(e["input"])[:200]
+    return out
 
 
 def uvicorn_config(app: FastAPI, log_level: str = "info"):
@@ -108,6 +151,8 @@ def uvicorn_config(app: FastAPI, log_level: str = "info"):
     import uvicorn
 
     settings = getattr(app.state, "settings", None)
-    return uvicorn.Config(app, log_level=log_level, lifespan="on", timeout_graceful_shutdown=3,
-                          ws_ping_interval=20, ws_ping_timeout=20,
-                          ws_per_message_deflate=bool(getattr(settings, "ws_compression", False)))
+    config = uvicorn.Config(app, log_level=log_level, lifespan="on", timeout_graceful_shutdown=3,
+                            ws_ping_interval=20, ws_ping_timeout=20,
+                            ws_per_message_deflate=bool(getattr(settings, "ws_compression", False)))
+    redact_token_in_access_log()  # after Config: it (re)configures uvicorn's loggers
+    return config

@@ -350,6 +350,10 @@ class RecordedSession(Session):
             if self.realtime:
                 next_due = max(next_due + 1.0 / (self.frames.fps * speed), time.perf_counter() - 0.5)
 
-    def _release(self) -> None:
-        if not self.alive:
-            self.frames.close()
+    def _release(self) -> None:  # the worker has stopped (Session.close)
+        self.frames.close()
+
+    def _free(self) -> None:
+        for kept in (self._results, self._index, self._revs, self._checkpoints, self._redo):
+            kept.clear()
+        super()._free()

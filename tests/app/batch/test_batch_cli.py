@@ -222,7 +222,7 @@ def test_the_panel_prefills_every_video_of_the_dataset_from_the_batch_output(poo
     out, _ = pool_run
     settings = Settings(data_dirs=(dataset,), annotations_dir=tmp_path / "annotations", tracks_dirs=(out,),
                         enable_viser=False, open_default_session=False)
-    with TestClient(create_app(settings)) as client:
+    with TestClient(create_app(settings), base_url="http://127.0.0.1") as client:
         for name in SCENES:
             meta = client.get(f"/api/videos/{name}.mp4").json()
             assert meta["tracks_file"] == f"{name}.tracks.jsonl"

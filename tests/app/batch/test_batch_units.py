@@ -120,14 +120,14 @@ def test_a_folder_stamp_changes_when_a_file_in_it_changes(tmp_path):
 
 
 def test_partials_of_the_named_inputs_are_removed_and_nothing_else(tmp_path):
-    names = [".a.tracks.partial.jsonl", ".a.summary.json.k2j3.tmp", ".a.batch.json.zz.tmp", ".ab.tracks.partial.jsonl",
+    names = [".a.tracks.partial.jsonl", ".a.tracks.partial-4242-0a1b2c3d.jsonl", ".a.summary.json.k2j3.tmp", ".a.batch.json.zz.tmp", ".ab.tracks.partial.jsonl",
              "a.tracks.jsonl", ".b.tracks.partial.jsonl"]
     for n in names:
         touch(tmp_path / n)
     touch(tmp_path / ".a.rosbag2.x8y.partial" / "a.rosbag2" / "a.rosbag2_0.mcap")  # the bag writer's temp folder
     names.append(".a.rosbag2.x8y.partial")
     gone = {p.name for p in manifest.remove_partials(tmp_path, ["a"])}
-    assert gone == {".a.tracks.partial.jsonl", ".a.summary.json.k2j3.tmp", ".a.batch.json.zz.tmp", ".a.rosbag2.x8y.partial"}
+    assert gone == {".a.tracks.partial.jsonl", ".a.tracks.partial-4242-0a1b2c3d.jsonl", ".a.summary.json.k2j3.tmp", ".a.batch.json.zz.tmp", ".a.rosbag2.x8y.partial"}
     assert sorted(p.name for p in tmp_path.iterdir()) == sorted(set(names) - gone)
 
 
