@@ -63,7 +63,8 @@ def test_detect_video_with_roi_and_a_bad_frame(tmp_path, capsys, pano_small):
     doc = json.loads(capsys.readouterr().out)
     assert [f["frame"] for f in doc["frames"]] == [0, 1, 3]  # frame 2 skipped
     assert doc["frames_skipped"] == 1
-    assert doc["frames"][0]["regions"] == [] and len(doc["frames"][1]["regions"]) == 1  # ROI after frame 0
+    # frame 0: no target yet, only ROI's one look (a scan strip); then the target's crop and one look
+    assert len(doc["frames"][0]["regions"]) == 1 and len(doc["frames"][1]["regions"]) == 2
 
 
 @pytest.mark.parametrize(
