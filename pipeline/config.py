@@ -86,13 +86,13 @@ class DetectorConfig:
     # ROI zoom (pipeline/detection/looks.py, docs/detection.md): the crop is roi_size for a person
     # whose predicted neck-to-ankle length is roi_zoom_ref_px (about 4 m away), roi_size / z with
     # z = ref / length clipped to [roi_zoom_min, roi_zoom_max] otherwise (0 = no zoom, the paper)
-    roi_zoom_ref_px: float = 100.0
-    roi_zoom_min: float = 1.0
-    roi_zoom_max: float = 3.0
+    roi_zoom_ref_px: float = 100.0  # neck-to-ankle length (px) at which the crop is roi_size (0 = no zoom)
+    roi_zoom_min: float = 1.0  # the crop is at most roi_size / this (1: never larger than the paper's)
+    roi_zoom_max: float = 3.0  # ... and at least roi_size / this (the largest magnification)
     roi_zoom_from_px: float = 50.0  # ... and only for people shorter than this (about 8 m; 0 = always)
     # Bystanders in ROI: extra crops of the ROI input per frame on tracked bystanders and on scan
     # strips round the horizon (0 = the paper's ROI), in one batch with the target's crop
-    roi_looks: int = 1
+    roi_looks: int = 1  # extra crops per frame beside the target's (0 = the paper's ROI)
     roi_looks_max: int = 4  # with a time budget, at most this many
     roi_budget_ms: float = 0.0  # > 0: as many looks as fit this per-frame time (ms, whole pipeline)
     roi_track_period: int = 3  # a bystander is due for a look every this many frames ...
@@ -101,9 +101,9 @@ class DetectorConfig:
     roi_scan_count: int = 4  # scan strips round the horizon
     roi_scan_centre: float = 0.555  # their rows are centred at this fraction of H (people >= ~2.5 m)
     roi_far_scan_count: int = 8  # far scan strips, roi_size / roi_far_scan_zoom each, magnified
-    roi_far_scan_zoom: float = 2.0
+    roi_far_scan_zoom: float = 2.0  # their magnification (crop = roi_size / this)
     roi_far_scan_centre: float = 0.505  # their rows' centre (fraction of H): people beyond ~8 m
-    roi_far_scan_period: int = 16
+    roi_far_scan_period: int = 16  # a far strip is due for a look every this many frames
     roi_full_reach_px: float = 150.0  # the 640x320 frame sees people at least this long (neck-ankle, ~2.5 m)
     merge_threshold: float = 0.9  # paper: theta_1 for eq. 1
     # A crop's copy of a person whose torso centre is this close to the crop's left/right border
