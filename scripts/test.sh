@@ -3,4 +3,5 @@
 set -euo pipefail
 cd "$(dirname "$0")/.."
 bash scripts/setup.sh
-exec .venv/bin/python -m pytest -q "$@"
+# One pytest worker per core (pytest-xdist): the suite is CPU-bound and single-threaded per test.
+exec .venv/bin/python -m pytest -q -n auto "$@"
