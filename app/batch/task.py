@@ -24,7 +24,6 @@ from pathlib import Path
 from types import SimpleNamespace
 from typing import Callable
 
-import numpy as np
 
 from pipeline.errors import InputError, PanotrackError
 from pipeline.io.atomic import atomic_write_json
@@ -142,7 +141,7 @@ class TrackJob:
                           ctx.inference_threads(), {"tracking_fps": summary["fps"]})
 
     def _track(self, ctx: WorkerContext) -> tuple[int, dict]:
-        from pipeline.io.tracks_jsonl import TracksWriter, run_video
+        from pipeline.io.tracks_jsonl import RunTally, TracksWriter, run_video
         from pipeline.runner import TrackingPipeline
 
         from ..robot_io import ImageKeeper, csv_odometry, input_odometry, input_summary, open_input, robot_outputs
@@ -170,18 +169,12 @@ class TrackJob:
                                     egomotion=s.egomotion)
             outputs = robot_outputs(flags, src, tf=pipe.egomotion_mode != "none")
             frames = ImageKeeper(src, outputs.wants_images)
-            timings: dict[str, list[float]] = {}
-            target_ids: list[int] = []
-            track_ids: set[int] = set()
+            tally = RunTally()
 
             def on_frame(res) -> None:
                 out.write(res)
                 outputs.send(res, frames.pop(res.frame))
-                for k, v in res.timing_ms.items():
-                    timings.setdefault(k, []).append(v)
-                track_ids.update(tr.id for tr in res.tracks if tr.confirmed)
-                if res.target_id is not None and (not target_ids or target_ids[-1] != res.target_id):
-                    target_ids.append(res.target_id)
+                tally.add(res)
                 ctx.frames(self.name)
 
             t0 = time.perf_counter()
@@ -202,11 +195,8 @@ class TrackJob:
                 "strategy": s.strategy,
                 "frames": n,
                 "skipped_frames": src.skipped,
-                "confirmed_tracks": len(track_ids),
-                "target_ids": target_ids,
-                "target_id_changes": max(0, len(target_ids) - 1),
+                **tally.to_json(),
                 "fps": round(n / wall, 2),
-                "timing_ms_median": {k: round(float(np.median(v)), 3) for k, v in timings.items()},
                 **{k: v for k, v in pipe.summary().items() if k != "frames"},
                 **input_summary(src),
                 **odo.to_json(),

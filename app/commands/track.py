@@ -8,12 +8,11 @@ import typing
 from dataclasses import replace
 from pathlib import Path
 
-import numpy as np
 
 from pipeline.config import STRATEGY_NAMES, AssociationName, EgomotionMode, PanotrackConfig, TargetRuleName
 from pipeline.errors import InputError
 from pipeline.io.atomic import writable_target
-from pipeline.io.tracks_jsonl import TracksWriter, run_video
+from pipeline.io.tracks_jsonl import RunTally, TracksWriter, run_video
 
 from ..robot_io import (ImageKeeper, add_bag_input_flags, add_robot_output_flags, csv_odometry, input_odometry,
                         input_summary, open_input, robot_outputs)
@@ -83,9 +82,7 @@ def run(args) -> int:
     total = src.frame_count
     if total and args.max_frames:
         total = min(total, args.max_frames)
-    timings: dict[str, list[float]] = {}
-    target_ids: list[int] = []
-    track_ids: set[int] = set()
+    tally = RunTally()
     frames = ImageKeeper(src, outputs.wants_images)
     t0 = time.perf_counter()
     ok = False
@@ -95,11 +92,7 @@ def run(args) -> int:
             def on_frame(res) -> None:
                 out.write(res)
                 outputs.send(res, frames.pop(res.frame))
-                for k, v in res.timing_ms.items():
-                    timings.setdefault(k, []).append(v)
-                track_ids.update(tr.id for tr in res.tracks if tr.confirmed)
-                if res.target_id is not None and (not target_ids or target_ids[-1] != res.target_id):
-                    target_ids.append(res.target_id)
+                tally.add(res)
                 bar.update(1)
 
             n = run_video(pipe, frames, on_frame, max_frames=args.max_frames, prefetch=args.prefetch)
@@ -116,12 +109,9 @@ def run(args) -> int:
         "strategy": args.strategy,
         "frames": n,
         "skipped_frames": src.skipped,
-        "confirmed_tracks": len(track_ids),
-        "target_ids": target_ids,
-        "target_id_changes": max(0, len(target_ids) - 1),
+        **tally.to_json(),
         "fps": round(n / wall, 2),  # end to end: decode, detection, tracking, writing
         "backend": estimator.describe(),
-        "timing_ms_median": {k: round(float(np.median(v)), 3) for k, v in timings.items()},
         **{k: v for k, v in pipe.summary().items() if k != "frames"},
         **input_summary(src),
         **odo.to_json(),
@@ -130,7 +120,7 @@ def run(args) -> int:
     if args.json:
         print_json(summary)
     else:
-        print(f"{args.input}: {n} frames, {len(track_ids)} confirmed tracks, target ids {target_ids}, "
+        print(f"{args.input}: {n} frames, {len(tally.track_ids)} confirmed tracks, target ids {tally.target_ids}, "
               f"{summary['fps']} fps [{args.strategy}]; tracks written to {os.path.abspath(args.out)}")
         if "out_bag" in summary:
             print(f"ROS 2 bag written to {os.path.abspath(summary['out_bag']['path'])}")

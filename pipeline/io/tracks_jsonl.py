@@ -17,6 +17,7 @@ One JSON object per processed frame (`FrameResult.to_json`): `frame` (int >= 0),
 """
 from __future__ import annotations
 
+import contextlib
 import json
 import math
 import os
@@ -98,10 +99,8 @@ def run_video(pipeline: Processor, source: Iterable[Frame], on_frame: Callable[[
     source is raised here, in the caller's thread, after the frames before it were processed;
     when the loop stops early (max_frames, an exception) the reader is stopped and joined before
     this returns, so the caller may close the source. prefetch=0: the plain serial loop."""
-    if prefetch <= 0:
-        return _run_serial(pipeline, source, on_frame, max_frames)
     n = 0
-    with _Prefetcher(source, prefetch) as frames:
+    with (_Prefetcher(source, prefetch) if prefetch > 0 else contextlib.nullcontext(source)) as frames:
         for frame in frames:
             result = pipeline.process(frame.image, frame.index, frame.t)
             n += 1
@@ -112,16 +111,29 @@ def run_video(pipeline: Processor, source: Iterable[Frame], on_frame: Callable[[
     return n
 
 
-def _run_serial(pipeline, source, on_frame, max_frames) -> int:
-    n = 0
-    for frame in source:
-        result = pipeline.process(frame.image, frame.index, frame.t)
-        n += 1
-        if on_frame is not None:
-            on_frame(result)
-        if max_frames is not None and n >= max_frames:
-            break
-    return n
+@dataclass
+class RunTally:
+    """What a run's summary reports of its frames: the per-stage timings, the confirmed track ids
+    and the sequence of target ids (a change of target appends one)."""
+
+    timings: dict[str, list[float]] = field(default_factory=dict)
+    target_ids: list[int] = field(default_factory=list)
+    track_ids: set[int] = field(default_factory=set)
+
+    def add(self, result) -> None:
+        for k, v in result.timing_ms.items():
+            self.timings.setdefault(k, []).append(v)
+        self.track_ids.update(tr.id for tr in result.tracks if tr.confirmed)
+        if result.target_id is not None and (not self.target_ids or self.target_ids[-1] != result.target_id):
+            self.target_ids.append(result.target_id)
+
+    def to_json(self) -> dict:
+        return {
+            "confirmed_tracks": len(self.track_ids),
+            "target_ids": list(self.target_ids),
+            "target_id_changes": max(0, len(self.target_ids) - 1),
+            "timing_ms_median": {k: round(float(np.median(v)), 3) for k, v in self.timings.items()},
+        }
 
 
 class _Prefetcher:
