@@ -230,8 +230,13 @@ def test_the_page_says_which_settings_made_the_frame_shown(server, page):
     page.wait_for_function("!document.getElementById('settings-note').hidden", timeout=10_000)
     note = page.locator("#settings-note").inner_text()
     assert note.startswith("Frame 5 was tracked with tiles, defaults. Your settings (roi, defaults) apply"), note
+    # the worker logs the event after the page has its answer: give it a moment
+    said = f"the change applies from frame {FRAMES} on"
+    deadline = time.monotonic() + 10
+    while not any(said in e["message"] for e in session_of(app).info()["events"]) and time.monotonic() < deadline:
+        time.sleep(0.05)
     events = session_of(app).info()["events"]
-    assert any(f"the change applies from frame {FRAMES} on" in e["message"] for e in events), events
+    assert any(said in e["message"] for e in events), events
 
 
 def test_the_api_docs_load_with_the_network_off(server, browser):

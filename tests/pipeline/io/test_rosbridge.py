@@ -98,6 +98,8 @@ def test_reconnects_after_the_bridge_restarts_and_advertises_again(stub):
             time.sleep(0.05)
         wait_for(lambda: len([o for o in stub.ops_of("publish", 2) if o["topic"] == TOPICS.people.name]) >= 1,
                  what="publishes on the second connection")
+        # the reactor thread counts the connection in its own time
+        wait_for(lambda: pub.counts["connects"] == 2, what="the second connection counted")
         stats = pub.stats()
     assert stats["connects"] == 2 and stats["disconnects"] >= 1
     second = [o for n, o in stub.ops if n == 2]
