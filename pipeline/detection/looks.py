@@ -75,14 +75,8 @@ def scan_regions(width: int, height: int, config: DetectorConfig) -> list[Box]:
     """The scan strips: roi_size crops at native resolution, centres spaced W / n round the
     horizon from column 0 (n = config.roi_scan_count; with 4 strips of 576 at W = 1920
     neighbours share 96 columns), rows centred at roi_scan_centre x H (clamped into the frame)."""
-    n = config.roi_scan_count
     w, h = min(config.roi_size[0], width), min(config.roi_size[1], height)
-    v0 = int(min(max(round(config.roi_scan_centre * height - h / 2), 0), height - h))
-    out = []
-    for i in range(n):
-        u0 = int(round(i * width / n - w / 2))
-        out.append((float(u0), float(v0), float(u0 + w), float(v0 + h)))
-    return out
+    return _ring(config.roi_scan_count, w, h, config.roi_scan_centre, width, height)
 
 
 def far_scan_regions(width: int, height: int, config: DetectorConfig) -> list[Box]:
@@ -94,12 +88,15 @@ def far_scan_regions(width: int, height: int, config: DetectorConfig) -> list[Bo
     if n <= 0:
         return []
     w, h = crop_size(config, config.roi_far_scan_zoom, width, height)
-    v0 = int(min(max(round(config.roi_far_scan_centre * height - h / 2), 0), height - h))
-    out = []
-    for i in range(n):
-        u0 = int(round(i * width / n - w / 2))
-        out.append((float(u0), float(v0), float(u0 + w), float(v0 + h)))
-    return out
+    return _ring(n, w, h, config.roi_far_scan_centre, width, height)
+
+
+def _ring(n: int, w: int, h: int, centre: float, width: int, height: int) -> list[Box]:
+    """n w x h boxes round the horizon, centres at columns i * W / n (the first straddles the
+    seam), rows centred at centre x H and clamped into the frame."""
+    v0 = int(min(max(round(centre * height - h / 2), 0), height - h))
+    return [(float(u0), float(v0), float(u0 + w), float(v0 + h))
+            for u0 in (int(round(i * width / n - w / 2)) for i in range(n))]
 
 
 def inside(box: Box, u: float, v: float, width: int) -> bool:
