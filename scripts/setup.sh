@@ -1,8 +1,9 @@
 #!/usr/bin/env bash
 # Installs everything panotrack needs on a fresh Debian machine (idempotent):
 # Debian chromium for the browser tests, a virtual environment in .venv with the package and its
-# test extras and Ray (the `ray` extra, for `batch --ray` and its tests: ~15 s from PyPI), and the
-# pose model in the cache (`panotrack model fetch`).
+# test extras, Ray (the `ray` extra, for `batch --ray` and its tests: ~15 s from PyPI) and NNCF (the
+# `int8` extra: `model fetch` quantises the pose model with it), and the pose model in the cache
+# (`panotrack model fetch`: the ONNX, its int8 version, the measured `--backend auto`).
 set -euo pipefail
 cd "$(dirname "$0")/.."
 
@@ -21,7 +22,7 @@ if [ ! -x .venv/bin/python ]; then
   python3 -m venv .venv
 fi
 echo "[setup] installing panotrack into .venv"
-.venv/bin/python -m pip install --quiet --disable-pip-version-check -e '.[test,ray]' 2>&1 | grep -v "is ignored" || true
+.venv/bin/python -m pip install --quiet --disable-pip-version-check -e '.[test,ray,int8]' 2>&1 | grep -v "is ignored" || true
 # trackeval (HOTA) without its dependencies: its metadata pulls opencv-python, which would shadow
 # the headless OpenCV wheel (FACTS.md); everything it needs at run time is already installed.
 .venv/bin/python -m pip install --quiet --disable-pip-version-check --no-deps trackeval==1.3.0 2>&1 | grep -v "is ignored" || true

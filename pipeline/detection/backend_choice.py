@@ -15,8 +15,10 @@ a load change hits all alike); its figure is its fastest pass in ms (the nearest
 
 The choice is measured once per machine and model and cached as JSON in
 `<cache>/backends/choice-<key>.json`, key = sha256 of (CPU model, usable cores of the machine, the model's
-sha256, the onnxruntime and OpenVINO versions): another CPU, core count, model or runtime
-measures again. It is measured by `panotrack model fetch` / `model check` or on first use by a
+sha256, the provisioned int8 model's tag or none, the onnxruntime and OpenVINO versions): another CPU,
+core count, model, int8 model or runtime measures again. OpenVINO int8 is a candidate only where
+provisioning quantised the model (quantise.py); it becomes auto only by passing the same check
+and being the fastest. It is measured by `panotrack model fetch` / `model check` or on first use by a
 command (which renders the check frames: pipeline/detection never imports the scenes); without
 a cached choice and without check frames, auto is onnxruntime (said in one line).
 """
@@ -46,7 +48,7 @@ REFERENCE = ("onnxruntime", "fp32")
 TOLERANCE_PX = 1.0
 MIN_IOU = 0.5
 MIN_MATCH = 0.98
-CHOICE_VERSION = 2
+CHOICE_VERSION = 3
 
 CheckFrames = Callable[[], Sequence[np.ndarray]]  # BGR panoramas with people in them
 
@@ -155,9 +157,10 @@ def runtime_versions() -> dict[str, str]:
     return out
 
 
-def machine_identity(model_sha256: str, cores: int, cpu: str | None = None, versions: dict | None = None) -> dict:
+def machine_identity(model_sha256: str, cores: int, cpu: str | None = None, versions: dict | None = None,
+                     int8: str | None = None) -> dict:
     return {"cpu": cpu if cpu is not None else cpu_model(), "cores": int(cores), "model_sha256": model_sha256,
-            "runtimes": versions if versions is not None else runtime_versions()}
+            "int8": int8, "runtimes": versions if versions is not None else runtime_versions()}
 
 
 def cache_key(identity: dict) -> str:
@@ -217,8 +220,9 @@ def load_choice(identity: dict, cache: Path | None = None) -> Choice | None:
 # -- measuring ----------------------------------------------------------------------------------
 
 
-def candidates() -> list[tuple[str, str]]:
-    """Every backend x precision worth trying here, the reference first."""
+def candidates(model_path=None) -> list[tuple[str, str]]:
+    """Every backend x precision worth trying here, the reference first; OpenVINO int8 where the
+    model (`model_path`, None = the default one) has a provisioned int8 version."""
     out = [REFERENCE]
     try:
         ov = import_openvino()
@@ -228,7 +232,20 @@ def candidates() -> list[tuple[str, str]]:
     out.append(("openvino", "fp32"))
     if "BF16" in caps:
         out.append(("openvino", "bf16"))
+    if int8_tag(model_path) is not None:
+        out.append(("openvino", "int8"))
     return out
+
+
+def int8_tag(model_path) -> str | None:
+    """The tag of the model's provisioned int8 version, None without one (or without the model)."""
+    from .quantise import find_int8
+
+    path, _ = model_store.resolve_model_path(model_path)
+    if not path.is_file():
+        return None
+    found = find_int8(model_sha256(path))
+    return found.tag if found is not None else None
 
 
 def measure(model_path, frames: Sequence[np.ndarray], threads: int, passes: int = 3,
@@ -241,7 +258,7 @@ def measure(model_path, frames: Sequence[np.ndarray], threads: int, passes: int 
 
     if not frames:
         raise InputError("the accuracy check needs at least one frame")
-    cands = candidate_list or candidates()
+    cands = candidate_list or candidates(model_path)
     if cands[0] != REFERENCE:
         cands = [REFERENCE] + [c for c in cands if c != REFERENCE]
     H, W = frames[0].shape[:2]
@@ -301,8 +318,14 @@ def identity_for(model_path) -> dict:
     path, _ = model_store.resolve_model_path(model_path)
     if not path.is_file():
         model_store.check_model(model_path)  # the missing-model error with its fixing command
+    return machine_identity(model_sha256(path), available_cores(), int8=int8_tag(path))
+
+
+def model_sha256(path) -> str:
+    """The model file's sha256, hashed once per file version."""
+    path = Path(path)
     st = path.stat()
-    return machine_identity(_sha256(str(path.resolve()), st.st_size, st.st_mtime_ns), available_cores())
+    return _sha256(str(path.resolve()), st.st_size, st.st_mtime_ns)
 
 
 @lru_cache(maxsize=16)
@@ -336,8 +359,12 @@ def resolve(backend: str, precision: str, model_path, threads: int = 0, frames_f
         backend = env_backend()
         if backend not in BACKEND_NAMES:
             raise InputError(f"$PANOTRACK_BACKEND must be one of {', '.join(BACKEND_NAMES)}, not {backend!r}")
-    if precision == "int8":
-        raise BackendUnavailable(INT8_MISSING)
+    if precision == "int8":  # only OpenVINO runs int8, and only a provisioned model (quantise.py)
+        if backend == "onnxruntime":
+            raise BackendUnavailable("backend onnxruntime runs fp32 only, not int8; use --backend openvino for int8")
+        if int8_tag(model_path) is None:
+            raise BackendUnavailable(INT8_MISSING)
+        return ("openvino", "int8")
     if backend != "auto":
         return backend, precision
     if precision not in ("auto", "fp32", "bf16"):

@@ -12,7 +12,9 @@ the backend's own memory: valid until the next `run` (the estimator decodes it a
   shapes are markedly faster than a dynamic batch, so the model is reshaped and compiled once per
   input shape a strategy uses (FULL 1x640x320, TILES 3x576x352, ROI crop 1x576x192) and the
   compiled models are kept. Precision is `INFERENCE_PRECISION_HINT`: "fp32" (f32) or "bf16"
-  (bf16, OpenVINO's default on CPUs with bf16 support).
+  (bf16, OpenVINO's default on CPUs with bf16 support); "int8" runs the NNCF-quantised IR that
+  provisioning stored beside the model (quantise.py), its float remainder (the head's decoding)
+  in f32.
 
 `open_backend(name, precision, ...)` builds a concrete one; anything that keeps it from working
 (the module missing, a compile failure, a precision the backend has not) is a BackendUnavailable
@@ -33,8 +35,8 @@ from ..errors import ModelError
 
 BACKEND_NAMES: tuple[str, ...] = typing.get_args(BackendName)
 PRECISION_NAMES: tuple[str, ...] = typing.get_args(PrecisionName)
-INT8_MISSING = ("precision int8 is not available: panotrack provisions no quantised model (fp32 and bf16 "
-                "are the precisions; see README, Speed)")
+INT8_MISSING = ("precision int8 is not provisioned for this model: `panotrack model check` quantises it "
+                "(NNCF, calibrated on rendered scenes; README, Speed)")
 
 
 class BackendUnavailable(ModelError):
@@ -43,7 +45,7 @@ class BackendUnavailable(ModelError):
 
 class InferenceBackend(Protocol):
     name: str  # "onnxruntime" | "openvino"
-    precision: str  # "fp32" | "bf16": what the backend actually computes in
+    precision: str  # "fp32" | "bf16" | "int8": what the backend actually computes in
     device: str  # "cpu" | "cuda"
 
     def run(self, batch: np.ndarray) -> np.ndarray:
@@ -141,16 +143,17 @@ class OpenVinoBackend:
             ov = import_openvino()
         except ImportError as exc:
             raise BackendUnavailable(f"backend openvino is not installed ({_first_line(exc)}); pip install openvino") from None
-        if precision == "int8":
-            raise BackendUnavailable(INT8_MISSING)
         self._ov = ov
         self.model_path = Path(model_path)
+        self.int8 = precision == "int8"
+        if self.int8:
+            self.model_path = int8_model_for(self.model_path).xml
         self.threads = threads
         self.core = ov.Core()
         caps = self.core.get_property("CPU", "OPTIMIZATION_CAPABILITIES")
         if precision == "bf16" and "BF16" not in caps:
             raise BackendUnavailable("precision bf16 is not supported by this CPU (OpenVINO lists no BF16 capability)")
-        self._hint = None if precision == "auto" else precision
+        self._hint = None if precision == "auto" else ("fp32" if self.int8 else precision)
         self._compiled: dict[tuple, object] = {}  # (N, h, w) -> infer request
         # Compile one shape now: a model OpenVINO cannot take fails here, where auto can fall back.
         self._request(tuple(warm_shape))
@@ -178,7 +181,8 @@ class OpenVinoBackend:
             raise BackendUnavailable(f"backend openvino cannot compile {self.model_path.name} for input {n}x{w}x{h} ({_first_line(exc)})") from None
         if len(self._compiled) >= self.MAX_SHAPES:
             self._compiled.pop(next(iter(self._compiled)))
-        self._actual_precision = "bf16" if compiled.get_property("INFERENCE_PRECISION_HINT") == ov.Type.bf16 else "fp32"
+        self._actual_precision = ("int8" if self.int8 else
+                                  "bf16" if compiled.get_property("INFERENCE_PRECISION_HINT") == ov.Type.bf16 else "fp32")
         req = self._compiled[key] = compiled.create_infer_request()
         return req
 
@@ -189,13 +193,25 @@ class OpenVinoBackend:
         return req.get_output_tensor(0).data
 
 
+def int8_model_for(onnx_path: Path):
+    """The provisioned int8 IR of this ONNX (quantise.py); BackendUnavailable when there is none."""
+    from .backend_choice import model_sha256
+    from .quantise import find_int8
+
+    try:
+        found = find_int8(model_sha256(onnx_path))
+    except OSError:  # no model file: nothing can have been quantised from it
+        found = None
+    if found is None:
+        raise BackendUnavailable(INT8_MISSING)
+    return found
+
+
 # -- by name ------------------------------------------------------------------------------------
 
 
 def open_backend(name: str, precision: str, model_path: str | os.PathLike, threads: int, spinning: bool = True) -> InferenceBackend:
     """A concrete backend ("onnxruntime" or "openvino") at `precision` ("auto" = its default)."""
-    if precision == "int8":
-        raise BackendUnavailable(INT8_MISSING)
     if name == "onnxruntime":
         if precision not in ("auto", "fp32"):
             raise BackendUnavailable(f"backend onnxruntime runs fp32 only, not {precision}; use --backend openvino for {precision}")

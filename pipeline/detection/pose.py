@@ -94,7 +94,7 @@ class PoseEstimator:
         try:
             self.backend: InferenceBackend = open_backend(name, precision, info.path, self.threads, config.thread_spinning)
         except BackendUnavailable as exc:
-            if config.backend != "auto" or name == "onnxruntime":
+            if config.backend != "auto" or name == "onnxruntime" or config.precision == "int8":
                 raise
             backend_choice.say_once(f"backend auto: {exc}; using onnxruntime")
             self.backend = open_backend("onnxruntime", "fp32", info.path, self.threads, config.thread_spinning)

@@ -29,7 +29,7 @@ def error_line(capsys) -> str:
 @pytest.mark.parametrize("flags, message", [
     (["--backend", "tensorrt"], "--backend must be one of auto, onnxruntime, openvino, not 'tensorrt'"),
     (["--precision", "fp8"], "--precision must be one of auto, fp32, bf16, int8, not 'fp8'"),
-    (["--precision", "int8"], "precision int8 is not available"),
+    (["--backend", "onnxruntime", "--precision", "int8"], "onnxruntime runs fp32 only"),
     (["--backend", "onnxruntime", "--precision", "bf16"], "onnxruntime runs fp32 only"),
 ])
 def test_bad_backend_values_are_one_line(capsys, tmp_path, monkeypatch, command, flags, message):

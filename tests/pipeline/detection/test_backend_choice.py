@@ -117,11 +117,12 @@ def measured(**ms):
 def test_the_key_changes_with_cpu_cores_model_and_runtimes():
     keys = {bc.cache_key(ID)}
     for other in (bc.machine_identity("ab" * 32, 4, cpu="Test CPU", versions=ID["runtimes"]),
+                  bc.machine_identity("ab" * 32, 2, cpu="Test CPU", versions=ID["runtimes"], int8="0123456789abcdef"),
                   bc.machine_identity("ab" * 32, 2, cpu="Other CPU", versions=ID["runtimes"]),
                   bc.machine_identity("cd" * 32, 2, cpu="Test CPU", versions=ID["runtimes"]),
                   bc.machine_identity("ab" * 32, 2, cpu="Test CPU", versions={"onnxruntime": "1", "openvino": "3"})):
         keys.add(bc.cache_key(other))
-    assert len(keys) == 5
+    assert len(keys) == 6
     assert bc.cache_key(dict(ID)) == bc.cache_key(ID)  # stable
 
 
@@ -164,10 +165,26 @@ def test_a_named_backend_is_taken_as_it_is(fake_identity, tmp_path):
     assert bc.resolve("onnxruntime", "auto", None, cache=tmp_path) == ("onnxruntime", "auto")
 
 
-def test_int8_is_a_clear_error(fake_identity, tmp_path):
-    for backend in ("auto", "openvino", "onnxruntime"):
-        with pytest.raises(BackendUnavailable, match="int8 is not available"):
+def test_int8_runs_on_openvino_where_provisioned_and_is_a_clear_error_elsewhere(fake_identity, tmp_path, monkeypatch):
+    monkeypatch.setattr(bc, "int8_tag", lambda model: None)  # not provisioned
+    for backend in ("auto", "openvino"):
+        with pytest.raises(BackendUnavailable, match="int8 is not provisioned.*`panotrack model check` quantises it"):
             bc.resolve(backend, "int8", None, cache=tmp_path)
+    with pytest.raises(BackendUnavailable, match="onnxruntime runs fp32 only, not int8"):
+        bc.resolve("onnxruntime", "int8", None, cache=tmp_path)
+    monkeypatch.setattr(bc, "int8_tag", lambda model: "0123456789abcdef")  # provisioned
+    assert bc.resolve("auto", "int8", None, cache=tmp_path) == ("openvino", "int8")
+    assert bc.resolve("openvino", "int8", None, cache=tmp_path) == ("openvino", "int8")
+
+
+def test_auto_takes_int8_only_when_it_passes_and_is_fastest():
+    ch = bc.Choice(ID, measured(onnxruntime_fp32=100.0, openvino_bf16=40.0, openvino_int8=35.0), 4)
+    assert ch.best() == ("openvino", "int8")
+    ch = bc.Choice(ID, measured(onnxruntime_fp32=100.0, openvino_bf16=40.0, openvino_int8=45.0), 4)
+    assert ch.best() == ("openvino", "bf16")  # slower: not chosen
+    ch = bc.Choice(ID, measured(onnxruntime_fp32=100.0, openvino_bf16=40.0, openvino_int8=-30.0), 4)
+    assert ch.best() == ("openvino", "bf16")  # faster but failed the accuracy check
+    assert ch.best("int8") == bc.REFERENCE
 
 
 def test_auto_without_a_choice_is_onnxruntime_said_once(fake_identity, tmp_path, caplog):

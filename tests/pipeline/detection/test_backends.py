@@ -47,8 +47,8 @@ def test_the_session_asks_for_cuda_and_reports_the_device_it_got(monkeypatch, tm
 
 @pytest.mark.parametrize("name, precision, message", [
     ("onnxruntime", "bf16", "onnxruntime runs fp32 only"),
-    ("onnxruntime", "int8", "int8 is not available"),
-    ("openvino", "int8", "int8 is not available"),
+    ("onnxruntime", "int8", "onnxruntime runs fp32 only"),
+    ("openvino", "int8", "int8 is not provisioned for this model"),
     ("tensorrt", "fp32", "unknown backend 'tensorrt'"),
 ])
 def test_what_a_backend_cannot_do_is_a_one_line_error(tmp_path, name, precision, message):
