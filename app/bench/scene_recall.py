@@ -123,10 +123,13 @@ class RecallReport:
     render_ms: float
     frames_per_band: int
     seed: int
+    backend: dict = field(default_factory=dict)  # what ran the model (PoseEstimator.describe)
+    agreement: dict | None = None  # against onnxruntime fp32 on the same frames (--against-fp32)
 
     def to_json(self) -> dict:
         keys = ("full", "tiles", "roi", "roi_fixed", "full@target")
-        return {
+        extra = {"backend": self.backend} | ({"agreement_with_onnxruntime_fp32": self.agreement} if self.agreement else {})
+        return extra | {
             "frames_per_band": self.frames_per_band,
             "people_per_frame": PEOPLE_PER_FRAME,
             "seed": self.seed,
@@ -195,8 +198,12 @@ def run_recall(
     bands=BANDS,
     progress=None,
     detector=None,
+    against_reference: bool = False,
 ) -> RecallReport:
-    """Render the band frames and run FULL, TILES and ROI on them (the real model)."""
+    """Render the band frames and run FULL, TILES and ROI on them (the real model). With
+    `against_reference`, onnxruntime fp32 runs the same strategies on the same frames too and the
+    report carries the agreement of the detector's boxes and keypoints with it
+    (backend_choice.agreement: paired detections, median box corner and keypoint differences)."""
     from pipeline.detection.pose import PoseEstimator
     from pipeline.detection.strategies import make_strategy
     from pipeline.scenes.people import scene_people
@@ -207,6 +214,14 @@ def run_recall(
     roi_cfg = replace(detector, roi_looks=0, roi_budget_ms=0.0)  # the target's crop alone
     strategies = {name: make_strategy(name, estimator, roi_cfg if name == "roi" else detector) for name in STRATEGY_NAMES}
     strategies["roi_fixed"] = make_strategy("roi", estimator, replace(roi_cfg, roi_zoom_ref_px=0.0))
+    reference = None
+    if against_reference:
+        ref_cfg = replace(detector, backend="onnxruntime", precision="fp32")
+        ref_est = PoseEstimator(model_path, ref_cfg)
+        ref_roi = replace(ref_cfg, roi_looks=0, roi_budget_ms=0.0)
+        reference = {name: make_strategy(name, ref_est, ref_roi if name == "roi" else ref_cfg) for name in STRATEGY_NAMES}
+    outputs: list = []
+    ref_outputs: list = []
     prepared = [PreparedCutOut.of(c) for c in (cutouts if cutouts is not None else scene_people(model_path=model_path))]
     stats = [BandStats(tuple(b)) for b in bands]
     detect_ms = {k: 0.0 for k in strategies}
@@ -228,6 +243,13 @@ def run_recall(
                 t1 = time.perf_counter()
                 result = strat.detect(img, cam)
                 detect_ms[name] += (time.perf_counter() - t1) * 1000.0
+                if reference is not None and name in reference:
+                    ref = reference[name]
+                    ref.reset()
+                    if name == "roi":
+                        ref.set_target(_body_centre(target), _extent(target))
+                    outputs.append(result.detections)
+                    ref_outputs.append(ref.detect(img, cam).detections)
                 found = match(result.detections, truth, cam.width)
                 keys = [name] + (["full@target"] if name == "full" else [])
                 for key in keys:
@@ -242,4 +264,10 @@ def run_recall(
                             st.range_ratios.setdefault(key, []).append(math.hypot(d.x, d.y) / math.hypot(p.x, p.y))
             if progress is not None:
                 progress(n_frames, len(bands) * frames_per_band)
-    return RecallReport(stats, {k: v / max(1, n_frames) for k, v in detect_ms.items()}, 1000.0 * render_s / max(1, n_frames), frames_per_band, seed)
+    report = RecallReport(stats, {k: v / max(1, n_frames) for k, v in detect_ms.items()}, 1000.0 * render_s / max(1, n_frames), frames_per_band, seed)
+    report.backend = estimator.describe()
+    if reference is not None:
+        from pipeline.detection.backend_choice import agreement
+
+        report.agreement = agreement(ref_outputs, outputs, cam.width).to_json()
+    return report

@@ -104,7 +104,7 @@ def compare_backends(args, config: DetectorConfig, names: list[str], frames, log
     from pipeline.detection import backend_choice
 
     runners = []
-    for be, prec in backend_choice.candidates():
+    for be, prec in backend_choice.candidates(args.model):
         try:
             est = PoseEstimator(args.model, replace(config, backend=be, precision=prec))
         except backend_choice.BackendUnavailable as exc:

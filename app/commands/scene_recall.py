@@ -15,6 +15,8 @@ def register(sub) -> None:
     )
     p.add_argument("--frames", metavar="N", default="8", help="rendered frames per distance band (4 people each; default 8)")
     p.add_argument("--seed", metavar="N", default="0", help="random seed of the placements (default 0)")
+    p.add_argument("--against-fp32", action="store_true",
+                   help="also run onnxruntime fp32 on the same frames and report the boxes' and keypoints' agreement with it")
     p.add_argument("--tile-input", metavar="WxH", default=None, help="TILES model input (default: the strategy's, 576x352)")
     p.add_argument("--bands", metavar="A-B,...", default=None,
                    help="distance bands in metres (default: 1-2,2-4,4-6,6-8,8-10,10-12,12-15)")
@@ -63,11 +65,16 @@ def _run(args) -> int:
     if args.tile_input:
         detector = replace(detector, tile_input_size=parse_size(args.tile_input, "--tile-input"))
     kwargs = {"bands": _bands(args.bands)} if args.bands else {}
-    report = run_recall(frames_per_band=frames, seed=seed, model_path=args.model, progress=progress, detector=detector, **kwargs)
+    report = run_recall(frames_per_band=frames, seed=seed, model_path=args.model, progress=progress, detector=detector,
+                        against_reference=args.against_fp32, **kwargs)
     if args.json:
         print_json(report.to_json())
     else:
         print(report.table())
+        if report.agreement:
+            a = report.agreement
+            print(f"\nagainst onnxruntime fp32: {a['paired']} of {a['reference_detections']} / {a['candidate_detections']} detections paired, "
+                  f"median box {a['box_median_px']} px, keypoints {a['keypoint_median_px']} px")
         print(f"\nrender {report.render_ms:.0f} ms/frame; detect ms/frame: "
               + ", ".join(f"{k} {v:.0f}" for k, v in report.detect_ms.items()))
     return 0

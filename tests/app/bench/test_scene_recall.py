@@ -35,3 +35,18 @@ def test_the_zoomed_crop_finds_a_far_target_the_papers_fixed_crop_misses():
     assert band.targets == 4
     assert band.recall("roi") >= 0.75
     assert band.recall("roi") > band.recall("roi_fixed")
+
+
+@pytest.mark.model
+def test_against_fp32_reports_the_agreement_with_onnxruntime():
+    """OpenVINO fp32 computes what onnxruntime fp32 computes (0.00 px measured): every detection
+    pairs and the medians are far below a pixel; the reference's own agreement would be exact."""
+    from app.bench.scene_recall import run_recall
+    from pipeline.config import DetectorConfig
+
+    report = run_recall(frames_per_band=1, bands=((2.0, 3.0),), detector=DetectorConfig(backend="openvino", precision="fp32"),
+                        against_reference=True)
+    ag = report.to_json()["agreement_with_onnxruntime_fp32"]
+    assert ag["reference_detections"] >= 4 and ag["paired"] == ag["reference_detections"] == ag["candidate_detections"]
+    assert ag["box_median_px"] < 0.05 and ag["keypoint_median_px"] < 0.05
+    assert report.to_json()["backend"]["backend"] == "openvino"
