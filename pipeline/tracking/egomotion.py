@@ -62,24 +62,29 @@ def column_mask(boxes: list[Box], image_width: int, image_height: int, config: E
 
 
 def masked_circular_ncc(f1: np.ndarray, m1: np.ndarray, f2: np.ndarray, m2: np.ndarray) -> np.ndarray:
-    """ncc(s) for every circular shift s of f2 against f1 (see the module docstring); (w,)."""
-    m1 = np.broadcast_to(m1, f1.shape).astype(np.float64)
-    m2 = np.broadcast_to(m2, f2.shape).astype(np.float64)
+    """ncc(s) for every circular shift s of f2 against f1 (see the module docstring); (w,).
+
+    The masks are per column (the same in every row), and a correlation summed over the rows is
+    the inverse FFT of the row sum of the cross spectra, so each of the three correlations is
+    one inverse FFT of one row, and the two that involve a mask need the rows' FFT of one side
+    only: 2 FFTs of the band per frame instead of 6, 3 inverse FFTs of one row instead of 3 of
+    every row (the same sums, in another order)."""
+    w = f1.shape[1]
+    m1 = np.broadcast_to(m1, (w,)).astype(np.float64) if np.ndim(m1) <= 1 else np.asarray(m1, np.float64)[0]
+    m2 = np.broadcast_to(m2, (w,)).astype(np.float64) if np.ndim(m2) <= 1 else np.asarray(m2, np.float64)[0]
 
     def centred(f, m):
-        n = np.maximum(m.sum(axis=1, keepdims=True), 1.0)
+        n = max(float(m.sum()), 1.0)
         return m * (f - (f * m).sum(axis=1, keepdims=True) / n)
 
     A, B = centred(f1, m1), centred(f2, m2)
     F = np.fft.rfft
-    w = f1.shape[1]
-
-    def corr(a, b):  # sum over rows of sum_u a(u) b(u + s)
-        return np.fft.irfft(np.conj(F(a, axis=1)) * F(b, axis=1), n=w, axis=1).sum(axis=0)
-
-    num = corr(A, B)
-    e1 = corr(A * A, m2)
-    e2 = corr(m1, B * B)
+    FA = F(A, axis=1)
+    FB = F(B, axis=1)
+    # sum over rows of sum_u a(u) b(u + s) = irfft(sum_rows conj(F a) F b)
+    num = np.fft.irfft((np.conj(FA) * FB).sum(axis=0), n=w)
+    e1 = np.fft.irfft(np.conj(F(A * A, axis=1).sum(axis=0)) * F(m2), n=w)  # m2 is the same in every row
+    e2 = np.fft.irfft(np.conj(F(m1)) * F(B * B, axis=1).sum(axis=0), n=w)
     with np.errstate(invalid="ignore", divide="ignore"):
         ncc = num / np.sqrt(np.maximum(e1 * e2, 1e-12))
     return np.nan_to_num(ncc, nan=0.0)
