@@ -111,6 +111,7 @@ def run(args) -> int:
         "skipped_frames": src.skipped,
         **tally.to_json(),
         "fps": round(n / wall, 2),  # end to end: decode, detection, tracking, writing
+        **tally.model_share(wall * 1000.0),
         "backend": estimator.describe(),
         **{k: v for k, v in pipe.summary().items() if k != "frames"},
         **input_summary(src),

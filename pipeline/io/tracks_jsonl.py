@@ -127,6 +127,17 @@ class RunTally:
         if result.target_id is not None and (not self.target_ids or self.target_ids[-1] != result.target_id):
             self.target_ids.append(result.target_id)
 
+    def model_share(self, wall_ms: float) -> dict:
+        """The model's share of the run's wall time, 1 - that = the non-model share (decode,
+        pre- and post-processing, ego-motion, tracking, writing, one-time compiles: all of it):
+        {"model_ms_per_frame", "wall_ms_per_frame", "non_model_share"} (means, not medians)."""
+        model = self.timings.get("detect_inference", [])
+        if not model or wall_ms <= 0:
+            return {}
+        per = wall_ms / len(model)
+        return {"model_ms_per_frame": round(float(np.mean(model)), 2), "wall_ms_per_frame": round(per, 2),
+                "non_model_share": round(1.0 - float(np.sum(model)) / wall_ms, 3)}
+
     def to_json(self) -> dict:
         return {
             "confirmed_tracks": len(self.track_ids),

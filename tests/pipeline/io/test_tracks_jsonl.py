@@ -70,3 +70,12 @@ def test_a_run_that_fails_leaves_the_earlier_file_and_no_temp_file(tmp_path):
 def test_run_video_stops_after_max_frames():
     pipe = Counter()
     assert run_video(pipe, frames(10), max_frames=3) == 3 and pipe.seen == [0, 1, 2]
+
+
+def test_the_model_share_is_model_time_over_wall_time():
+    from pipeline.io.tracks_jsonl import RunTally
+
+    tally = RunTally(timings={"detect_inference": [10.0, 20.0], "total": [12.0, 25.0]})
+    # 2 frames in 60 ms of wall time, 30 ms of them in the model: half of the time is not the model
+    assert tally.model_share(60.0) == {"model_ms_per_frame": 15.0, "wall_ms_per_frame": 30.0, "non_model_share": 0.5}
+    assert RunTally().model_share(60.0) == {}  # no model ran (nothing to share)
