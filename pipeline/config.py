@@ -117,7 +117,7 @@ class DetectorConfig:
     keypoint_threshold: float = 0.3  # a joint counts as seen above this score
     threads: int = 0  # inference threads (onnxruntime intra-op, OpenVINO); 0 = every core this process may use
     backend: BackendName = "auto"  # inference runtime: "onnxruntime", "openvino" or "auto" (the fastest that agrees with onnxruntime fp32 here; README, Speed)
-    precision: PrecisionName = "auto"  # "fp32", "bf16" (OpenVINO) or "auto" (the backend's measured best); "int8" is not provisioned
+    precision: PrecisionName = "auto"  # "fp32", "bf16", "int8" (OpenVINO; int8 once `model check` quantised the model) or "auto" (the measured best)
     thread_spinning: bool = True  # busy-wait between ops (faster; False is kinder to a shared CPU)
 
 

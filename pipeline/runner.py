@@ -80,6 +80,13 @@ class TrackingPipeline:
         self._handover: dict | None = None  # the hand-over the next frame reports
         self._budget = None  # looks.LookBudget while detector.roi_budget_ms > 0
 
+    def prepare(self) -> None:
+        """Compile the model for every input the strategy (and ROI's bootstrap) will use, before
+        the first frame rather than on it (PoseEstimator.prepare)."""
+        for strat in (self.strategy, self.bootstrap):
+            if strat is not None and self.estimator is not None and hasattr(strat, "model_inputs"):
+                self.estimator.prepare(strat.model_inputs())
+
     def _build_strategy(self, name: str) -> None:
         """The named strategy on the shared estimator, and ROI's bootstrap strategy."""
         from .detection.pose import PoseEstimator

@@ -73,7 +73,8 @@ def add_backend_flags(parser: argparse.ArgumentParser) -> None:
                         help="inference runtime (default: $PANOTRACK_BACKEND, else auto = the fastest that agrees with "
                              "onnxruntime fp32 on this machine, measured once and cached)")
     parser.add_argument("--precision", default="auto", metavar="{" + ",".join(PRECISION_NAMES) + "}",
-                        help="inference precision where the backend has a choice (default auto; int8 is not provisioned)")
+                        help="inference precision where the backend has a choice (default auto; int8: OpenVINO on the model that "
+                             "`panotrack model fetch` / `model check` quantised)")
 
 
 def backend_config(args, detector=None):

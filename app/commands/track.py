@@ -74,6 +74,7 @@ def run(args) -> int:
             print(f"panotrack: warning: {odometry.summary()}; first: {odometry.messages[0]}", file=sys.stderr)
         estimator = PoseEstimator(args.model, config.detector)
         pipe = TrackingPipeline(config, estimator, args.strategy, odometry=odometry, egomotion=args.egomotion)
+        pipe.prepare()  # the model compiled for every input now, not on the frames that first use them
         # /tf only when odometry or ego-motion gives the robot a pose; an existing --out-bag is refused here
         outputs = robot_outputs(args, src, tf=pipe.egomotion_mode != "none")
     except BaseException:

@@ -186,6 +186,10 @@ class OpenVinoBackend:
         req = self._compiled[key] = compiled.create_infer_request()
         return req
 
+    def prepare(self, shape: tuple[int, int, int]) -> None:
+        """Compile the model for input (N, h, w) now, not on its first frame (a 0.3-1 s stall)."""
+        self._request(tuple(int(x) for x in shape))
+
     def run(self, batch: np.ndarray) -> np.ndarray:
         n, h, w, _ = batch.shape
         req = self._request((n, h, w))

@@ -144,6 +144,21 @@ class PoseEstimator:
         return canvas, boxes
 
     # -- inference -----------------------------------------------------------------------------
+    def prepare(self, inputs) -> None:
+        """Get the backend ready for these model inputs, [(N, (w, h)), ...], before the first
+        frame: OpenVINO compiles each input shape once (0.3-1 s each), which would otherwise stall
+        the frame that first uses it. A shape that fails to compile is left to `run` (its error or
+        auto's fallback)."""
+        prepare = getattr(self.backend, "prepare", None)
+        if prepare is None:
+            return
+        for n, size in inputs:
+            w, h = check_input_size(size)
+            try:
+                prepare((int(n), h, w))
+            except BackendUnavailable:
+                return
+
     def run(self, batch: np.ndarray) -> np.ndarray:
         """One inference on a uint8 [N, h, w, 3] BGR batch -> raw output [N, 56, A]."""
         try:

@@ -78,6 +78,10 @@ class Strategy:
         self.estimator = estimator
         self.config = config
 
+    def model_inputs(self) -> list[tuple[int, tuple[int, int]]]:
+        """The batches this strategy hands the model, [(N, (w, h)), ...] (for PoseEstimator.prepare)."""
+        return [(1, tuple(self.config.full_size))]
+
     def set_target(self, pixel: Pixel | None) -> None:
         """Where the target is now (frame pixels); only ROI uses it."""
 
@@ -169,6 +173,9 @@ class TilesStrategy(Strategy):
     def input_size(self) -> tuple[int, int]:
         return tuple(self.config.tile_input_size or DEFAULT_TILE_INPUT)
 
+    def model_inputs(self) -> list[tuple[int, tuple[int, int]]]:
+        return [(int(self.config.tile_count), self.input_size)]
+
     def detect(self, frame: np.ndarray, camera: EquirectCamera) -> DetectionResult:
         t_start = time.perf_counter()
         self._check(frame, camera)
@@ -200,6 +207,14 @@ class RoiStrategy(Strategy):
         self.hints: list[LookHint] = []
         self.looks = config.roi_looks  # extra crops next frame (a time budget may change it)
         self.scheduler = LookScheduler(config)
+
+    def model_inputs(self) -> list[tuple[int, tuple[int, int]]]:
+        """The frame, and batches of 1 to 1 + roi_looks crops (the target's and its looks; with a
+        time budget up to roi_looks_max looks)."""
+        cfg = self.config
+        looks = max(cfg.roi_looks, cfg.roi_looks_max) if cfg.roi_budget_ms > 0 else cfg.roi_looks
+        crops = [(k, tuple(cfg.roi_size)) for k in range(1, 2 + max(0, int(looks)))]
+        return super().model_inputs() + crops
 
     def set_target(self, pixel: Pixel | None, extent_px: float | None = None) -> None:
         self.target = None if pixel is None else (float(pixel[0]), float(pixel[1]))

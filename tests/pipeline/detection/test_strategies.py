@@ -205,3 +205,15 @@ def test_roi_looks_at_a_far_bystander_the_papers_roi_cannot_see(estimator):
     assert found["paper"][0] >= {target.id} and other.id not in found["paper"][0] and found["paper"][1] == 1
     assert found["looks"][0] >= {target.id, other.id} and found["looks"][1] == 2
     assert found["looks"][2] == 150.0  # the tracker is told that FULL saw only people >= 150 px long
+
+
+def test_each_strategy_names_the_model_inputs_it_uses():
+    """What PoseEstimator.prepare compiles before the first frame: FULL the 640x320 frame, TILES
+    one batch of its tiles, ROI the frame and 1 .. 1 + roi_looks crops at the ROI size."""
+    from pipeline.config import DetectorConfig
+    from pipeline.detection.strategies import make_strategy
+
+    cfg = DetectorConfig(roi_looks=1)
+    assert make_strategy("full", None, cfg).model_inputs() == [(1, (640, 320))]
+    assert make_strategy("tiles", None, cfg).model_inputs() == [(3, (576, 352))]
+    assert make_strategy("roi", None, cfg).model_inputs() == [(1, (640, 320)), (1, (576, 192)), (2, (576, 192))]
