@@ -85,8 +85,11 @@ class RosbridgePublisher:
         f = self.ros.factory
         f.initialDelay, f.maxDelay = float(initial_delay_s), float(max_delay_s)
         f.resetDelay()
-        f.on("ready", self._on_ready)
-        f.on("close", self._on_close)
+        # Ros() has already asked for the connection; once the reactor runs (any earlier publisher
+        # in this process started it) the connection can be ready before this line. Attaching on
+        # the reactor thread, where 'ready' is emitted, makes "already ready, count it now" and
+        # "count it when it comes" exclusive: every connection is counted exactly once.
+        reactor.callFromThread(self._attach, f)
         self._topics: dict[str, roslibpy.Topic] = {
             t.name: roslibpy.Topic(self.ros, t.name, t.msgtype, queue_size=1, reconnect_on_close=False)
             for t in self.encoder.enabled()
@@ -126,6 +129,12 @@ class RosbridgePublisher:
         self.close()
 
     # -- connection events (on the reactor thread) --------------------------------------------------
+    def _attach(self, factory) -> None:
+        factory.on("ready", self._on_ready)
+        factory.on("close", self._on_close)
+        if factory._proto is not None:  # roslibpy keeps the ready protocol there (its on_ready reads it too)
+            self._on_ready(factory._proto)
+
     def _on_ready(self, proto) -> None:
         self.counts["connects"] += 1
         self._window.open.set()

@@ -109,6 +109,26 @@ def test_reconnects_after_the_bridge_restarts_and_advertises_again(stub):
     assert {o["topic"] for o in second[:first_publish] if o["op"] == "advertise"} >= {second[first_publish]["topic"]}
 
 
+def test_a_connection_ready_before_the_publisher_listens_is_still_counted(stub, monkeypatch):
+    # Once the Twisted reactor runs (any earlier publisher in the process), roslibpy.Ros() connects
+    # at once; here it is made to return only after the connection is ready, the worst case.
+    import roslibpy
+
+    class ReadyBeforeReturning(roslibpy.Ros):
+        def __init__(self, *args, **kwargs):
+            super().__init__(*args, **kwargs)
+            self.factory.manager.run()
+            wait_for(lambda: self.factory._proto is not None, what="the connection before the publisher listens")
+
+    monkeypatch.setattr("pipeline.io.rosbridge.roslibpy.Ros", ReadyBeforeReturning)
+    with RosbridgePublisher(f"ws://127.0.0.1:{stub.port}", RosOutputOptions(people_msgs=False)) as pub:
+        wait_for(lambda: pub.counts["connects"] == 1, what="the connection counted")
+        pub.publish(results_with_target()[0])
+        wait_for(lambda: pub.counts["published"] == 1, what="the publish")
+        time.sleep(0.2)  # a second count of the same connection would come from the reactor now
+        assert pub.counts["connects"] == 1
+
+
 def test_no_bridge_at_all_drops_and_counts_without_blocking():
     with socket.socket() as s:
         s.bind(("127.0.0.1", 0))
