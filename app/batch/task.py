@@ -25,7 +25,7 @@ from types import SimpleNamespace
 from typing import Callable
 
 
-from pipeline.errors import InputError, PanotrackError
+from pipeline.errors import PanotrackError
 from pipeline.io.atomic import atomic_write_json
 
 from . import manifest
@@ -141,10 +141,10 @@ class TrackJob:
                           ctx.inference_threads(), {"tracking_fps": summary["fps"]})
 
     def _track(self, ctx: WorkerContext) -> tuple[int, dict]:
-        from pipeline.io.tracks_jsonl import RunTally, TracksWriter, run_video
         from pipeline.runner import TrackingPipeline
 
-        from ..robot_io import ImageKeeper, csv_odometry, input_odometry, input_summary, open_input, robot_outputs
+        from ..tracking_run import track_to_files
+        from ..robot_io import csv_odometry, input_odometry, input_summary, open_input, robot_outputs
 
         s = self.settings
         manifest.forget(self.out, self.name)
@@ -168,27 +168,10 @@ class TrackJob:
             pipe = TrackingPipeline(config, ctx.estimator(config.detector), s.strategy, odometry=odo.odometry,
                                     egomotion=s.egomotion)
             outputs = robot_outputs(flags, src, tf=pipe.egomotion_mode != "none")
-            frames = ImageKeeper(src, outputs.wants_images)
-            tally = RunTally()
-
-            def on_frame(res) -> None:
-                out.write(res)
-                outputs.send(res, frames.pop(res.frame))
-                tally.add(res)
-                ctx.frames(self.name)
-
-            t0 = time.perf_counter()
-            ok = False
-            try:
-                with TracksWriter(self.out / manifest.tracks_name(self.name), with_detections=s.detections) as out:
-                    n = run_video(pipe, frames, on_frame, max_frames=s.max_frames)
-                    if n == 0:
-                        raise InputError(f"{self.input.path}: no frame could be read")
-                    outputs.close()  # the bag is finished (and renamed) before the tracks file
-                    ok = True
-            finally:
-                outputs.close(ok)
-            wall = time.perf_counter() - t0
+            run = track_to_files(pipe, src, outputs, self.out / manifest.tracks_name(self.name),
+                                 with_detections=s.detections, max_frames=s.max_frames,
+                                 on_result=lambda res: ctx.frames(self.name), name=str(self.input.path))
+            n, tally = run.frames, run.tally
             summary = {
                 "input": str(self.input.path),
                 "out": manifest.tracks_name(self.name),
@@ -196,7 +179,7 @@ class TrackJob:
                 "frames": n,
                 "skipped_frames": src.skipped,
                 **tally.to_json(),
-                "fps": round(n / wall, 2),
+                "fps": run.fps,
                 **{k: v for k, v in pipe.summary().items() if k != "frames"},
                 **input_summary(src),
                 **odo.to_json(),

@@ -3,7 +3,6 @@ from __future__ import annotations
 
 import os
 import sys
-import time
 import typing
 from dataclasses import replace
 from pathlib import Path
@@ -12,10 +11,10 @@ from pathlib import Path
 from pipeline.config import STRATEGY_NAMES, AssociationName, EgomotionMode, PanotrackConfig, TargetRuleName
 from pipeline.errors import InputError
 from pipeline.io.atomic import writable_target
-from pipeline.io.tracks_jsonl import RunTally, TracksWriter, run_video
 
-from ..robot_io import (ImageKeeper, add_bag_input_flags, add_robot_output_flags, csv_odometry, input_odometry,
+from ..robot_io import (add_bag_input_flags, add_robot_output_flags, csv_odometry, input_odometry,
                         input_summary, open_input, robot_outputs)
+from ..tracking_run import track_to_files
 from ._common import (add_backend_flags, add_json_flag, add_model_flag, add_roi_flags, backend_config, print_json,
                       progress_bar, roi_config)
 
@@ -82,27 +81,10 @@ def run(args) -> int:
     total = src.frame_count
     if total and args.max_frames:
         total = min(total, args.max_frames)
-    tally = RunTally()
-    frames = ImageKeeper(src, outputs.wants_images)
-    t0 = time.perf_counter()
-    ok = False
-    try:
-        with TracksWriter(args.out, with_detections=args.detections) as out, src, \
-                progress_bar(total, "track", quiet=args.json) as bar:
-            def on_frame(res) -> None:
-                out.write(res)
-                outputs.send(res, frames.pop(res.frame))
-                tally.add(res)
-                bar.update(1)
-
-            n = run_video(pipe, frames, on_frame, max_frames=args.max_frames, prefetch=args.prefetch)
-            if n == 0:
-                raise InputError(f"{args.input}: no frame could be read")
-            outputs.close()  # the bag is finished (and renamed) before the tracks file
-            ok = True
-    finally:
-        outputs.close(ok)
-    wall = time.perf_counter() - t0
+    with src, progress_bar(total, "track", quiet=args.json) as bar:
+        run = track_to_files(pipe, src, outputs, args.out, with_detections=args.detections, max_frames=args.max_frames,
+                             prefetch=args.prefetch, on_result=lambda res: bar.update(1), name=args.input)
+    n, tally = run.frames, run.tally
     summary = {
         "input": str(args.input),
         "out": str(Path(args.out)),
@@ -110,7 +92,7 @@ def run(args) -> int:
         "frames": n,
         "skipped_frames": src.skipped,
         **tally.to_json(),
-        "fps": round(n / wall, 2),  # end to end: decode, detection, tracking, writing
+        "fps": run.fps,  # end to end: decode, detection, tracking, writing
         "backend": estimator.describe(),
         **{k: v for k, v in pipe.summary().items() if k != "frames"},
         **input_summary(src),
