@@ -79,6 +79,8 @@ def test_track_json_reports_end_to_end_fps_and_the_backend(capsys, tmp_path):
                  "--backend", "onnxruntime", "--json"]) == 0
     doc = json.loads(capsys.readouterr().out)
     assert doc["frames"] == 4 and doc["fps"] > 0
+    assert doc["model_ms_per_frame"] > 0 and 0.0 < doc["non_model_share"] < 1.0
+    assert doc["wall_ms_per_frame"] == pytest.approx(1000.0 / doc["fps"], rel=0.02)
     assert doc["backend"] == {"backend": "onnxruntime", "precision": "fp32", "device": "cpu", "threads": doc["backend"]["threads"]}
     lines = (tmp_path / "t.jsonl").read_text().splitlines()
     assert [json.loads(x)["frame"] for x in lines] == [0, 1, 2, 3]  # the pipelined loop: all, in order
