@@ -141,6 +141,10 @@ def _model_input(batch: np.ndarray) -> np.ndarray:
     return np.ascontiguousarray(batch[..., ::-1].transpose(0, 3, 1, 2), dtype=np.float32) / np.float32(255.0)
 
 
+def first_line(exc: BaseException) -> str:
+    return (str(exc).strip().splitlines() or [type(exc).__name__])[0][:160]
+
+
 def import_nncf():
     try:
         import nncf  # noqa: F401  (provisioning only; heavy)
@@ -174,7 +178,7 @@ def quantise(model_path, frames: Sequence[np.ndarray], cache: Path | None = None
                                       preset=nncf.QuantizationPreset.MIXED, ignored_scope=ignored,
                                       subset_size=min(subset_size, len(inputs)))
     except Exception as exc:  # NNCF / OpenVINO raise their own types
-        raise ModelError(f"int8 quantisation of {path.name} failed ({str(exc).strip().splitlines()[0][:160] if str(exc).strip() else type(exc).__name__})") from None
+        raise ModelError(f"int8 quantisation of {path.name} failed ({first_line(exc)})") from None
     folder_dir = int8_dir(cache)
     folder_dir.mkdir(parents=True, exist_ok=True)
     man = manifest_path(onnx_sha, cache)
