@@ -13,8 +13,8 @@ the backend's own memory: valid until the next `run` (the estimator decodes it a
   input shape a strategy uses (FULL 1x640x320, TILES 3x576x352, ROI crop 1x576x192) and the
   compiled models are kept. Precision is `INFERENCE_PRECISION_HINT`: "fp32" (f32) or "bf16"
   (bf16, OpenVINO's default on CPUs with bf16 support); "int8" runs the NNCF-quantised IR that
-  provisioning stored beside the model (quantise.py), its float remainder (the head's decoding)
-  in f32.
+  provisioning stored beside the model (quantise.py), its float remainder (the head's decoding and
+  keypoint branch) in f32.
 
 `open_backend(name, precision, ...)` builds a concrete one; anything that keeps it from working
 (the module missing, a compile failure, a precision the backend has not) is a BackendUnavailable
