@@ -2,8 +2,9 @@
 
 `TrackScene` draws on any viser server: static parts once, then `update(result, gt)` per frame,
 with every handle created once and updated in place inside `server.atomic()` (one message burst
-per frame). `SceneView` owns the live server, bound to 127.0.0.1 on an internal port; the browser
-reaches it only through the FastAPI proxy at /viser/ (same origin, the share tunnel hidden).
+per frame). `SceneView` owns the live server, bound to 127.0.0.1 on an internal port that answers
+only requests carrying this process's key (viser_key.py); the browser reaches it only through the
+FastAPI proxy at /viser/ (same origin, the share tunnel hidden), which holds the key.
 `export_recording` replays results through a private server with the scene serializer and
 returns a `.viser` recording.
 
@@ -285,12 +286,21 @@ class TrackScene:
             err.remove()
 
 
-def _new_server(port: int = 0):
+def _new_server(port: int = 0, key: str | None = None):
+    """A viser server on 127.0.0.1 whose port answers only requests carrying `key`
+    (viser_key.py; a fresh key nobody holds when none is given: a private server)."""
     import viser
+
+    from .viser_key import new_key, require_key
 
     # viser prints its own URL box even when verbose=False; the one URL to open is ours
     with contextlib.redirect_stdout(io.StringIO()):
         server = viser.ViserServer(host="127.0.0.1", port=port, verbose=False)
+    try:
+        require_key(server, key or new_key())
+    except Exception:
+        _stop_server(server)
+        raise
     server.gui.configure_theme(show_share_button=False, show_logo=False)
     # No shadow maps: with them each frame is drawn several more times (cascades, soft filtering).
     # A GPU does not care, but a viewer without one (software WebGL on one core, as in
@@ -311,7 +321,10 @@ class SceneView:
     """The live 3D view: one viser server on 127.0.0.1, shown through the /viser/ proxy."""
 
     def __init__(self, settings):
-        self.server = _new_server(settings.viser_port)
+        from .viser_key import new_key
+
+        self.key = new_key()  # what the /viser/ws proxy shows viser's port (viser_key.py)
+        self.server = _new_server(settings.viser_port, self.key)
         self.port = self.server.get_port()  # viser moves on silently when a port is taken
         self._lock = threading.Lock()
         self.scene = TrackScene(self.server, trail_length=settings.trail_length, on_select=self._select)

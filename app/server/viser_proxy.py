@@ -1,7 +1,8 @@
 """The viser client and its WebSocket, served from our own origin.
 
-viser listens on 127.0.0.1:<internal port>; the browser never talks to it directly (and never
-to a share tunnel). `/viser/` returns viser's single-file client; `/viser/ws` relays its
+viser listens on 127.0.0.1:<internal port> and answers only requests carrying this process's key
+(viser_key.py), which only this proxy sends; the browser never talks to it directly (and never
+to a share tunnel). `/viser/ws` passes the app's Host, Origin and token checks first. `/viser/` returns viser's single-file client; `/viser/ws` relays its
 WebSocket byte for byte, passing the `viser-v<version>` subprotocol through. The page opens
 `/viser/?websocket=ws(s)://<our host>/viser/ws`. Recordings play with `/viser/?playbackPath=...`.
 """
@@ -35,6 +36,8 @@ def viser_client() -> HTMLResponse:
 async def viser_ws(ws: WebSocket):
     import websockets
 
+    from .viser_key import KEY_HEADER
+
     scene = ws.app.state.scene
     if scene is None:
         await ws.close(code=1011, reason="3D view disabled")
@@ -45,6 +48,7 @@ async def viser_ws(ws: WebSocket):
         upstream = await websockets.connect(
             f"ws://127.0.0.1:{scene.port}", subprotocols=[proto] if proto else None,
             max_size=None, compression=None, open_timeout=5, close_timeout=1,
+            additional_headers={KEY_HEADER: scene.key},
         )
     except Exception as exc:
         log.warning("viser proxy: cannot reach the 3D view: %s", exc)
