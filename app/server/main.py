@@ -44,9 +44,11 @@ def create_app(settings: Settings | None = None, processor_factory=None) -> Fast
     @asynccontextmanager
     async def lifespan(app: FastAPI):
         from .annotation_store import AnnotationStore
+        from .heap import tune_heap
         from .annotations_api import PanelState
         from .sessions import SessionManager
 
+        tune_heap()  # before the first session's threads: flat memory across sessions (heap.py)
         scene = None
         if settings.enable_viser:
             from .scene_view import SceneView

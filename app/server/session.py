@@ -28,6 +28,7 @@ from pipeline.errors import InputError, PanotrackError
 from pipeline.types import FrameResult, Processor
 
 from .broadcast import Broadcaster
+from .heap import trim_heap
 
 log = logging.getLogger("panotrack.server")
 
@@ -39,18 +40,6 @@ CLOSE_TIMEOUT_S = 10.0  # a deleted session's threads stop within this (they sto
 
 
 ProcessorFactory = Callable[[str, dict], Processor]  # (strategy, params) -> processor
-
-
-def trim_heap() -> None:
-    """Hand freed memory back to the system. glibc keeps a freed model session's and frames'
-    many small blocks for reuse, so a server that opens and closes sessions all day would only
-    grow; malloc_trim(0) returns what is free (a no-op elsewhere)."""
-    try:
-        import ctypes
-
-        ctypes.CDLL("libc.so.6").malloc_trim(0)
-    except (OSError, AttributeError):
-        pass
 
 
 @dataclass

@@ -42,61 +42,61 @@ def work(tmp_path_factory) -> Path:
     return d
 
 
-BAD = [
+BAD = [  # (command line, what its error line must name)
     # detect (issue item 8, and the ones that already passed)
-    "detect --fov -1 0",
-    "detect --fov nan nan",
-    "detect --fov 1e308 1e308",  # item 10
-    "detect --tile-input 32000x32000",  # was 35 s, then a 34 GiB MemoryError
-    "detect --tile-input 100x100",
-    "detect --tile-input big",
-    "detect --overlay o.xyz",
-    "detect --out /proc/nope/d.json",
-    "detect --out folder",
-    "detect --max-frames 0",
-    "detect missing.mp4",
-    "detect notvideo.mp4 --out existing.json",
-    "detect --strategy nope",
-    "detect --bogus",
+    ("detect --fov -1 0", "fov_h_deg"),
+    ("detect --fov nan nan", "finite"),
+    ("detect --fov 1e308 1e308", "fov_h_deg"),  # item 10
+    ("detect --tile-input 32000x32000", "at most 4096"),  # was 35 s, then a 34 GiB MemoryError
+    ("detect --tile-input 100x100", "multiples of 32"),
+    ("detect --tile-input big", "must look like"),
+    ("detect --overlay o.xyz", "--overlay o.xyz"),
+    ("detect --out /proc/nope/d.json", "--out /proc/nope/d.json"),
+    ("detect --out folder", "is a folder"),
+    ("detect --max-frames 0", "--max-frames"),
+    ("detect missing.mp4", "missing.mp4 not found"),
+    ("detect notvideo.mp4 --out existing.json", "cannot be opened as a video"),
+    ("detect --strategy nope", "--strategy"),
+    ("detect --bogus", "--bogus"),
     # track
-    "track clip.mp4 --out folder",
-    "track clip.mp4 --out /proc/x/t.jsonl",
-    "track missing.mp4 --out out.jsonl",
-    "track notvideo.mp4 --out existing.json",
-    "track clip.mp4 --out out.jsonl --max-frames -1",
-    "track clip.mp4",
-    "track clip.mp4 --out out.jsonl --association nope",
-    "track clip.mp4 --out out.jsonl --odometry missing.csv",
-    "track clip.mp4 --out out.jsonl --odometry odd.csv",
+    ("track clip.mp4 --out folder", "is a folder"),
+    ("track clip.mp4 --out /proc/x/t.jsonl", "--out /proc/x/t.jsonl"),
+    ("track missing.mp4 --out out.jsonl", "missing.mp4 not found"),
+    ("track notvideo.mp4 --out existing.json", "cannot be opened as a video"),
+    ("track clip.mp4 --out out.jsonl --max-frames -1", "--max-frames"),
+    ("track clip.mp4", "--out"),
+    ("track clip.mp4 --out out.jsonl --association nope", "--association"),
+    ("track clip.mp4 --out out.jsonl --odometry missing.csv", "missing.csv"),
+    ("track clip.mp4 --out out.jsonl --odometry odd.csv", "lacks column"),
     # score (item 10: camera values that gave M1 0.000 without a word)
-    "score t.jsonl",
-    "score t.jsonl missing.json",
-    "score t.jsonl cam_neg.json",
-    "score t.jsonl cam_zero.json",
-    "score t.jsonl fov_zero.json",
-    "score t.jsonl ankle5.json",
-    "score t.jsonl nan.json",
-    "score t.jsonl tid.json",
-    "score bad.jsonl a.json",
-    "score t.jsonl a.json --gate-bearing -1",
-    "score t.jsonl a.json --gate-bearing nan",
+    ("score t.jsonl", "pairs"),
+    ("score t.jsonl missing.json", "missing.json"),
+    ("score t.jsonl cam_neg.json", "height_m"),
+    ("score t.jsonl cam_zero.json", "height_m"),
+    ("score t.jsonl fov_zero.json", "fov_h_deg"),
+    ("score t.jsonl ankle5.json", "ankle_height_m"),
+    ("score t.jsonl nan.json", "finite"),
+    ("score t.jsonl tid.json", "track_id"),
+    ("score bad.jsonl a.json", "bad.jsonl: line 1"),
+    ("score t.jsonl a.json --gate-bearing -1", "--gate-bearing"),
+    ("score t.jsonl a.json --gate-bearing nan", "--gate-bearing"),
     # serve (item 4: these hung or started broken)
-    "serve --viser-port 99999",
-    "serve --viser-port -5",
-    "serve --port 70000",
-    "serve --annotations existing.json",
-    "serve 1px.png",
-    "serve missing.mp4",
-    "serve notvideo.mp4",
-    "serve --host 0.0.0.0",
-    "serve --allowed-host http://evil.example/",
-    "serve --data-dir missing",
-    "serve --foxglove-port 99999",
-    "serve --strategy nope",
+    ("serve --viser-port 99999", "--viser-port"),
+    ("serve --viser-port -5", "--viser-port"),
+    ("serve --port 70000", "--port"),
+    ("serve --annotations existing.json", "is a file"),
+    ("serve 1px.png", "1x1 px"),
+    ("serve missing.mp4", "missing.mp4"),
+    ("serve notvideo.mp4", "cannot be opened as a video"),
+    ("serve --host 0.0.0.0", "--token"),
+    ("serve --allowed-host http://evil.example/", "--allowed-host"),
+    ("serve --data-dir missing", "--data-dir"),
+    ("serve --foxglove-port 99999", "--foxglove-port"),
+    ("serve --strategy nope", "--strategy"),
     # others
-    "nope",
-    "model nope",
-    "scene --bogus",
+    ("nope", "invalid choice: 'nope'"),
+    ("model nope", "invalid choice: 'nope'"),
+    ("scene --bogus", "--bogus"),
 ]
 
 
@@ -105,8 +105,10 @@ def _tree(d: Path) -> dict:
             for p in sorted(d.rglob("*"))}
 
 
-@pytest.mark.parametrize("command", BAD)
-def test_a_bad_input_is_one_line_exit_2_and_leaves_every_file_alone(command, work, capsys, monkeypatch):
+@pytest.mark.parametrize("command, names", BAD)
+def test_a_bad_input_is_one_line_exit_2_and_leaves_every_file_alone(command, names, work, capsys, monkeypatch):
+    """`names`: what the line must mention (the flag, field or file at fault), so the case fails
+    for its own reason and not for another mistake the command line happens to hold."""
     monkeypatch.chdir(work)
     monkeypatch.delenv("PANOTRACK_TOKEN", raising=False)
     before = _tree(work)
@@ -117,6 +119,7 @@ def test_a_bad_input_is_one_line_exit_2_and_leaves_every_file_alone(command, wor
     err = capsys.readouterr().err.strip().splitlines()
     assert code == 2, (command, err)
     assert len(err) == 1 and err[0].startswith("panotrack: error: "), (command, err)
+    assert names in err[0], (command, err)
     assert _tree(work) == before, f"{command} changed the folder"
 
 

@@ -281,7 +281,8 @@ def test_a_form_encoded_post_is_refused_before_it_starts_a_job(api):
 
 
 def test_network_sources_need_allow_sources(tmp_path):
-    for spec in ("rtsp://10.0.0.1/stream", "http://10.0.0.1/video.mjpg", "udp://0.0.0.0:5000", "/dev/video0", "0"):
+    for spec in ("rtsp://10.0.0.1/stream", "http://10.0.0.1/video.mjpg", "udp://0.0.0.0:5000", "tcp://10.0.0.1:5000",
+                 "https://10.0.0.1/v.m3u8", "/dev/video0", "/dev/video7", "0"):
         with client_for(tmp_path) as c:
             r = c.post("/api/sessions", json={"source": spec})
             assert r.status_code == 403 and "--allow-sources" in r.json()["detail"], (spec, r.text)
