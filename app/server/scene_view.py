@@ -41,6 +41,7 @@ BODY_W = 0.35
 RING_MAX_M = 10
 GT_MATCH_M = 2.0  # a ground-truth person's error line goes to the nearest track within this
 ELLIPSE_SIGMAS = 2.0
+TOMBSTONE_SWEEP_EVERY = 25  # frames between two sweeps of viser's replay buffer (besides removals)
 ELLIPSE_STEPS = 48
 _UNIT_CIRCLE = np.stack([np.cos(np.linspace(0, 2 * np.pi, ELLIPSE_STEPS + 1)),
                          np.sin(np.linspace(0, 2 * np.pi, ELLIPSE_STEPS + 1))])  # (2, steps + 1)
@@ -137,6 +138,18 @@ class TrackScene:
             self._detections.visible = False
         self._tracks.clear()
         self._gt.clear()
+        self.sweep_tombstones()
+
+    def sweep_tombstones(self) -> None:
+        """Drop what removed nodes left in viser's replay buffer. viser keeps every message a
+        browser that connects later must replay; a removed node's creation goes, but its removal
+        (and click-binding reset) stays, and viser sweeps those only when a browser connects. A
+        server nobody watches for a day would keep ~8 messages for every person it ever saw, and
+        the next browser would replay them all. viser's own sweep keeps any removal a connected
+        browser has not received yet (its deletion floor), so calling it any time is safe."""
+        sweep = getattr(self.server, "_run_garbage_collector", None)
+        if sweep is not None:
+            sweep()
 
     def _camera_for(self, result: FrameResult) -> EquirectCamera:
         w, h = result.image_size
@@ -227,8 +240,9 @@ class TrackScene:
                     top = max(float(t.height), 0.3) + HEAD_M
                     nodes = self._tracks[t.id] = self._new_track(t.id, COLORS["tentative"], top)
                 self._update_track(nodes, t, cam)
-            for gone in [i for i in self._tracks if i not in seen]:
-                for h in self._tracks.pop(gone).handles():
+            gone = [i for i in self._tracks if i not in seen]
+            for tid in gone:
+                for h in self._tracks.pop(tid).handles():
                     h.remove()
             pts = [(d.x, d.y) for d in result.detections if d.x is not None and d.y is not None]
             if pts:
@@ -237,13 +251,16 @@ class TrackScene:
                 self._detections.visible = True
             else:
                 self._detections.visible = False
-            self._update_gt(result, annotations)
+            removed = self._update_gt(result, annotations) or bool(gone)
             # one text per frame: the browser test and the benchmark count 3D updates with it
             self._frame_label.text = f"frame {result.frame} · {result.strategy}"
         self.frames_drawn += 1
         self.last_frame = result.frame
+        if removed or self.frames_drawn % TOMBSTONE_SWEEP_EVERY == 0:
+            self.sweep_tombstones()  # now, and again later for what a browser had not received yet
 
-    def _update_gt(self, result: FrameResult, annotations: AnnotationSet | None) -> None:
+    def _update_gt(self, result: FrameResult, annotations: AnnotationSet | None) -> bool:
+        """Draw the ground truth of this frame; True when a person's markers were removed."""
         sc = self.server.scene
         people = []
         if annotations is not None:
@@ -280,10 +297,12 @@ class TrackScene:
             if match is not None:
                 err.points = np.array([[[gx, gy, 0.04], [match[0], match[1], 0.04]]], np.float32)
             err.visible = match is not None
-        for gone in [i for i in self._gt if i not in seen]:
-            marker, err = self._gt.pop(gone)
+        gone = [i for i in self._gt if i not in seen]
+        for tid in gone:
+            marker, err = self._gt.pop(tid)
             marker.remove()
             err.remove()
+        return bool(gone)
 
 
 def _new_server(port: int = 0, key: str | None = None):
