@@ -4,7 +4,7 @@ come back to its threads and keep its memory flat after warm-up (issue 16 goal: 
 `pytest -m soak -s tests/app/server/test_soak.py` prints the figures README "Reliability" quotes.
 The source is a 10-frame 640x320 video with no one in it (the tracker's and the 3D view's fixed
 costs per session); PANOTRACK_SOAK_SCENE=crowd_five plays a rendered scene of that size
-instead (6 frames), with people, so tracks come and go in the 3D view too (slower: ~8 min)."""
+instead (6 frames), with people, so tracks come and go in the 3D view too (about as long)."""
 from __future__ import annotations
 
 import dataclasses
