@@ -16,7 +16,21 @@ and samples the cut-out at (cut-out pixels, a right, b down)
 
 with s = (h_N - k) / (b_A - b_N) metres per cut-out pixel: the cut-out's ankle midpoint A lands
 exactly on (x, y, k) and its neck N exactly on (x, y, h_N), the 3D points whose projections are
-the ground truth (the shear term keeps a leaning photo's neck on the body axis). People are
+the ground truth (the shear term keeps a leaning photo's neck on the body axis).
+
+The feet: the photo shows the shoes below the ankle 0.2-0.26 m long at the billboard's scale
+(the feet lie on the ground, foreshortened toward the photo's camera). A flat billboard would
+hang them 0.1-0.16 m through the floor, and a camera looking almost horizontally at a far
+person then sees 0.2-0.26 m of shoe under the ankle instead of ~0.1 m: the pose model placed the
+ankles of people beyond ~3 m ~4 % of their neck-to-ankle length too low, ranges ~5 % short. So
+the billboard bends at the floor: below the ankle it goes down to z = 0 (the ankle's height k),
+then lies on the floor toward the camera. With t the distance along it below the ankle,
+
+    b = b_A + t / s,   t = k - z on the vertical part (z >= 0),
+                       t = k + (rho / g - rho_f) on the floor (rho_f = h / -tan(phi_r), where the
+                       ray meets the floor; rho / g, where it meets the billboard's plane)
+
+so the soles lie on the floor in front of the body, as a standing person's do. People are
 drawn far to near over the background, each pixel only where the billboard is nearer than the
 background's depth. A far person samples a pre-shrunk copy of the cut-out (INTER_AREA pyramid)
 so that a 400-px photo becomes a 40-px person without aliasing.
@@ -93,6 +107,8 @@ class PeopleRenderer:
         g_min = math.cos(math.atan(max(abs(min(ls)), abs(max(ls))) / rho))
         tops = [(z_top - h) / rho, (z_top - h) * g_min / rho]
         bots = [(z_bot - h) / rho, (z_bot - h) * g_min / rho]
+        if z_bot < 0:  # the feet on the floor reach -z_bot toward the camera (see draw)
+            bots.append(-h / max(rho + z_bot, 0.05))
         tp = -self.tan_phi
         r0 = int(np.searchsorted(tp, -max(tops), side="left")) - 1
         r1 = int(np.searchsorted(tp, -min(bots), side="right")) + 1
@@ -121,8 +137,13 @@ class PeopleRenderer:
         level = int(np.clip(math.floor(math.log2(max(ratio, 1e-6))), 0, len(prepared.levels) - 1))
         img = prepared.levels[level]
         f = 1.0 / 2**level
-        a = aA + l[None, :] / s + shear * (z - k)
-        b = bA - (z - k) / s
+        # below the floor the ray meets the feet lying on it (module docstring), not the plane
+        tp = self.tan_phi[rows][:, None]
+        floor = np.where(tp < 0, h / np.maximum(-tp, 1e-9), np.inf)
+        on_floor = z < 0.0
+        t = np.where(on_floor, k + np.maximum((rho / g)[None, :] - floor, 0.0), k - z)
+        a = aA + l[None, :] / s + shear * (np.maximum(z, 0.0) - k)
+        b = bA + t / s
         # continuous cut-out coordinates -> the scaled level's pixel-centre indices
         mapa = (a * f - 0.5).astype(np.float32)
         mapb = (b * f - 0.5).astype(np.float32)
@@ -133,8 +154,6 @@ class PeopleRenderer:
             # they fall below z = 0. They lie on the floor in front of the body, so a foot pixel
             # is compared with the floor point its ray meets, not with the billboard: the floor
             # does not hide the person's own feet, nearer clutter still does.
-            tp = self.tan_phi[rows][:, None]
-            floor = np.where(tp < 0, h / np.maximum(-tp, 1e-9), np.inf)
             hidden = depth[rows][:, cols] < np.minimum((rho / g)[None, :], FOOT_ON_FLOOR * floor)
             alpha = np.where(hidden, 0.0, alpha)
         if not np.any(alpha > 0):

@@ -25,7 +25,7 @@ from ..io.atomic import AtomicOutput, atomic_write_text
 from .script import PersonTruth, Scene
 
 FOURCC = "mp4v"
-RENDER_VERSION = 3  # bump when the rendering changes: cached scenes (cache.py) are rendered again
+RENDER_VERSION = 4  # bump when the rendering changes: cached scenes (cache.py) are rendered again (4: cut-out joints located on the cut-out, people.CACHE_VERSION 5)
 
 
 @dataclass

@@ -83,32 +83,65 @@ def test_farther_person_is_hidden_by_nearer_one_and_by_nearer_background():
     assert not frame.any()
 
 
-def test_feet_below_the_ankle_plane_lie_on_the_floor_and_are_not_hidden_by_it():
-    """A photo's shoes hang below z = 0 on the billboard (they point toward the photographer):
-    the floor under the person does not hide them, a wall in front still does."""
-    scene = one_person_scene(3.0, 0.0)
-    cam = scene.camera()
-    img = np.zeros((201, 41, 4), np.uint8)
+def _feet_cutout(shoe_px: int) -> PreparedCutOut:
+    """Grey body, neck row 40.5, ankle row 180.5, then `shoe_px` rows of green shoe below it."""
+    img = np.zeros((181 + shoe_px, 41, 4), np.uint8)
     img[10:180, 5:36] = (128, 128, 128, 255)
-    img[180:201, 5:36] = (0, 255, 0, 255)  # green "shoes": 20 px below the ankle row 180.5
-    feet = PreparedCutOut.of(CutOut("feet", img, (20.5, 40.5), (17.5, 180.5), (23.5, 180.5)))
-    p = scene.truth_at(0)[0]
-    s = (p.neck_height - cam.ankle_height_m) / 140.0
-    assert cam.ankle_height_m - 20 * s < -0.05  # half the shoe is below the floor plane
+    img[180:, 5:36] = (0, 255, 0, 255)
+    return PreparedCutOut.of(CutOut("feet", img, (20.5, 40.5), (17.5, 180.5), (23.5, 180.5)))
+
+
+def _floor_depth(cam) -> np.ndarray:
     rows = np.arange(H)
     phi = np.radians(90.0 - (rows + 0.5) * 180.0 / H)
     floor = np.where(phi < 0, cam.height_m / np.tan(np.maximum(-phi, 1e-9)), np.inf)
-    depth = np.repeat(floor[:, None], W, axis=1).astype(np.float32)
+    return np.repeat(floor[:, None], W, axis=1).astype(np.float32)
+
+
+def _shoe_rows(frame) -> np.ndarray:
+    return np.flatnonzero(((frame[..., 1] > 200) & (frame[..., 2] < 60)).any(axis=1))
+
+
+def test_feet_below_the_ankle_go_down_to_the_floor_then_lie_on_it_and_are_not_hidden_by_it():
+    """A photo's shoes reach t_max = 20 s below the ankle (s m per cut-out px, ~0.2 m): on the
+    billboard they go down to z = 0, then lie on the floor toward the camera, ending t_max - k in
+    front of the person; the floor does not hide them, a wall in front still does."""
+    scene = one_person_scene(3.0, 0.0)
+    cam = scene.camera()
+    p = scene.truth_at(0)[0]
+    s = (p.neck_height - cam.ankle_height_m) / 140.0
+    toe = 20 * s - cam.ankle_height_m  # how far the soles reach toward the camera, m
+    assert toe > 0.05
     frame = np.zeros((H, W, 3), np.uint8)
-    PeopleRenderer(cam).draw(frame, depth, feet, p)
-    green = (frame[..., 1] > 200) & (frame[..., 2] < 60)
+    PeopleRenderer(cam).draw(frame, _floor_depth(cam), _feet_cutout(20), p)
+    rows = _shoe_rows(frame)
     _, v_ankle = cam.project(3.0, 0.0, cam.ankle_height_m)
-    v_floor = cam.project(3.0, 0.0, 0.0)[1]
-    shoe_rows = np.flatnonzero(green.any(axis=1))
-    assert shoe_rows.min() <= v_ankle + 1 and shoe_rows.max() > v_floor + 1  # drawn down past the floor line
+    _, v_toe = cam.project(3.0 - toe, 0.0, 0.0)
+    assert rows.min() <= v_ankle + 1
+    assert abs(rows.max() + 0.5 - v_toe) <= 1.0  # the last shoe row is the floor point toe m ahead
     frame = np.zeros((H, W, 3), np.uint8)
-    PeopleRenderer(cam).draw(frame, np.minimum(depth, 2.5), feet, p)  # a wall 2.5 m ahead
+    PeopleRenderer(cam).draw(frame, np.minimum(_floor_depth(cam), 2.5), _feet_cutout(20), p)  # a wall 2.5 m ahead
     assert not frame.any()
+
+
+def test_a_far_persons_shoes_end_at_the_floor_not_under_it():
+    """The range bias this geometry removed: 10 m away, camera 1.2 m up, 480 rows (0.375 deg per
+    row, horizon at row 240), shoes 60 cut-out px (t_max ~ 0.59 m) below the ankle. The floor at
+    10 m is at 6.84 deg down (row 258.25) and the soles' farthest reach toward the camera, 9.51 m,
+    at 7.19 deg (row 259.2); a flat billboard would have hung them to z = -0.49 m, 9.59 deg
+    (row 265.6), where a pose model reads the ankle too low and the range ~5 % short."""
+    scene = one_person_scene(10.0, 0.0)
+    cam = scene.camera()
+    p = scene.truth_at(0)[0]
+    s = (p.neck_height - cam.ankle_height_m) / 140.0
+    assert 0.58 < 60 * s < 0.61
+    frame = np.zeros((H, W, 3), np.uint8)
+    PeopleRenderer(cam).draw(frame, _floor_depth(cam), _feet_cutout(60), p)
+    rows = _shoe_rows(frame)
+    v_floor = 240 + math.degrees(math.atan(1.2 / 10.0)) / 0.375
+    assert abs(v_floor - 258.25) < 0.01
+    assert 257 <= rows.max() <= 259  # last drawn row: 258 (floor) or 259 (a toe pixel's footprint)
+    assert rows.max() < 262  # nowhere near 265.6, the flat billboard's soles
 
 
 def test_turning_robot_shifts_the_panorama_and_the_texture_shows_it():
