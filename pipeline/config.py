@@ -172,7 +172,9 @@ class TrackerConfig:
     gate_mahalanobis2: float = 9.0  # Mahalanobis distance^2 gate of the association (ref code)
     birth_min_px: float = 50.0  # new track only this far from every predicted measurement
     confirm_after: int = 5  # a track counts after more than this many corrections
-    delete_trace: float = 3.0  # deleted when trace(P) >= this
+    delete_trace: float = 3.0  # deleted when trace(P) >= this (m^2, up to delete_ref_range_m) ...
+    delete_ref_range_m: float = 4.0  # ... and beyond, >= delete_trace x (range / this)^2: fixed pixel noise is a
+    # ground error growing with range (bearing ~ range, range ~ range^2); 0 = the ref code's fixed limit
     default_person_height_m: float = 1.5  # initial neck height when no neck is seen
     # Beyond the ref code. Its pixel values above scale with pixel_scale(W), so a 640-wide video
     # keeps the same angular noise and gates.
@@ -204,6 +206,7 @@ declare_ranges(
     birth_min_px=between(0.0, 10000.0, "px"),
     confirm_after=count(0, 1000),
     delete_trace=positive(1e6),
+    delete_ref_range_m=between(0.0, 1000.0, "m"),
     default_person_height_m=positive(3.0, "m"),
     process_neck_var=between(0.0, 100.0),
     process_ref_dt_s=positive(10.0, "s"),

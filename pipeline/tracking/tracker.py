@@ -10,7 +10,7 @@ Per frame (`Tracker.step`):
      unmatched track counts a miss only where the detector looked (`looked`, ROI's crops);
   5. birth from an unmatched observation with an ankle at least birth_min_px from every predicted
      ankle; a track is confirmed after more than confirm_after corrections; deleted when
-     trace(P) >= delete_trace (or, still tentative, after tentative_max_misses misses in a row).
+     trace(P) >= delete_limit (or, still tentative, after tentative_max_misses misses in a row).
 IDs are integers from 1, never reused.
 """
 from __future__ import annotations
@@ -261,7 +261,7 @@ class Tracker:
         cfg = self.config
         keep = []
         for tr in self.tracks:
-            limit = cfg.delete_trace * (cfg.protected_delete_factor if tr.id in protected else 1.0)
+            limit = delete_limit(cfg, self._range(tr)) * (cfg.protected_delete_factor if tr.id in protected else 1.0)
             dead = float(np.trace(tr.P)) >= limit or not np.all(np.isfinite(tr.x))
             if not tr.confirmed and tr.misses >= cfg.tentative_max_misses:
                 dead = True
@@ -270,3 +270,20 @@ class Tracker:
             else:
                 keep.append(tr)
         self.tracks = keep
+
+    def _range(self, tr: TrackState) -> float:
+        """The track's ground distance from the robot (m)."""
+        return float(np.hypot(tr.x[0] - self.last_pose.x, tr.x[1] - self.last_pose.y))
+
+
+def delete_limit(cfg: TrackerConfig, rho: float) -> float:
+    """trace(P) at which a track at range rho (m) is deleted:
+
+        delete_trace x max(1, rho / delete_ref_range_m)^2     (delete_ref_range_m = 0: delete_trace)
+
+    The reference code's fixed 3 m^2 comes with a fixed pixel noise (R = 100 px^2); one pixel is
+    a ground error growing as rho across and as rho^2 along the line of sight, so a fixed limit in
+    m^2 deletes a person 12 m away right after each look (ankle v noise 10 px ~ 4 m of range)."""
+    if cfg.delete_ref_range_m <= 0 or not np.isfinite(rho):
+        return cfg.delete_trace
+    return cfg.delete_trace * max(1.0, rho / cfg.delete_ref_range_m) ** 2

@@ -246,3 +246,37 @@ def test_looked_is_asked_about_the_predicted_measurements():
     (z,) = asked
     assert z.shape == (1, 4) and np.allclose(z[0], CAM.observe(3.0, 0.0, 1.45), atol=2.0)
     assert tr.tracks[0].misses == 1
+
+
+def test_delete_limit_grows_with_the_square_of_range_beyond_the_reference_range():
+    """delete_trace x max(1, rho / ref)^2: 3 m^2 up to 4 m, 3 x (12 / 4)^2 = 27 m^2 at 12 m;
+    ref = 0 is the reference code's fixed 3 m^2."""
+    from pipeline.tracking.tracker import delete_limit
+
+    cfg = TrackerConfig()
+    assert (cfg.delete_trace, cfg.delete_ref_range_m) == (3.0, 4.0)
+    assert delete_limit(cfg, 1.0) == 3.0 and delete_limit(cfg, 4.0) == 3.0
+    assert delete_limit(cfg, 6.0) == pytest.approx(6.75)
+    assert delete_limit(cfg, 12.0) == pytest.approx(27.0)
+    assert delete_limit(dataclasses.replace(cfg, delete_ref_range_m=0.0), 12.0) == 3.0
+    assert delete_limit(cfg, float("nan")) == 3.0
+
+
+def test_a_person_12_m_away_seen_every_fourth_frame_keeps_one_track():
+    """Far away the ankle's 10 px noise (R) is metres of range, so trace(P) passes 3 m^2 between
+    looks: with the fixed limit the track dies and is born again; scaled with range it lives."""
+    looked_every = 4
+
+    def run(cfg):
+        tr = Tracker(CAM, cfg)
+        ids = set()
+        for k in range(120):
+            seen = k % looked_every == 0
+            tracks = tr.step([person(12.0, 0.02 * k)] if seen else [], k / 30, looked=lambda z: np.full(len(z), seen))
+            ids |= {t.id for t in tracks}
+        return ids, tr
+
+    ids, tr = run(TrackerConfig())
+    assert len(ids) == 1 and tr.tracks and tr.tracks[0].confirmed
+    ids_ref, tr_ref = run(dataclasses.replace(TrackerConfig(), delete_ref_range_m=0.0))
+    assert len(ids_ref) > 1  # the reference code's limit: born again and again
