@@ -163,7 +163,9 @@ declare_ranges(
 class TrackerConfig:
     """UKF per person + association (the reference code's defaults)."""
 
-    measurement_var_px2: float = 100.0  # R = 100 px^2
+    measurement_var_px2: float = 100.0  # R = 100 px^2 for a person measurement_ref_extent_px long or longer ...
+    measurement_ref_extent_px: float = 150.0  # ... x (length / this)^2 for a shorter (farther) one (0 = fixed R, ref code) ...
+    measurement_min_var_px2: float = 4.0  # ... but not below this
     process_var: float = 0.01  # Q per step on position and velocity
     init_pos_var: float = 0.25  # initial variance of a new track's position (m^2, ref code)
     init_vel_var: float = 0.25  # initial variance of a new track's velocity ((m/s)^2, ref code)
@@ -197,6 +199,8 @@ class TrackerConfig:
 declare_ranges(
     TrackerConfig,
     measurement_var_px2=positive(1e6, "px^2"),
+    measurement_ref_extent_px=between(0.0, 4000.0, "px"),
+    measurement_min_var_px2=positive(1e6, "px^2"),
     process_var=positive(100.0),
     init_pos_var=positive(100.0, "m^2"),
     init_vel_var=positive(100.0, "(m/s)^2"),

@@ -3,7 +3,8 @@
 State (ground frame): s = [x, y, vx, vy, h_N] (m, m/s, neck height m).
 Motion, constant velocity:  x' = x + vx dt,  y' = y + vy dt,  Q = diag(q, q, q, q, q_h) dt / dt_ref.
 Measurement: z = h(s) = [neck_u, neck_v, ankle_u, ankle_v] = camera.observe(world_to_robot(pose, x, y), h_N),
-or any subset of it (the neck alone when the ankles are hidden); R = r I (px^2).
+or any subset of it (the neck alone when the ankles are hidden); R = r I (px^2), r sized from the
+person's predicted neck-to-ankle length (`measurement_var`).
 
 Wrap-around: the sigma points are ground-frame states (no wrap), but their projections Z_k may fall on
 both sides of the seam. Before averaging, every u of Z_k is moved within W/2 of the u of Z_0 (the
@@ -56,9 +57,35 @@ def transition(dt: float) -> np.ndarray:
     return F
 
 
-def measurement_noise(camera: EquirectCamera, config: TrackerConfig, dims=FULL) -> np.ndarray:
-    r = config.measurement_var_px2 * pixel_scale(camera.width) ** 2
-    return np.eye(len(dims)) * r
+def measurement_var(camera: EquirectCamera, config: TrackerConfig, extent_px=None):
+    """Keypoint noise variance (px^2) for a person whose neck-to-ankle length is extent_px:
+
+        r = r_ref * clip((extent_px / e_ref)^2, r_min / r_ref, 1)
+
+    r_ref = measurement_var_px2 (the reference code's 100 px^2), e_ref = measurement_ref_extent_px,
+    r_min = measurement_min_var_px2, all scaled with the frame width. A pose model's keypoint error
+    is a fraction of the person's size (COCO's OKS scales it by the object's scale), so a fixed
+    10 px, right for a person 2.5 m away, is ten times a 12 m person's real error: their filter then
+    barely listens to its measurements and lags a turn by metres. e_ref = 0 or an unknown extent:
+    r_ref (the reference code)."""
+    ps2 = pixel_scale(camera.width) ** 2
+    r_ref = config.measurement_var_px2 * ps2
+    if config.measurement_ref_extent_px <= 0 or extent_px is None:
+        return r_ref
+    e = np.asarray(extent_px, dtype=float)
+    frac = np.clip((e / (config.measurement_ref_extent_px * pixel_scale(camera.width))) ** 2, 0.0, 1.0)
+    r = np.maximum(r_ref * frac, min(config.measurement_min_var_px2 * ps2, r_ref))
+    return np.where(np.isfinite(e) & (e > 0), r, r_ref)
+
+
+def predicted_extent(camera: EquirectCamera, pose: Pose2D, x: np.ndarray) -> np.ndarray:
+    """ankle_v - neck_v of h(x) for states x (..., 5): the extent R is sized from (both backends)."""
+    z = observe_states(camera, pose, np.asarray(x, dtype=float))
+    return z[..., 3] - z[..., 1]
+
+
+def measurement_noise(camera: EquirectCamera, config: TrackerConfig, dims=FULL, extent_px: float | None = None) -> np.ndarray:
+    return np.eye(len(dims)) * float(measurement_var(camera, config, extent_px))
 
 
 def observe_states(camera: EquirectCamera, pose: Pose2D, states: np.ndarray) -> np.ndarray:
@@ -157,7 +184,8 @@ class BatchUKF:
         dz = wrap_residual(Z, z[:, None, :], IS_U, self.period)
         dx = X - x[:, None, :]
         dzw = dz * self.Wc[None, :, None]
-        S = np.swapaxes(dzw, 1, 2) @ dz + self.R  # sum_k Wc_k dz_k dz_k^T
+        r = np.broadcast_to(measurement_var(self.camera, self.config, predicted_extent(self.camera, pose, x)), (len(x),))
+        S = np.swapaxes(dzw, 1, 2) @ dz + r[:, None, None] * np.eye(DIM_Z)  # sum_k Wc_k dz_k dz_k^T + R
         Pxz = np.swapaxes(dx, 1, 2) @ dzw  # sum_k Wc_k dx_k dz_k^T
         return MeasurementPrediction(z, S, Pxz)
 
@@ -241,11 +269,12 @@ class FilterpyPersonUKF:
         """(z_mean, S) of the unscented transform of the current sigma points through h."""
         self.pose, self._dims = pose, tuple(dims)
         Z = np.array([self._hx(s) for s in self.kf.sigmas_f])
-        R = measurement_noise(self.camera, self.config, dims)
+        R = measurement_noise(self.camera, self.config, dims, predicted_extent(self.camera, pose, self.kf.x))
         return unscented_transform(Z, self.kf.Wm, self.kf.Wc, R, self._z_mean, self._residual_z)
 
     def update(self, z: np.ndarray, pose: Pose2D, dims=FULL) -> None:
         self.pose, self._dims = pose, tuple(dims)
-        self.kf.update(np.asarray(z, dtype=float), R=measurement_noise(self.camera, self.config, dims))
+        R = measurement_noise(self.camera, self.config, dims, predicted_extent(self.camera, pose, self.kf.x))
+        self.kf.update(np.asarray(z, dtype=float), R=R)
         # filterpy regenerates sigma points only in predict; a second update in one step needs fresh ones
         self.kf.sigmas_f = self.kf.points_fn.sigma_points(self.kf.x, self.kf.P)

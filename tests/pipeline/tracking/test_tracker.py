@@ -278,5 +278,6 @@ def test_a_person_12_m_away_seen_every_fourth_frame_keeps_one_track():
 
     ids, tr = run(TrackerConfig())
     assert len(ids) == 1 and tr.tracks and tr.tracks[0].confirmed
-    ids_ref, tr_ref = run(dataclasses.replace(TrackerConfig(), delete_ref_range_m=0.0))
-    assert len(ids_ref) > 1  # the reference code's limit: born again and again
+    ref = dataclasses.replace(TrackerConfig(), delete_ref_range_m=0.0, measurement_ref_extent_px=0.0)
+    ids_ref, tr_ref = run(ref)
+    assert len(ids_ref) > 1  # the reference code's fixed limit and fixed R: born again and again

@@ -140,3 +140,23 @@ def test_batched_correction_equals_one_by_one():
             np.testing.assert_allclose(Xb[k], x1, atol=1e-10)
             np.testing.assert_allclose(Pb[k], P1, atol=1e-10)
             assert d2b[k] == pytest.approx(d21)
+
+
+def test_measurement_noise_is_sized_from_the_persons_predicted_length():
+    """r = 100 px^2 x clip((e / 150)^2, 4 / 100, 1) at 1920 columns: 100 for e >= 150 px,
+    100 x (75 / 150)^2 = 25 at 75 px, the floor 4 at 30 px or less; at 960 columns every pixel
+    value halves (r_ref 25, e_ref 75, floor 1). Unknown extent or e_ref = 0: the fixed 100."""
+    from pipeline.tracking.ukf import measurement_var
+
+    cfg = TrackerConfig()
+    cam = EquirectCamera(1920, 960)
+    assert measurement_var(cam, cfg, 300.0) == pytest.approx(100.0)
+    assert measurement_var(cam, cfg, 150.0) == pytest.approx(100.0)
+    assert measurement_var(cam, cfg, 75.0) == pytest.approx(25.0)
+    assert measurement_var(cam, cfg, 30.0) == pytest.approx(4.0)
+    assert measurement_var(cam, cfg, 10.0) == pytest.approx(4.0)
+    assert measurement_var(cam, cfg, None) == pytest.approx(100.0)
+    assert measurement_var(cam, cfg, float("nan")) == pytest.approx(100.0)
+    assert measurement_var(EquirectCamera(960, 480), cfg, 37.5) == pytest.approx(6.25)
+    fixed = TrackerConfig(measurement_ref_extent_px=0.0)
+    assert measurement_var(cam, fixed, 30.0) == pytest.approx(100.0)
