@@ -51,10 +51,9 @@ def zoom_factor(extent_px: float | None, width: int, config: DetectorConfig) -> 
 
     so the crop is roi_size / z (the paper's 576x192 for a person roi_zoom_ref_px long, smaller
     and magnified to the model input beyond, larger and shrunk nearer) -- but z = 1 for anyone at
-    least roi_zoom_from_px * s long: the pose model places the ankles of magnified people ~4 %
-    of their length too low (ranges ~5 % short, docs/detection.md), so the crop is magnified only
-    where the native one starts to lose people. 1 when the zoom is off (roi_zoom_ref_px = 0) or
-    the extent is unknown."""
+    least roi_zoom_from_px * s long: the crop is magnified only where the native one starts to
+    lose people (docs/detection.md). 1 when the zoom is off (roi_zoom_ref_px = 0) or the extent
+    is unknown."""
     if config.roi_zoom_ref_px <= 0 or extent_px is None or not math.isfinite(extent_px) or extent_px <= 0:
         return 1.0
     if config.roi_zoom_from_px > 0 and extent_px >= config.roi_zoom_from_px * pixel_scale(width):
