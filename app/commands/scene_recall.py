@@ -15,7 +15,7 @@ def register(sub) -> None:
     )
     p.add_argument("--frames", metavar="N", default="8", help="rendered frames per distance band (4 people each; default 8)")
     p.add_argument("--seed", metavar="N", default="0", help="random seed of the placements (default 0)")
-    p.add_argument("--tile-input", metavar="WxH", default=None, help="TILES model input (default: the strategy's, 576x352)")
+    p.add_argument("--tile-input", metavar="WxH", default=None, help="TILES model input (default: the strategy's, 800x480)")
     p.add_argument("--bands", metavar="A-B,...", default=None,
                    help="distance bands in metres (default: 1-2,2-4,4-6,6-8,8-10,10-12,12-15)")
     add_model_flag(p)

@@ -36,8 +36,10 @@ from .merge import drop_cut_copies, merge_duplicates
 from .pose import PoseEstimator, check_image
 
 # Tile model input when config.tile_input_size is None: chosen by measured recall and speed,
-# see docs/detection.md (`panotrack bench-detect --tile-sizes`).
-DEFAULT_TILE_INPUT = (576, 352)
+# see docs/detection.md (`panotrack bench-detect --tile-sizes`). 800x480 is the tiles' native
+# scale (790x480 -> 1.0): the only size that finds people 6-8 m away (75 % against 6 % at
+# 576x352, `scene-recall`), at 1.4x the model time; affordable since the OpenVINO backend.
+DEFAULT_TILE_INPUT = (800, 480)
 
 
 def shift_skeleton(s: Skeleton, du: float, dv: float, width: float, height: float, source: str) -> Skeleton:
