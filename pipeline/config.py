@@ -163,7 +163,9 @@ declare_ranges(
 class TrackerConfig:
     """UKF per person + association (the reference code's defaults)."""
 
-    measurement_var_px2: float = 100.0  # R = 100 px^2
+    measurement_var_px2: float = 100.0  # R = 100 px^2 for a person measurement_ref_extent_px long or longer ...
+    measurement_ref_extent_px: float = 150.0  # ... x (length / this)^2 for a shorter (farther) one (0 = fixed R, ref code) ...
+    measurement_min_var_px2: float = 4.0  # ... but not below this
     process_var: float = 0.01  # Q per step on position and velocity
     init_pos_var: float = 0.25  # initial variance of a new track's position (m^2, ref code)
     init_vel_var: float = 0.25  # initial variance of a new track's velocity ((m/s)^2, ref code)
@@ -172,7 +174,9 @@ class TrackerConfig:
     gate_mahalanobis2: float = 9.0  # Mahalanobis distance^2 gate of the association (ref code)
     birth_min_px: float = 50.0  # new track only this far from every predicted measurement
     confirm_after: int = 5  # a track counts after more than this many corrections
-    delete_trace: float = 3.0  # deleted when trace(P) >= this
+    delete_trace: float = 3.0  # deleted when trace(P) >= this (m^2, up to delete_ref_range_m) ...
+    delete_ref_range_m: float = 4.0  # ... and beyond, >= delete_trace x (range / this)^2: fixed pixel noise is a
+    # ground error growing with range (bearing ~ range, range ~ range^2); 0 = the ref code's fixed limit
     default_person_height_m: float = 1.5  # initial neck height when no neck is seen
     # Beyond the ref code. Its pixel values above scale with pixel_scale(W), so a 640-wide video
     # keeps the same angular noise and gates.
@@ -195,6 +199,8 @@ class TrackerConfig:
 declare_ranges(
     TrackerConfig,
     measurement_var_px2=positive(1e6, "px^2"),
+    measurement_ref_extent_px=between(0.0, 4000.0, "px"),
+    measurement_min_var_px2=positive(1e6, "px^2"),
     process_var=positive(100.0),
     init_pos_var=positive(100.0, "m^2"),
     init_vel_var=positive(100.0, "(m/s)^2"),
@@ -204,6 +210,7 @@ declare_ranges(
     birth_min_px=between(0.0, 10000.0, "px"),
     confirm_after=count(0, 1000),
     delete_trace=positive(1e6),
+    delete_ref_range_m=between(0.0, 1000.0, "m"),
     default_person_height_m=positive(3.0, "m"),
     process_neck_var=between(0.0, 100.0),
     process_ref_dt_s=positive(10.0, "s"),
