@@ -230,13 +230,14 @@ def test_the_page_says_which_settings_made_the_frame_shown(server, page):
     page.wait_for_function("!document.getElementById('settings-note').hidden", timeout=10_000)
     note = page.locator("#settings-note").inner_text()
     assert note.startswith("Frame 5 was tracked with tiles, defaults. Your settings (roi, defaults) apply"), note
-    # the worker logs the event after the page has its answer: give it a moment
+    # the worker logs the event after the page has its answer: give it a moment. The whole log is
+    # read (info() shows its last 10, and a loaded machine can add playing/ended events after it)
     said = f"the change applies from frame {FRAMES} on"
     deadline = time.monotonic() + 10
-    while not any(said in e["message"] for e in session_of(app).info()["events"]) and time.monotonic() < deadline:
+    while not any(said in m for _, _, m in list(session_of(app).events)) and time.monotonic() < deadline:
         time.sleep(0.05)
-    events = session_of(app).info()["events"]
-    assert any(said in e["message"] for e in events), events
+    events = list(session_of(app).events)
+    assert any(said in m for _, _, m in events), events
 
 
 def test_the_api_docs_load_with_the_network_off(server, browser):
