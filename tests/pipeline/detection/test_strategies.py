@@ -211,9 +211,9 @@ def test_each_strategy_names_the_model_inputs_it_uses():
     """What PoseEstimator.prepare compiles before the first frame: FULL the 640x320 frame, TILES
     one batch of its tiles, ROI the frame and 1 .. 1 + roi_looks crops at the ROI size."""
     from pipeline.config import DetectorConfig
-    from pipeline.detection.strategies import make_strategy
+    from pipeline.detection.strategies import DEFAULT_TILE_INPUT, make_strategy
 
     cfg = DetectorConfig(roi_looks=1)
     assert make_strategy("full", None, cfg).model_inputs() == [(1, (640, 320))]
-    assert make_strategy("tiles", None, cfg).model_inputs() == [(3, (576, 352))]
+    assert make_strategy("tiles", None, cfg).model_inputs() == [(3, DEFAULT_TILE_INPUT)]
     assert make_strategy("roi", None, cfg).model_inputs() == [(1, (640, 320)), (1, (576, 192)), (2, (576, 192))]
