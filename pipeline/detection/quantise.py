@@ -4,7 +4,7 @@
 time) calibrates on rendered scene panoramas: it runs the real strategies (FULL, TILES, ROI on
 the people FULL finds) with onnxruntime fp32, records every letterboxed model input they build
 (so the calibration sees exactly the inputs the model sees at run time: the 640x320 frame, the
-576x352 tiles, the 576x192 crops) and hands them to `nncf.quantize` (preset MIXED: symmetric
+tiles (800x480 since issue 18), the 576x192 crops) and hands them to `nncf.quantize` (preset MIXED: symmetric
 weights, asymmetric activations). The YOLO head's box / keypoint decoding (the Add / Sub / Mul /
 Div / DFL nodes and every Sigmoid of `/model.23`) stays in floating point, as Ultralytics' own
 int8 OpenVINO export does: quantising the decoded coordinates would cost whole pixels. So does the

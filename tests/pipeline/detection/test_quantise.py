@@ -88,7 +88,9 @@ def test_quantise_stores_atomically_and_int8_runs(tmp_path, monkeypatch, one_fra
     assert made.xml.is_file() and made.xml.with_suffix(".bin").is_file()
     doc = json.loads(quantise.manifest_path(sha, tmp_path).read_text())
     assert doc["onnx_sha256"] == sha and doc["calibration"]["frames"] == 1
-    assert {"640x320", "576x352"} <= set(doc["calibration"]["shapes"])  # FULL and TILES inputs
+    from pipeline.detection.strategies import DEFAULT_TILE_INPUT
+
+    assert {"640x320", "x".join(map(str, DEFAULT_TILE_INPUT))} <= set(doc["calibration"]["shapes"])  # FULL and TILES inputs
     assert quantise.find_int8(sha, tmp_path).xml == made.xml
 
     backend = open_backend("openvino", "int8", model, threads=1)
