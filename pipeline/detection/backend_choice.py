@@ -16,9 +16,9 @@ a load change hits all alike); its figure is its fastest pass in ms (the nearest
 The choice is measured once per machine and model and cached as JSON in
 `<cache>/backends/choice-<key>.json`, key = sha256 of (CPU model, usable cores of the machine, the model's
 sha256, the provisioned int8 model's tag or none, the onnxruntime and OpenVINO versions): another CPU,
-core count, model, int8 model or runtime measures again. OpenVINO int8 is a candidate only where
-provisioning quantised the model (quantise.py); it becomes auto only by passing the same check
-and being the fastest. It is measured by `panotrack model fetch` / `model check` or on first use by a
+core count, model, int8 model or runtime measures again. OpenVINO int8 is measured where
+provisioning quantised the model (quantise.py) but is never auto: it runs on `--precision int8`
+(scene-recall showed it losing far people that the check frames do not hold). It is measured by `panotrack model fetch` / `model check` or on first use by a
 command (which renders the check frames: pipeline/detection never imports the scenes); without
 a cached choice and without check frames, auto is onnxruntime (said in one line).
 """
@@ -189,8 +189,11 @@ class Choice:
     measured_at: float = 0.0
 
     def best(self, precision: str = "auto") -> tuple[str, str]:
-        """The fastest passing candidate (at `precision` unless "auto"); the reference otherwise."""
-        ok = [m for m in self.measured if m.passes and not m.error and (precision == "auto" or m.precision == precision)]
+        """The fastest passing candidate (at `precision` unless "auto"); the reference otherwise.
+        "auto" never takes int8: on `scene-recall` it lost 6-8 points in some distance bands (far
+        people), which the few check frames cannot see; int8 is there for who asks for it."""
+        ok = [m for m in self.measured if m.passes and not m.error
+              and (m.precision == precision if precision != "auto" else m.precision in AUTO_PRECISIONS)]
         if not ok:
             return REFERENCE
         m = min(ok, key=lambda m: m.ms)
@@ -218,6 +221,9 @@ def load_choice(identity: dict, cache: Path | None = None) -> Choice | None:
 
 
 # -- measuring ----------------------------------------------------------------------------------
+
+
+AUTO_PRECISIONS = ("fp32", "bf16")  # what "auto" may pick (Choice.best)
 
 
 def candidates(model_path=None) -> list[tuple[str, str]]:

@@ -177,9 +177,11 @@ def test_int8_runs_on_openvino_where_provisioned_and_is_a_clear_error_elsewhere(
     assert bc.resolve("openvino", "int8", None, cache=tmp_path) == ("openvino", "int8")
 
 
-def test_auto_takes_int8_only_when_it_passes_and_is_fastest():
+def test_auto_never_takes_int8_even_when_it_passes_and_is_fastest():
+    # int8 lost 6-8 recall points on far people in scene-recall: only an explicit request gets it
     ch = bc.Choice(ID, measured(onnxruntime_fp32=100.0, openvino_bf16=40.0, openvino_int8=35.0), 4)
-    assert ch.best() == ("openvino", "int8")
+    assert ch.best() == ("openvino", "bf16")
+    assert ch.best("int8") == ("openvino", "int8")
     ch = bc.Choice(ID, measured(onnxruntime_fp32=100.0, openvino_bf16=40.0, openvino_int8=45.0), 4)
     assert ch.best() == ("openvino", "bf16")  # slower: not chosen
     ch = bc.Choice(ID, measured(onnxruntime_fp32=100.0, openvino_bf16=40.0, openvino_int8=-30.0), 4)
