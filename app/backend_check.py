@@ -11,16 +11,22 @@ import numpy as np
 CHECK_FRAMES = (("crowd_five", 30), ("seam_crossings", 60), ("far_target", 90), ("indoor_demo", 120))
 
 
-def check_frames() -> list[np.ndarray]:
+def rendered(frames) -> list[np.ndarray]:
+    """The panoramas of (scene, frame) pairs (a frame past a scene's end: its last one)."""
     from pipeline.scenes.render import SceneRenderer
     from pipeline.scenes.suite import get_scene
 
-    out = []
-    for name, frame in CHECK_FRAMES:
-        scene = get_scene(name)
-        img, _ = SceneRenderer(scene).render(min(frame, scene.n_frames - 1))
-        out.append(img)
+    out, renderers = [], {}
+    for name, frame in frames:
+        if name not in renderers:
+            renderers[name] = SceneRenderer(get_scene(name))
+        r = renderers[name]
+        out.append(r.render(min(frame, r.scene.n_frames - 1))[0])
     return out
+
+
+def check_frames() -> list[np.ndarray]:
+    return rendered(CHECK_FRAMES)
 
 
 # int8 calibration (pipeline/detection/quantise.py): other frames than the check frames, so the
@@ -32,13 +38,4 @@ CALIBRATION_MOMENTS = (15, 150)
 
 
 def calibration_frames() -> list[np.ndarray]:
-    from pipeline.scenes.render import SceneRenderer
-    from pipeline.scenes.suite import get_scene
-
-    out = []
-    for name in CALIBRATION_SCENES:
-        scene = get_scene(name)
-        renderer = SceneRenderer(scene)
-        for frame in CALIBRATION_MOMENTS:
-            out.append(renderer.render(min(frame, scene.n_frames - 1))[0])
-    return out
+    return rendered([(name, frame) for name in CALIBRATION_SCENES for frame in CALIBRATION_MOMENTS])

@@ -25,6 +25,12 @@ class FrameSizeError(InputError):
     """A frame whose size does not fit the configured field of view."""
 
 
+def first_line(exc: BaseException, limit: int = 160) -> str:
+    """An exception's message as one line for a user error: its first line (at most `limit`
+    characters), or its type's name when it has no message."""
+    return (str(exc).strip().splitlines() or [type(exc).__name__])[0][:limit]
+
+
 def read_user_text(path: str | Path, what: str) -> str:
     """A user's text file -> its contents; InputError naming the file for every way reading fails."""
     path = Path(path)

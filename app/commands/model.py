@@ -41,11 +41,11 @@ def _fetch(args) -> int:
 
 def _int8(model, force: bool, skip: bool, log, cache=None) -> dict:
     """Quantise the model to int8 unless it is already (or `skip`); NNCF missing is said, not an error."""
-    from pipeline.detection import backend_choice, quantise
+    from pipeline.detection import quantise
 
     from ..backend_check import calibration_frames
 
-    found = quantise.find_int8(backend_choice.model_sha256(model), cache)
+    found = quantise.find_int8(model_store.file_sha256(model), cache)
     if found is not None and not force:
         log(f"int8 model already provisioned: {found.xml}")
         return {"model": str(found.xml), "calibration": found.manifest["calibration"]}

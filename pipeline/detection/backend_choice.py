@@ -250,7 +250,7 @@ def int8_tag(model_path) -> str | None:
     path, _ = model_store.resolve_model_path(model_path)
     if not path.is_file():
         return None
-    found = find_int8(model_sha256(path))
+    found = find_int8(model_store.file_sha256(path))
     return found.tag if found is not None else None
 
 
@@ -260,7 +260,7 @@ def measure(model_path, frames: Sequence[np.ndarray], threads: int, passes: int 
     from ..camera import EquirectCamera
     from ..config import DetectorConfig
     from .pose import PoseEstimator
-    from .strategies import make_strategy
+    from .strategies import body_centre, make_strategy
 
     if not frames:
         raise InputError("the accuracy check needs at least one frame")
@@ -281,8 +281,7 @@ def measure(model_path, frames: Sequence[np.ndarray], threads: int, passes: int 
         results.append(Measured(be, est.backend.precision, float("inf")))
         runners.append({s: make_strategy(s, est, cfg) for s in ("full", "tiles", "roi")})
     ref_full = [runners[0]["full"].detect(f, camera).detections for f in frames]
-    roi_centres = [(float(np.mod((d[0].box[0] + d[0].box[2]) / 2, W)), float((d[0].box[1] + d[0].box[3]) / 2)) if d else (W / 2, H / 2)
-                   for d in ref_full]
+    roi_centres = [body_centre(d[0], W) if d else (W / 2, H / 2) for d in ref_full]
 
     def run_all(strats) -> tuple[list, float]:
         t0 = time.perf_counter()
@@ -324,20 +323,7 @@ def identity_for(model_path) -> dict:
     path, _ = model_store.resolve_model_path(model_path)
     if not path.is_file():
         model_store.check_model(model_path)  # the missing-model error with its fixing command
-    return machine_identity(model_sha256(path), available_cores(), int8=int8_tag(path))
-
-
-def model_sha256(path) -> str:
-    """The model file's sha256, hashed once per file version."""
-    path = Path(path)
-    st = path.stat()
-    return _sha256(str(path.resolve()), st.st_size, st.st_mtime_ns)
-
-
-@lru_cache(maxsize=16)
-def _sha256(path: str, size: int, mtime_ns: int) -> str:
-    """The model's sha256, hashed once per file version (size and mtime are part of the key)."""
-    return model_store.sha256_file(Path(path))
+    return machine_identity(model_store.file_sha256(path), available_cores(), int8=int8_tag(path))
 
 
 def measure_and_cache(model_path, frames_fn: CheckFrames, threads: int = 0, cache: Path | None = None, say=print) -> Choice:

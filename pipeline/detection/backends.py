@@ -31,7 +31,8 @@ from typing import Protocol
 import numpy as np
 
 from ..config import BackendName, PrecisionName
-from ..errors import ModelError
+from ..errors import ModelError, first_line
+from . import model_store
 
 BACKEND_NAMES: tuple[str, ...] = typing.get_args(BackendName)
 PRECISION_NAMES: tuple[str, ...] = typing.get_args(PrecisionName)
@@ -51,10 +52,6 @@ class InferenceBackend(Protocol):
     def run(self, batch: np.ndarray) -> np.ndarray:
         """uint8 [N, h, w, 3] BGR -> raw output [N, 56, A] float32 (valid until the next run)."""
         ...
-
-
-def _first_line(exc: BaseException) -> str:
-    return (str(exc).strip().splitlines() or [type(exc).__name__])[0][:160]
 
 
 # -- onnxruntime --------------------------------------------------------------------------------
@@ -92,7 +89,7 @@ class OnnxRuntimeBackend:
         try:
             self.session = ort.InferenceSession(str(model_path), sess_options=opts, providers=providers)
         except Exception as exc:  # onnxruntime raises its own exception types for bad files
-            raise ModelError(f"pose model {model_path} cannot be loaded ({_first_line(exc)})") from None
+            raise ModelError(f"pose model {model_path} cannot be loaded ({first_line(exc)})") from None
         self.device = "cuda" if "CUDAExecutionProvider" in self.session.get_providers() else "cpu"
         self.input_name = self.session.get_inputs()[0].name
         self._blobs: dict[tuple, np.ndarray] = {}  # float input per batch shape, reused
@@ -142,7 +139,7 @@ class OpenVinoBackend:
         try:
             ov = import_openvino()
         except ImportError as exc:
-            raise BackendUnavailable(f"backend openvino is not installed ({_first_line(exc)}); pip install openvino") from None
+            raise BackendUnavailable(f"backend openvino is not installed ({first_line(exc)}); pip install openvino") from None
         self._ov = ov
         self.model_path = Path(model_path)
         self.int8 = precision == "int8"
@@ -178,7 +175,7 @@ class OpenVinoBackend:
             ppp.input().preprocess().convert_element_type(ov.Type.f32).convert_color(ColorFormat.RGB).scale(255.0)
             compiled = self.core.compile_model(ppp.build(), "CPU", openvino_config(self.threads, self._hint))
         except Exception as exc:  # OpenVINO raises RuntimeError subclasses of its own
-            raise BackendUnavailable(f"backend openvino cannot compile {self.model_path.name} for input {n}x{w}x{h} ({_first_line(exc)})") from None
+            raise BackendUnavailable(f"backend openvino cannot compile {self.model_path.name} for input {n}x{w}x{h} ({first_line(exc)})") from None
         if len(self._compiled) >= self.MAX_SHAPES:
             self._compiled.pop(next(iter(self._compiled)))
         self._actual_precision = ("int8" if self.int8 else
@@ -199,11 +196,10 @@ class OpenVinoBackend:
 
 def int8_model_for(onnx_path: Path):
     """The provisioned int8 IR of this ONNX (quantise.py); BackendUnavailable when there is none."""
-    from .backend_choice import model_sha256
     from .quantise import find_int8
 
     try:
-        found = find_int8(model_sha256(onnx_path))
+        found = find_int8(model_store.file_sha256(onnx_path))
     except OSError:  # no model file: nothing can have been quantised from it
         found = None
     if found is None:

@@ -38,7 +38,7 @@ from typing import Callable, Sequence
 
 import numpy as np
 
-from ..errors import InputError, ModelError
+from ..errors import InputError, ModelError, first_line
 from ..io.atomic import atomic_write_json
 from . import model_store
 
@@ -82,7 +82,7 @@ def find_int8(onnx_sha256: str, cache: Path | None = None, verify: bool = True) 
         xml, binf = folder / "model.xml", folder / "model.bin"
         if not (xml.is_file() and binf.is_file()):
             return None
-        if verify and model_store.sha256_file(binf) != doc["bin_sha256"]:
+        if verify and model_store.file_sha256(binf) != doc["bin_sha256"]:
             return None
     except (OSError, ValueError, KeyError, TypeError):
         return None
@@ -110,7 +110,7 @@ def calibration_inputs(model_path, frames: Sequence[np.ndarray], rois_per_frame:
     from ..camera import EquirectCamera
     from ..config import DetectorConfig
     from .pose import PoseEstimator
-    from .strategies import make_strategy
+    from .strategies import body_centre, make_strategy
 
     frames = check_calibration_frames(frames)
     cfg = DetectorConfig(backend="onnxruntime", precision="fp32")
@@ -131,7 +131,7 @@ def calibration_inputs(model_path, frames: Sequence[np.ndarray], rois_per_frame:
         tiles.detect(f, camera)
         for p in people[:rois_per_frame]:
             roi.reset()
-            roi.set_target((float(np.mod((p.box[0] + p.box[2]) / 2, W)), float((p.box[1] + p.box[3]) / 2)))
+            roi.set_target(body_centre(p, W))
             roi.detect(f, camera)
     return recorded
 
@@ -139,10 +139,6 @@ def calibration_inputs(model_path, frames: Sequence[np.ndarray], rois_per_frame:
 def _model_input(batch: np.ndarray) -> np.ndarray:
     """uint8 [1, h, w, 3] BGR -> the ONNX's own input float32 [1, 3, h, w] RGB / 255."""
     return np.ascontiguousarray(batch[..., ::-1].transpose(0, 3, 1, 2), dtype=np.float32) / np.float32(255.0)
-
-
-def first_line(exc: BaseException) -> str:
-    return (str(exc).strip().splitlines() or [type(exc).__name__])[0][:160]
 
 
 def import_nncf():
