@@ -2,8 +2,9 @@
 
 viser listens on 127.0.0.1:<internal port> and answers only requests carrying this process's key
 (viser_key.py), which only this proxy sends; the browser never talks to it directly (and never
-to a share tunnel). `/viser/ws` passes the app's Host, Origin and token checks first. `/viser/` returns viser's single-file client; `/viser/ws` relays its
-WebSocket byte for byte, passing the `viser-v<version>` subprotocol through. The page opens
+to a share tunnel). `/viser/ws` passes the app's Host, Origin and token checks first.
+`/viser/` returns viser's single-file client; `/viser/ws` relays its WebSocket byte for byte,
+passing the `viser-v<version>` subprotocol through. The page opens
 `/viser/?websocket=ws(s)://<our host>/viser/ws`. Recordings play with `/viser/?playbackPath=...`.
 """
 from __future__ import annotations

@@ -54,6 +54,15 @@ class InferenceBackend(Protocol):
         ...
 
 
+def model_input(batch: np.ndarray, out: np.ndarray | None = None) -> np.ndarray:
+    """uint8 [N, h, w, 3] BGR -> the ONNX's own input, float32 [N, 3, h, w] RGB / 255: BGR -> RGB,
+    HWC -> CHW and the scale in one strided pass (into `out` when given)."""
+    if out is None:
+        n, h, w, _ = batch.shape
+        out = np.empty((n, 3, h, w), dtype=np.float32)  # C order: the model's layout
+    return np.multiply(batch[..., ::-1].transpose(0, 3, 1, 2), np.float32(1.0 / 255.0), out=out)
+
+
 # -- onnxruntime --------------------------------------------------------------------------------
 
 
@@ -101,9 +110,7 @@ class OnnxRuntimeBackend:
                 self._blobs.pop(next(iter(self._blobs)))
             n, h, w, _ = batch.shape
             blob = self._blobs[batch.shape] = np.empty((n, 3, h, w), dtype=np.float32)
-        # BGR -> RGB, HWC -> CHW and /255 in one strided pass into the reused float buffer.
-        np.multiply(batch[..., ::-1].transpose(0, 3, 1, 2), np.float32(1.0 / 255.0), out=blob)
-        return self.session.run(None, {self.input_name: blob})[0]
+        return self.session.run(None, {self.input_name: model_input(batch, out=blob)})[0]
 
 
 # -- OpenVINO -----------------------------------------------------------------------------------

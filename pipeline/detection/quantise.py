@@ -136,11 +136,6 @@ def calibration_inputs(model_path, frames: Sequence[np.ndarray], rois_per_frame:
     return recorded
 
 
-def _model_input(batch: np.ndarray) -> np.ndarray:
-    """uint8 [1, h, w, 3] BGR -> the ONNX's own input float32 [1, 3, h, w] RGB / 255."""
-    return np.ascontiguousarray(batch[..., ::-1].transpose(0, 3, 1, 2), dtype=np.float32) / np.float32(255.0)
-
-
 def import_nncf():
     try:
         import nncf  # noqa: F401  (provisioning only; heavy)
@@ -152,7 +147,7 @@ def import_nncf():
 def quantise(model_path, frames: Sequence[np.ndarray], cache: Path | None = None,
              log: Callable[[str], None] = print, subset_size: int = 300) -> Int8Model:
     """Calibrate on `frames` (rendered panoramas), quantise, store atomically -> the new model."""
-    from .backends import import_openvino
+    from .backends import import_openvino, model_input
 
     nncf = import_nncf()
     nncf.set_log_level(logging.ERROR)  # NNCF lists every node it leaves out at INFO
@@ -170,7 +165,7 @@ def quantise(model_path, frames: Sequence[np.ndarray], cache: Path | None = None
                                 types=["Sigmoid"], validate=False)
     try:
         with contextlib.redirect_stdout(sys.stderr):  # NNCF's progress bars: never into a --json stdout
-            quantised = nncf.quantize(ov.Core().read_model(str(path)), nncf.Dataset(inputs, _model_input),
+            quantised = nncf.quantize(ov.Core().read_model(str(path)), nncf.Dataset(inputs, model_input),
                                       preset=nncf.QuantizationPreset.MIXED, ignored_scope=ignored,
                                       subset_size=min(subset_size, len(inputs)))
     except Exception as exc:  # NNCF / OpenVINO raise their own types
