@@ -49,11 +49,12 @@ def add_robot_output_flags(p: argparse.ArgumentParser, bag: bool = True) -> None
                    help="publish the same topics live to a rosbridge server, e.g. ws://robot:9090")
 
 
-def open_input(args, path) -> FrameSource:
-    """The input source with the --image-topic of args (an error for a non-bag input)."""
+def open_input(args, path, decode_threads: int | None = None) -> FrameSource:
+    """The input source with the --image-topic of args (an error for a non-bag input);
+    decode_threads: a video's FFmpeg threads (sources.VideoSource)."""
     from pipeline.io.sources import open_source
 
-    return open_source(path, image_topic=getattr(args, "image_topic", None))
+    return open_source(path, image_topic=getattr(args, "image_topic", None), decode_threads=decode_threads)
 
 
 def check_bag_only_flags(args, source: FrameSource) -> None:

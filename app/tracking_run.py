@@ -10,12 +10,12 @@ no half-written output. A source that yields no frame at all is an InputError na
 from __future__ import annotations
 
 import time
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Callable
 
 from pipeline.errors import InputError
-from pipeline.io.tracks_jsonl import PREFETCH_FRAMES, RunTally, TracksWriter, run_video
+from pipeline.io.tracks_jsonl import PREFETCH_FRAMES, LoopClock, RunTally, TracksWriter, run_video
 from pipeline.types import FrameResult
 
 from .robot_io import ImageKeeper, RobotOutputs
@@ -26,6 +26,7 @@ class RunResult:
     frames: int
     tally: RunTally
     wall_s: float  # decode to written tracks
+    clock: LoopClock = field(default_factory=LoopClock)  # where the loop's time went
 
     @property
     def fps(self) -> float:
@@ -39,6 +40,7 @@ def track_to_files(pipe, source, outputs: RobotOutputs, tracks_path: str | Path,
     the caller closes the source."""
     tally = RunTally()
     frames = ImageKeeper(source, outputs.wants_images)
+    clock = LoopClock()
     t0 = time.perf_counter()
     ok = False
     try:
@@ -50,11 +52,11 @@ def track_to_files(pipe, source, outputs: RobotOutputs, tracks_path: str | Path,
                 if on_result is not None:
                     on_result(res)
 
-            n = run_video(pipe, frames, on_frame, max_frames=max_frames, prefetch=prefetch)
+            n = run_video(pipe, frames, on_frame, max_frames=max_frames, prefetch=prefetch, clock=clock)
             if n == 0:
                 raise InputError(f"{name if name is not None else tracks_path}: no frame could be read")
             outputs.close()  # the bag is finished (and renamed) before the tracks file
             ok = True
     finally:
         outputs.close(ok)
-    return RunResult(n, tally, time.perf_counter() - t0)
+    return RunResult(n, tally, time.perf_counter() - t0, clock)

@@ -21,20 +21,32 @@ from __future__ import annotations
 import copy
 import time
 import typing
-from dataclasses import replace
+from dataclasses import dataclass, replace
 
 import numpy as np
 
 from .camera import EquirectCamera
-from .config import CameraConfig, EgomotionMode, PanotrackConfig, apply_params
+from .config import CameraConfig, EgomotionConfig, EgomotionMode, PanotrackConfig, apply_params
 from .errors import InputError
-from .tracking.egomotion import VisualYawEstimator
+from .tracking.egomotion import VisualYawEstimator, band_signal
 from .tracking.ground_frame import IDENTITY, Pose2D
 from .tracking.odometry import OdometrySource
 from .tracking.target import TargetManager, TargetStatus
 from .tracking.tracker import Tracker, TrackState
 from .types import DetectionResult, FrameResult, TrackOutput
 from .wrap import circular_mean_u
+
+
+@dataclass
+class PreparedFrame:
+    """`TrackingPipeline.prepare_frame`'s result: what it was made for (frame shape, ego-motion
+    settings, strategy object) and what it holds (the band, the strategy's inputs)."""
+
+    shape: tuple
+    egomotion: EgomotionConfig
+    band: np.ndarray | None
+    strategy: object
+    inputs: dict
 
 
 class TrackingPipeline:
@@ -79,6 +91,9 @@ class TrackingPipeline:
         self._protected: set[int] = set()  # the target's track: the tracker keeps it longer while unseen
         self._handover: dict | None = None  # the hand-over the next frame reports
         self._budget = None  # looks.LookBudget while detector.roi_budget_ms > 0
+        # Called once per frame as soon as the model is done with it (run_video's reader thread
+        # then decodes the next frame beside the tracking, not beside the model); None: nobody asks.
+        self.model_done: typing.Callable[[], None] | None = None
 
     def prepare(self) -> None:
         """Compile the model for every input the strategy (and ROI's bootstrap) will use, before
@@ -138,7 +153,8 @@ class TrackingPipeline:
 
     def snapshot(self) -> "TrackingPipeline":
         """A copy of the whole state between frames; the pose model (and odometry) are shared."""
-        return copy.deepcopy(self, memo={id(self.estimator): self.estimator, id(self.odometry): self.odometry})
+        return copy.deepcopy(self, memo={id(self.estimator): self.estimator, id(self.odometry): self.odometry,
+                                         id(self.model_done): self.model_done})
 
     def restore(self, snap: "TrackingPipeline") -> None:
         """Continue from a snapshot's state (the snapshot stays usable for another restore)."""
@@ -156,7 +172,25 @@ class TrackingPipeline:
             if self.egomotion_mode == "visual":
                 self.yaw = VisualYawEstimator(self.config.egomotion)
 
-    def _robot_pose(self, frame: np.ndarray, t: float, boxes) -> Pose2D:
+    def prepare_frame(self, image: np.ndarray) -> "PreparedFrame":
+        """What `process` will need of this frame alone, computed ahead: the ego-motion band and
+        the strategy's frame-only model inputs (Strategy.prepare_frame). The pipelined frame loop
+        calls it on its reader thread, beside the tracking of the frame before; `process` with it
+        gives the same result as without it. It reads no state that `process` changes, except
+        (as a hint only) whether ROI is still bootstrapping."""
+        band, ego = None, self._egomotion_config()
+        if self.egomotion_mode == "visual":
+            band = band_signal(image, ego)
+        booting = self.bootstrap is not None and (self.target is None or self.target.target_id is None)
+        strat = self.bootstrap if booting else self.strategy
+        inputs = strat.prepare_frame(image) if hasattr(strat, "prepare_frame") else {}
+        return PreparedFrame(image.shape, ego, band, strat, inputs)
+
+    def _egomotion_config(self):
+        """The settings the yaw estimator runs with (it keeps those it was made with)."""
+        return self.yaw.config if self.yaw is not None else self.config.egomotion
+
+    def _robot_pose(self, frame: np.ndarray, t: float, boxes, band=None) -> Pose2D:
         if self.odometry is not None:
             pose = self.odometry.pose_at(t)
             if pose is None:
@@ -164,23 +198,34 @@ class TrackingPipeline:
                 return self.pose
             return pose
         if self.yaw is not None:
-            return self.yaw.update(frame, boxes)
+            return self.yaw.update(frame, boxes, band=band)
         return IDENTITY
 
-    def process(self, frame: np.ndarray, index: int, t: float) -> FrameResult:
+    def process(self, frame: np.ndarray, index: int, t: float, prepared: "PreparedFrame | None" = None) -> FrameResult:
+        """One frame (module docstring); `prepared`: this frame's `prepare_frame`, used where it
+        still fits (the same frame shape, strategy and ego-motion settings), else recomputed."""
         t_start = time.perf_counter()
         if not isinstance(frame, np.ndarray) or frame.ndim < 2:
             raise InputError(f"frame {index}: not an image array")
         self._setup(frame.shape[1], frame.shape[0])
         booting = self.bootstrap is not None and self.target.target_id is None
-        det: DetectionResult = (self.bootstrap if booting else self.strategy).detect(frame, self.camera)
+        strat = self.bootstrap if booting else self.strategy
+        if prepared is not None and prepared.shape != frame.shape:
+            prepared = None
+        if prepared is not None and prepared.strategy is strat and prepared.inputs:
+            det: DetectionResult = strat.detect(frame, self.camera, prepared.inputs)
+        else:
+            det = strat.detect(frame, self.camera)
+        if self.model_done is not None:
+            self.model_done()
         timing = {f"detect_{k}" if not k.startswith("detect") else k: float(v) for k, v in det.timing_ms.items()}
         timing["detect"] = (time.perf_counter() - t_start) * 1e3
 
         t0 = time.perf_counter()
         # people move; mask where they are now and where the tracks were
         boxes = [d.box for d in det.detections] + self._last_boxes
-        self.pose = self._robot_pose(frame, t, boxes)
+        band = prepared.band if prepared is not None and prepared.egomotion == self._egomotion_config() else None
+        self.pose = self._robot_pose(frame, t, boxes, band)
         t1 = time.perf_counter()
         looked = None
         if det.full_reach_px is not None:

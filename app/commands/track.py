@@ -11,6 +11,7 @@ from pathlib import Path
 from pipeline.config import STRATEGY_NAMES, AssociationName, EgomotionMode, PanotrackConfig, TargetRuleName
 from pipeline.errors import InputError
 from pipeline.io.atomic import writable_target
+from pipeline.io.tracks_jsonl import READER_DECODE_THREADS
 
 from ..robot_io import (add_bag_input_flags, add_robot_output_flags, csv_odometry, input_odometry,
                         input_summary, open_input, robot_outputs)
@@ -65,7 +66,7 @@ def run(args) -> int:
     config = roi_config(args, config)
     os.environ.setdefault("OPENCV_FFMPEG_LOGLEVEL", "-8")
     csv = csv_odometry(args)
-    src = open_input(args, args.input)
+    src = open_input(args, args.input, decode_threads=READER_DECODE_THREADS if args.prefetch > 0 else None)
     try:
         odo = input_odometry(args, src, csv)
         odometry = odo.odometry
@@ -95,6 +96,7 @@ def run(args) -> int:
         **tally.to_json(),
         "fps": run.fps,  # end to end: decode, detection, tracking, writing
         **tally.model_share(run.wall_s * 1000.0),
+        "stage_ms_per_frame": tally.stage_breakdown(run.clock, run.wall_s * 1000.0),
         "backend": estimator.describe(),
         **{k: v for k, v in pipe.summary().items() if k != "frames"},
         **input_summary(src),

@@ -124,24 +124,18 @@ class PoseEstimator:
     def preprocess(self, images: list[np.ndarray], input_size: tuple[int, int]) -> tuple[np.ndarray, list[Letterbox]]:
         """Letterbox every image into one uint8 [N, h, w, 3] BGR batch (a reused buffer: the next
         call with the same batch shape overwrites it)."""
+        canvas, pads = self._buffers(len(images), *input_size)
+        return canvas, letterbox_into(canvas, pads, images, input_size)
+
+    def letterbox(self, images: list[np.ndarray], input_size: tuple[int, int]) -> "LetterboxedBatch":
+        """The same batch as `preprocess`, in a new array of its own: safe to build on another
+        thread ahead of `infer_letterboxed` (the pipelined frame loop's reader thread does)."""
+        input_size = check_input_size(input_size)
+        for k, img in enumerate(images):
+            check_image(img, f"image {k}")
         in_w, in_h = input_size
-        canvas, pads = self._buffers(len(images), in_w, in_h)
-        boxes: list[Letterbox] = []
-        for i, img in enumerate(images):
-            lb, nw, nh = letterbox_geometry(img.shape[1], img.shape[0], input_size)
-            placement = (lb.pad_x, lb.pad_y, nw, nh)
-            if pads[i] != placement:
-                canvas[i].fill(LETTERBOX_FILL)  # repaint the border only when the placement moves
-                pads[i] = placement
-            dst = canvas[i, lb.pad_y : lb.pad_y + nh, lb.pad_x : lb.pad_x + nw]
-            if (nw, nh) == (img.shape[1], img.shape[0]):
-                dst[...] = img
-            elif dst.flags["C_CONTIGUOUS"]:
-                cv2.resize(img, (nw, nh), dst=dst, interpolation=cv2.INTER_LINEAR)  # straight into the canvas
-            else:
-                dst[...] = cv2.resize(img, (nw, nh), interpolation=cv2.INTER_LINEAR)
-            boxes.append(lb)
-        return canvas, boxes
+        canvas = np.empty((len(images), in_h, in_w, 3), dtype=np.uint8)
+        return LetterboxedBatch(canvas, letterbox_into(canvas, [None] * len(images), images, input_size), input_size)
 
     # -- inference -----------------------------------------------------------------------------
     def prepare(self, inputs) -> None:
@@ -233,6 +227,14 @@ class PoseEstimator:
             check_image(img, f"image {k}")
         t0 = time.perf_counter()
         batch, letterboxes = self.preprocess(images, input_size)
+        return self._infer_batch(batch, letterboxes, timing, source, t0)
+
+    def infer_letterboxed(self, prepared: "LetterboxedBatch", timing: dict[str, float] | None = None,
+                          source: str | list[str] = "full") -> list[list[Skeleton]]:
+        """`infer` on a batch `letterbox` built earlier: the same skeletons as `infer` on its images."""
+        return self._infer_batch(prepared.batch, prepared.letterboxes, timing, source, time.perf_counter())
+
+    def _infer_batch(self, batch: np.ndarray, letterboxes: list[Letterbox], timing, source, t0: float) -> list[list[Skeleton]]:
         t1 = time.perf_counter()
         out = self.run(batch)
         t2 = time.perf_counter()
@@ -242,3 +244,34 @@ class PoseEstimator:
             for key, dt in (("preprocess", t1 - t0), ("inference", t2 - t1), ("postprocess", t3 - t2)):
                 timing[key] = timing.get(key, 0.0) + dt * 1000.0
         return skeletons
+
+
+@dataclass
+class LetterboxedBatch:
+    """A model input letterboxed ahead of inference (`PoseEstimator.letterbox`): the uint8
+    [N, h, w, 3] BGR batch, each image's geometry, and the input size (w, h)."""
+
+    batch: np.ndarray
+    letterboxes: list[Letterbox]
+    input_size: tuple[int, int]
+
+
+def letterbox_into(canvas: np.ndarray, pads: list, images: list[np.ndarray], input_size: tuple[int, int]) -> list[Letterbox]:
+    """Letterbox image i into canvas[i] (module docstring); pads[i] is where image i last sat in
+    that canvas (None: unknown), so the grey border is repainted only when the placement moves."""
+    boxes: list[Letterbox] = []
+    for i, img in enumerate(images):
+        lb, nw, nh = letterbox_geometry(img.shape[1], img.shape[0], input_size)
+        placement = (lb.pad_x, lb.pad_y, nw, nh)
+        if pads[i] != placement:
+            canvas[i].fill(LETTERBOX_FILL)
+            pads[i] = placement
+        dst = canvas[i, lb.pad_y : lb.pad_y + nh, lb.pad_x : lb.pad_x + nw]
+        if (nw, nh) == (img.shape[1], img.shape[0]):
+            dst[...] = img
+        elif dst.flags["C_CONTIGUOUS"]:
+            cv2.resize(img, (nw, nh), dst=dst, interpolation=cv2.INTER_LINEAR)  # straight into the canvas
+        else:
+            dst[...] = cv2.resize(img, (nw, nh), interpolation=cv2.INTER_LINEAR)
+        boxes.append(lb)
+    return boxes

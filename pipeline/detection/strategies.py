@@ -33,7 +33,7 @@ from ..wrap import crop_wrap, normalize_box, pixel_distance
 from .describe import describe_all
 from .looks import LookHint, LookScheduler, crop_size, zoom_factor
 from .merge import drop_cut_copies, merge_duplicates
-from .pose import PoseEstimator, check_image
+from .pose import LetterboxedBatch, PoseEstimator, check_image
 
 # Tile model input when config.tile_input_size is None: chosen by measured recall and speed,
 # see docs/detection.md (`panotrack bench-detect --tile-sizes`). 800x480 is the tiles' native
@@ -90,7 +90,15 @@ class Strategy:
     def reset(self) -> None:
         """Forget per-video state (a new video, a seek)."""
 
-    def detect(self, frame: np.ndarray, camera: EquirectCamera) -> DetectionResult:
+    def prepare_frame(self, frame: np.ndarray) -> dict[str, LetterboxedBatch]:
+        """The model inputs that depend on the frame alone (FULL's downscaled frame, TILES'
+        tiles), letterboxed into arrays of their own: the pipelined frame loop builds them on its
+        reader thread and hands them to `detect` (`prepared`), which gives the same result as
+        without them. Pure: reads only the frame and the config."""
+        return {}
+
+    def detect(self, frame: np.ndarray, camera: EquirectCamera,
+               prepared: dict[str, LetterboxedBatch] | None = None) -> DetectionResult:
         raise NotImplementedError
 
     # -- shared steps --------------------------------------------------------------------------
@@ -102,13 +110,18 @@ class Strategy:
             )
 
     def _run_crops(
-        self, frame: np.ndarray, regions: list[Box], input_size: tuple[int, int], sources: list[str], timing: dict
+        self, frame: np.ndarray, regions: list[Box], input_size: tuple[int, int], sources: list[str], timing: dict,
+        prepared: LetterboxedBatch | None = None,
     ) -> list[Skeleton]:
-        """Cut the regions (wrapping), one batched inference, skeletons back in frame pixels."""
-        t0 = time.perf_counter()
-        crops = [crop_wrap(frame, int(r[0]), int(r[1]), int(r[2] - r[0]), int(r[3] - r[1])) for r in regions]
-        timing["preprocess"] = timing.get("preprocess", 0.0) + (time.perf_counter() - t0) * 1000.0
-        per_crop = self.estimator.infer(crops, input_size, timing=timing, source=sources)
+        """Cut the regions (wrapping), one batched inference, skeletons back in frame pixels.
+        `prepared`: these regions already cut and letterboxed (`_letterbox_crops`)."""
+        if _fits(prepared, input_size, [(int(r[2] - r[0]), int(r[3] - r[1])) for r in regions]):
+            per_crop = self.estimator.infer_letterboxed(prepared, timing=timing, source=sources)
+        else:
+            t0 = time.perf_counter()
+            crops = _cut(frame, regions)
+            timing["preprocess"] = timing.get("preprocess", 0.0) + (time.perf_counter() - t0) * 1000.0
+            per_crop = self.estimator.infer(crops, input_size, timing=timing, source=sources)
         t1 = time.perf_counter()
         out: list[Skeleton] = []
         W = frame.shape[1]
@@ -132,9 +145,13 @@ class Strategy:
         timing["merge_cut"] = timing.get("merge_cut", 0.0) + (time.perf_counter() - t0) * 1000.0
         return out
 
-    def _run_full(self, frame: np.ndarray, timing: dict) -> list[Skeleton]:
-        """The whole frame, downscaled to config.full_size."""
-        found = self.estimator.infer([frame], self.config.full_size, timing=timing, source="full")[0]
+    def _run_full(self, frame: np.ndarray, timing: dict, prepared: LetterboxedBatch | None = None) -> list[Skeleton]:
+        """The whole frame, downscaled to config.full_size (`prepared`: already letterboxed)."""
+        size = tuple(self.config.full_size)
+        if _fits(prepared, size, [(frame.shape[1], frame.shape[0])]):
+            found = self.estimator.infer_letterboxed(prepared, timing=timing, source="full")[0]
+        else:
+            found = self.estimator.infer([frame], size, timing=timing, source="full")[0]
         H, W = frame.shape[:2]
         return [shift_skeleton(s, 0.0, 0.0, W, H, "full") for s in found]
 
@@ -160,11 +177,15 @@ class Strategy:
 class FullStrategy(Strategy):
     name = "full"
 
-    def detect(self, frame: np.ndarray, camera: EquirectCamera) -> DetectionResult:
+    def prepare_frame(self, frame: np.ndarray) -> dict[str, LetterboxedBatch]:
+        return {"full": self.estimator.letterbox([frame], self.config.full_size)}
+
+    def detect(self, frame: np.ndarray, camera: EquirectCamera,
+               prepared: dict[str, LetterboxedBatch] | None = None) -> DetectionResult:
         t_start = time.perf_counter()
         self._check(frame, camera)
         timing: dict[str, float] = {}
-        skeletons = self._run_full(frame, timing)
+        skeletons = self._run_full(frame, timing, (prepared or {}).get("full"))
         return self._finish(skeletons, camera, timing, [], t_start)
 
 
@@ -178,13 +199,18 @@ class TilesStrategy(Strategy):
     def model_inputs(self) -> list[tuple[int, tuple[int, int]]]:
         return [(int(self.config.tile_count), self.input_size)]
 
-    def detect(self, frame: np.ndarray, camera: EquirectCamera) -> DetectionResult:
+    def prepare_frame(self, frame: np.ndarray) -> dict[str, LetterboxedBatch]:
+        regions = tile_regions(frame.shape[1], frame.shape[0], self.config)
+        return {"tiles": self.estimator.letterbox(_cut(frame, regions), self.input_size)}
+
+    def detect(self, frame: np.ndarray, camera: EquirectCamera,
+               prepared: dict[str, LetterboxedBatch] | None = None) -> DetectionResult:
         t_start = time.perf_counter()
         self._check(frame, camera)
         timing: dict[str, float] = {}
         regions = tile_regions(camera.width, camera.height, self.config)
         sources = [f"tile{i}" for i in range(len(regions))]
-        skeletons = self._run_crops(frame, regions, self.input_size, sources, timing)
+        skeletons = self._run_crops(frame, regions, self.input_size, sources, timing, (prepared or {}).get("tiles"))
         skeletons = self._drop_cut_copies(skeletons, dict(zip(sources, regions)), camera.width, camera.height, timing)
         return self._finish(skeletons, camera, timing, regions, t_start)
 
@@ -239,11 +265,16 @@ class RoiStrategy(Strategy):
         zoom = zoom_factor(self.target_extent, width, self.config)
         return roi_region(self.target, width, height, crop_size(self.config, zoom, width, height))
 
-    def detect(self, frame: np.ndarray, camera: EquirectCamera) -> DetectionResult:
+    def prepare_frame(self, frame: np.ndarray) -> dict[str, LetterboxedBatch]:
+        """The downscaled frame only: the crops follow the target, known after this frame's tracking."""
+        return {"full": self.estimator.letterbox([frame], self.config.full_size)}
+
+    def detect(self, frame: np.ndarray, camera: EquirectCamera,
+               prepared: dict[str, LetterboxedBatch] | None = None) -> DetectionResult:
         t_start = time.perf_counter()
         self._check(frame, camera)
         timing: dict[str, float] = {}
-        skeletons = self._run_full(frame, timing)
+        skeletons = self._run_full(frame, timing, (prepared or {}).get("full"))
         W, H = camera.width, camera.height
         regions: list[Box] = []
         sources: list[str] = []
@@ -282,6 +313,17 @@ class RoiStrategy(Strategy):
         d = detections[j]
         if d.neck is not None and d.ankle is not None:
             self.target_extent = float(d.ankle[1] - d.neck[1])
+
+
+def _cut(frame: np.ndarray, regions: list[Box]) -> list[np.ndarray]:
+    """The regions' pixels (columns wrap across the seam, rows shifted into the frame)."""
+    return [crop_wrap(frame, int(r[0]), int(r[1]), int(r[2] - r[0]), int(r[3] - r[1])) for r in regions]
+
+
+def _fits(prepared: LetterboxedBatch | None, input_size, sizes: list[tuple[int, int]]) -> bool:
+    """Whether a prepared batch is these images (w, h each) at this input size."""
+    return (prepared is not None and tuple(prepared.input_size) == tuple(input_size)
+            and [(lb.width, lb.height) for lb in prepared.letterboxes] == [tuple(s) for s in sizes])
 
 
 def body_centre(d: Detection, width: float) -> Pixel:

@@ -150,9 +150,16 @@ class VideoSource(FrameSource):
 
     kind = "video"
 
-    def __init__(self, path: Path):
+    def __init__(self, path: Path, decode_threads: int | None = None):
+        """decode_threads: FFmpeg's decoding threads (None: OpenCV's default, one per core). The
+        pipelined frame loop asks for 1: its reader thread decodes on the one core the model
+        leaves idle, and FFmpeg's frame threads would otherwise keep decoding in the background
+        on both cores, beside the tracking and the model (the decoded pixels are the same)."""
         super().__init__(path)
-        self.cap = cv2.VideoCapture(str(path))
+        if decode_threads is None:
+            self.cap = cv2.VideoCapture(str(path))
+        else:
+            self.cap = cv2.VideoCapture(str(path), cv2.CAP_FFMPEG, [cv2.CAP_PROP_N_THREADS, int(decode_threads)])
         if not self.cap.isOpened():
             raise InputError(f"{path} cannot be opened as a video (unreadable, truncated or not a video)")
         fps = self.cap.get(cv2.CAP_PROP_FPS)
@@ -214,10 +221,12 @@ class VideoSource(FrameSource):
         self.cap.release()
 
 
-def open_source(path: str | os.PathLike, fps: float | None = None, image_topic: str | None = None) -> FrameSource:
+def open_source(path: str | os.PathLike, fps: float | None = None, image_topic: str | None = None,
+                decode_threads: int | None = None) -> FrameSource:
     """An image, a folder of images, a video file or a ROS bag (bag_source.BagSource: a rosbag2
     folder, .mcap, .db3 or ROS 1 .bag, frames from `image_topic` or the one panorama topic);
-    InputError when it cannot be one. `image_topic` is refused for anything but a bag."""
+    InputError when it cannot be one. `image_topic` is refused for anything but a bag;
+    `decode_threads` applies to a video file (VideoSource)."""
     from .bag_source import BagSource, is_bag  # rosbags loads only when a path needs it
 
     p = Path(path).expanduser()
@@ -239,4 +248,4 @@ def open_source(path: str | os.PathLike, fps: float | None = None, image_topic: 
         raise InputError(f"input {p} is not readable (permissions)")
     if p.suffix.lower() in IMAGE_SUFFIXES:
         return ImageSource(p)
-    return VideoSource(p)
+    return VideoSource(p, decode_threads)

@@ -23,6 +23,7 @@ import math
 import os
 import queue
 import threading
+import time
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Callable, Iterable
@@ -85,29 +86,92 @@ class TracksWriter:
 
 
 PREFETCH_FRAMES = 2  # frames decoded ahead of the pipeline (bounded: memory stays flat)
+# FFmpeg threads for a video read by the pipelined loop's reader (sources.VideoSource): one,
+# decoding only when the reader asks, on the core the model leaves free.
+READER_DECODE_THREADS = 1
+
+
+@dataclass
+class LoopClock:
+    """Where a frame loop's wall time went (seconds, summed over the frames): waiting for the
+    next frame (`read`: all of decoding in the serial loop, only what the reader thread did not
+    hide in the pipelined one), `process` (the pipeline) and `emit` (the caller's on_frame:
+    writing the line, robot outputs)."""
+
+    read: float = 0.0
+    process: float = 0.0
+    emit: float = 0.0
+    decode: float = 0.0  # the source's own time, on whichever thread read it
+    prepare: float = 0.0  # the pipeline's prepare_frame on the reader thread
 
 
 def run_video(pipeline: Processor, source: Iterable[Frame], on_frame: Callable[[FrameResult], None] | None = None,
-              max_frames: int | None = None, prefetch: int = PREFETCH_FRAMES) -> int:
+              max_frames: int | None = None, prefetch: int = PREFETCH_FRAMES, clock: LoopClock | None = None) -> int:
     """Feed the source's frames to `pipeline.process` in order, handing each result to `on_frame`
     (which may raise to stop: the writer around the loop then keeps nothing); at most
-    `max_frames` frames. -> the number of frames processed.
+    `max_frames` frames. -> the number of frames processed. `clock` (if given) adds up where
+    the time went (LoopClock).
 
-    With prefetch >= 1 the source is read on a reader thread, up to `prefetch` frames ahead, so
-    decoding frame n+1 (OpenCV/FFmpeg release the GIL) overlaps the model on frame n. Same
-    frames, same order, none dropped: the queue blocks the reader instead. An exception of the
-    source is raised here, in the caller's thread, after the frames before it were processed;
-    when the loop stops early (max_frames, an exception) the reader is stopped and joined before
-    this returns, so the caller may close the source. prefetch=0: the plain serial loop."""
+    With prefetch >= 1 the source is read on a reader thread, up to `prefetch` frames ahead, and
+    a pipeline with `prepare_frame(image)` has it called there too, the result handed to
+    `process(..., prepared=...)` (TrackingPipeline: the ego-motion band and the downscaled frame
+    or tiles, which depend on the frame alone). The reader is paced: it reads one more frame
+    each time the pipeline says the model is done with the current one (a pipeline with a
+    `model_done` attribute calls it from `process`; any other processor counts as done when
+    `process` returns). On a machine whose cores the model fills, decoding and that
+    preparation then run beside the single-threaded tracking, on the core the model left,
+    instead of slowing the model down (FFmpeg and OpenCV release the GIL). Same frames,
+    same order, none dropped: the queue blocks the reader instead. An exception of the source is
+    raised here, in the caller's thread, after the frames before it were processed; when the
+    loop stops early (max_frames, an exception) the reader is stopped and joined before this
+    returns, so the caller may close the source. prefetch=0: the plain serial loop."""
     n = 0
-    with (_Prefetcher(source, prefetch) if prefetch > 0 else contextlib.nullcontext(source)) as frames:
-        for frame in frames:
-            result = pipeline.process(frame.image, frame.index, frame.t)
-            n += 1
-            if on_frame is not None:
-                on_frame(result)
-            if max_frames is not None and n >= max_frames:
-                break
+    clk = clock if clock is not None else LoopClock()
+    derive = getattr(pipeline, "prepare_frame", None)
+    prefetcher = _Prefetcher(source, prefetch, derive and _safe(derive)) if prefetch > 0 else None
+    hooked = prefetcher is not None and hasattr(pipeline, "model_done")
+    if hooked:
+        previous = pipeline.model_done
+        pipeline.model_done = prefetcher.release
+    try:
+        with (prefetcher if prefetcher is not None else contextlib.nullcontext(source)) as frames:
+            it = iter(frames)
+            while True:
+                t0 = time.perf_counter()
+                try:
+                    frame = next(it)
+                except StopIteration:
+                    break
+                t1 = time.perf_counter()
+                prepared = None
+                if prefetcher is not None:
+                    prefetcher.arm()
+                    if derive is not None:
+                        frame, prepared = frame
+                if prepared is not None:
+                    result = pipeline.process(frame.image, frame.index, frame.t, prepared=prepared)
+                else:
+                    result = pipeline.process(frame.image, frame.index, frame.t)
+                if prefetcher is not None:
+                    prefetcher.release()  # no-op when the pipeline already said so
+                t2 = time.perf_counter()
+                n += 1
+                if on_frame is not None:
+                    on_frame(result)
+                t3 = time.perf_counter()
+                clk.read += t1 - t0
+                if prefetcher is None:
+                    clk.decode += t1 - t0
+                clk.process += t2 - t1
+                clk.emit += t3 - t2
+                if max_frames is not None and n >= max_frames:
+                    break
+    finally:
+        if prefetcher is not None:
+            clk.decode += prefetcher.read_s
+            clk.prepare += prefetcher.derive_s
+        if hooked:
+            pipeline.model_done = previous
     return n
 
 
@@ -138,6 +202,31 @@ class RunTally:
         return {"model_ms_per_frame": round(float(np.mean(model)), 2), "wall_ms_per_frame": round(per, 2),
                 "non_model_share": round(1.0 - float(np.sum(model)) / wall_ms, 3)}
 
+    def stage_breakdown(self, clock: LoopClock, wall_ms: float) -> dict:
+        """Mean ms per frame of each part of the wall time, adding up to `wall` (`track --json`'s
+        `stage_ms_per_frame`): model (inference), detection_other (letterbox, crops, decoding the
+        output, NMS, merge), egomotion, tracker, reid, pipeline_other (the rest of `process`:
+        outputs, ROI's next crop), read_wait (waiting for a decoded frame), emit (the JSONL line,
+        robot outputs), loop_other (what is left: the loop itself, one-time costs); and beside the
+        sum, decode: the source's own time per frame (on the reader thread when prefetching)."""
+        n = len(self.timings.get("total", []))
+        if n == 0 or wall_ms <= 0:
+            return {}
+
+        def mean(key: str) -> float:
+            return float(np.sum(self.timings.get(key, [0.0]))) / n
+
+        model, detect = mean("detect_inference"), mean("detect")
+        parts = {"model": model, "detection_other": detect - model, "egomotion": mean("egomotion"),
+                 "tracker": mean("track"), "reid": mean("reid")}
+        parts["pipeline_other"] = mean("total") - detect - parts["egomotion"] - parts["tracker"] - parts["reid"]
+        parts["read_wait"] = clock.read * 1e3 / n
+        parts["emit"] = clock.emit * 1e3 / n
+        parts["loop_other"] = wall_ms / n - sum(parts.values())
+        parts["wall"] = wall_ms / n
+        parts["decode"] = clock.decode * 1e3 / n  # not a part of the sum: on the reader thread, overlapped
+        return {k: round(v, 3) for k, v in parts.items()}
+
     def to_json(self) -> dict:
         return {
             "confirmed_tracks": len(self.track_ids),
@@ -147,21 +236,48 @@ class RunTally:
         }
 
 
+def _safe(prepare_frame: Callable) -> Callable:
+    """Frame -> prepare_frame(frame.image), or None when that fails: `process` then does the work
+    itself and reports any problem with the frame as it always does."""
+    def derive(frame):
+        try:
+            return prepare_frame(frame.image)
+        except Exception:
+            return None
+    return derive
+
+
 class _Prefetcher:
     """Iterates `source` on a daemon thread into a bounded queue; iterating the prefetcher yields
-    the same items in order and re-raises the source's exception where it happened."""
+    the same items in order and re-raises the source's exception where it happened. Pacing: the
+    reader takes one token per item; it starts with `depth` and `release` gives one more, at most
+    once per `arm` (run_video arms it for each frame)."""
 
     _END = object()
 
-    def __init__(self, source: Iterable, depth: int):
+    def __init__(self, source: Iterable, depth: int, derive: Callable | None = None):
         self._source = source
+        self._derive = derive  # items become (item, derive(item)) when given
+        self.derive_s = 0.0
         self._queue: queue.Queue = queue.Queue(maxsize=depth)
+        self._tokens = threading.Semaphore(depth)
+        self._armed = False
+        self.read_s = 0.0  # time spent in the source (the reader thread's decoding)
         self._stop = threading.Event()
         self._thread = threading.Thread(target=self._read, name="panotrack-reader", daemon=True)
 
     def __enter__(self) -> "_Prefetcher":
         self._thread.start()
         return self
+
+    def arm(self) -> None:
+        self._armed = True
+
+    def release(self) -> None:
+        """The consumer is done with the model for its current item: the reader may read one more."""
+        if self._armed:
+            self._armed = False
+            self._tokens.release()
 
     def _put(self, item) -> bool:
         while not self._stop.is_set():
@@ -172,12 +288,30 @@ class _Prefetcher:
                 continue
         return False
 
+    def _token(self) -> bool:
+        while not self._stop.is_set():
+            if self._tokens.acquire(timeout=0.1):
+                return True
+        return False
+
     def _read(self) -> None:
         try:
-            for item in self._source:
+            it = iter(self._source)
+            while self._token():
+                t0 = time.perf_counter()
+                try:
+                    item = next(it)
+                except StopIteration:
+                    self._put(("end", None))
+                    return
+                finally:
+                    self.read_s += time.perf_counter() - t0
+                if self._derive is not None:
+                    t0 = time.perf_counter()
+                    item = (item, self._derive(item))
+                    self.derive_s += time.perf_counter() - t0
                 if not self._put(("item", item)):
                     return
-            self._put(("end", None))
         except BaseException as exc:  # handed to the consumer, raised there
             self._put(("error", exc))
 
@@ -192,6 +326,7 @@ class _Prefetcher:
 
     def __exit__(self, exc_type, exc, tb) -> None:
         self._stop.set()
+        self._tokens.release()  # wake a reader waiting for its next token
         while self._thread.is_alive():  # unblock a reader waiting on a full queue
             try:
                 self._queue.get_nowait()

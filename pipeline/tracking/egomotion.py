@@ -61,38 +61,53 @@ def column_mask(boxes: list[Box], image_width: int, image_height: int, config: E
     return m
 
 
+@dataclass
+class BandSpectra:
+    """One band's side of `masked_circular_ncc`, kept with the keyframe so that a frame's
+    comparison transforms only the new band: X = m (f - mean f) per row (the module docstring's
+    A or B), the rows' rfft of X, the rfft of X^2 summed over the rows, and the rfft of m."""
+
+    FX: np.ndarray  # (h, w // 2 + 1)
+    FX2: np.ndarray  # (w // 2 + 1,)
+    Fm: np.ndarray  # (w // 2 + 1,)
+    width: int
+
+
+def band_spectra(f: np.ndarray, m: np.ndarray) -> BandSpectra:
+    """f (h, w) band, m (w,) column mask (or (h, w) with equal rows) -> its BandSpectra."""
+    w = f.shape[1]
+    m = np.broadcast_to(m, (w,)).astype(np.float64) if np.ndim(m) <= 1 else np.asarray(m, np.float64)[0]
+    n = max(float(m.sum()), 1.0)
+    X = m * (f - (f * m).sum(axis=1, keepdims=True) / n)
+    F = np.fft.rfft
+    return BandSpectra(F(X, axis=1), F(X * X, axis=1).sum(axis=0), F(m), w)
+
+
+def ncc_of_spectra(a: BandSpectra, b: BandSpectra) -> np.ndarray:
+    """ncc(s) of `masked_circular_ncc` from the two sides' spectra (a: f1, m1; b: f2, m2)."""
+    w = a.width
+    # sum over rows of sum_u a(u) b(u + s) = irfft(sum_rows conj(F a) F b)
+    num = np.fft.irfft((np.conj(a.FX) * b.FX).sum(axis=0), n=w)
+    e1 = np.fft.irfft(np.conj(a.FX2) * b.Fm, n=w)  # m2 is the same in every row
+    e2 = np.fft.irfft(np.conj(a.Fm) * b.FX2, n=w)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        ncc = num / np.sqrt(np.maximum(e1 * e2, 1e-12))
+    return np.nan_to_num(ncc, nan=0.0)
+
+
 def masked_circular_ncc(f1: np.ndarray, m1: np.ndarray, f2: np.ndarray, m2: np.ndarray) -> np.ndarray:
     """ncc(s) for every circular shift s of f2 against f1 (see the module docstring); (w,).
 
     The masks are per column (the same in every row), and a correlation summed over the rows is
     the inverse FFT of the row sum of the cross spectra, so each of the three correlations is
     one inverse FFT of one row, and the two that involve a mask need the rows' FFT of one side
-    only: 2 FFTs of the band per frame instead of 6, 3 inverse FFTs of one row instead of 3 of
-    every row (the same sums, in another order)."""
-    w = f1.shape[1]
-    m1 = np.broadcast_to(m1, (w,)).astype(np.float64) if np.ndim(m1) <= 1 else np.asarray(m1, np.float64)[0]
-    m2 = np.broadcast_to(m2, (w,)).astype(np.float64) if np.ndim(m2) <= 1 else np.asarray(m2, np.float64)[0]
-
-    def centred(f, m):
-        n = max(float(m.sum()), 1.0)
-        return m * (f - (f * m).sum(axis=1, keepdims=True) / n)
-
-    A, B = centred(f1, m1), centred(f2, m2)
-    F = np.fft.rfft
-    FA = F(A, axis=1)
-    FB = F(B, axis=1)
-    # sum over rows of sum_u a(u) b(u + s) = irfft(sum_rows conj(F a) F b)
-    num = np.fft.irfft((np.conj(FA) * FB).sum(axis=0), n=w)
-    e1 = np.fft.irfft(np.conj(F(A * A, axis=1).sum(axis=0)) * F(m2), n=w)  # m2 is the same in every row
-    e2 = np.fft.irfft(np.conj(F(m1)) * F(B * B, axis=1).sum(axis=0), n=w)
-    with np.errstate(invalid="ignore", divide="ignore"):
-        ncc = num / np.sqrt(np.maximum(e1 * e2, 1e-12))
-    return np.nan_to_num(ncc, nan=0.0)
+    only: 2 FFTs of each band (`band_spectra`, which the estimator keeps for its keyframe: 2 FFTs
+    per frame), 3 inverse FFTs of one row instead of 3 of every row (the same sums, in another
+    order)."""
+    return ncc_of_spectra(band_spectra(f1, m1), band_spectra(f2, m2))
 
 
-def estimate_shift(f1, m1, f2, m2) -> tuple[float, float]:
-    """(shift in band columns in [-w/2, w/2), peak score): f2(u + shift) ~ f1(u)."""
-    ncc = masked_circular_ncc(f1, m1, f2, m2)
+def _peak(ncc: np.ndarray) -> tuple[float, float]:
     w = ncc.shape[0]
     k = int(np.argmax(ncc))
     a, b, c = ncc[(k - 1) % w], ncc[k], ncc[(k + 1) % w]
@@ -102,6 +117,11 @@ def estimate_shift(f1, m1, f2, m2) -> tuple[float, float]:
     if s >= w / 2.0:
         s -= w
     return s, float(b)
+
+
+def estimate_shift(f1, m1, f2, m2) -> tuple[float, float]:
+    """(shift in band columns in [-w/2, w/2), peak score): f2(u + shift) ~ f1(u)."""
+    return _peak(masked_circular_ncc(f1, m1, f2, m2))
 
 
 class VisualYawEstimator:
@@ -119,19 +139,21 @@ class VisualYawEstimator:
         self.rejected = 0
         self.keyframes = 0
         self.last: YawStep | None = None
-        self._key: tuple[np.ndarray, np.ndarray, float] | None = None  # band, mask, yaw at the keyframe
+        self._key: tuple[BandSpectra, float] | None = None  # the keyframe's band spectra, yaw at the keyframe
 
-    def update(self, image: np.ndarray, boxes: list[Box] = ()) -> Pose2D:
+    def update(self, image: np.ndarray, boxes: list[Box] = (), band: np.ndarray | None = None) -> Pose2D:
+        """`band`: band_signal(image, config) computed ahead (the pipelined loop's reader thread)."""
         cfg = self.config
         H, W = image.shape[:2]
-        f = band_signal(image, cfg)
+        f = band_signal(image, cfg) if band is None else band
         m = column_mask(list(boxes), W, H, cfg)
+        spectra = band_spectra(f, m)
         if self._key is None:
-            self._key = (f, m, self.yaw)
+            self._key = (spectra, self.yaw)
             self.keyframes += 1
             return Pose2D(0.0, 0.0, self.yaw)
-        kf, km, kyaw = self._key
-        s, score = estimate_shift(kf, km, f, m)
+        key, kyaw = self._key
+        s, score = _peak(ncc_of_spectra(key, spectra))
         dyaw = float(np.radians(s * 360.0 / cfg.band_width_px))
         ok = score >= cfg.min_score and abs(np.degrees(kyaw + dyaw - self.yaw)) <= cfg.max_step_deg
         self.steps += 1
@@ -141,7 +163,7 @@ class VisualYawEstimator:
             self.rejected += 1
         self.last = YawStep(dyaw, s * W / cfg.band_width_px, score, bool(ok))
         if not ok or abs(np.degrees(dyaw)) > cfg.keyframe_deg or score < cfg.keyframe_min_score:
-            self._key = (f, m, self.yaw)
+            self._key = (spectra, self.yaw)
             self.keyframes += 1
         return Pose2D(0.0, 0.0, self.yaw)
 
