@@ -90,6 +90,7 @@ class TrackingPipeline:
         self._last_boxes: list = []
         self._protected: set[int] = set()  # the target's track: the tracker keeps it longer while unseen
         self._handover: dict | None = None  # the hand-over the next frame reports
+        self._seen: dict[int, np.ndarray] = {}  # track id -> its projection at this frame's pose
         self._budget = None  # looks.LookBudget while detector.roi_budget_ms > 0
         # Called once per frame as soon as the model is done with it (run_video's reader thread
         # then decodes the next frame beside the tracking, not beside the model); None: nobody asks.
@@ -240,6 +241,8 @@ class TrackingPipeline:
         status = self.target.update(tracks, frame, self.pose, t)
         self._protected = {status.target_id} if status.target_id is not None else set()
         t3 = time.perf_counter()
+        # each track seen from the robot's pose once: the ROI steering and the outputs share it
+        self._seen = {tr.id: self.tracker.project(tr, self.pose) for tr in tracks}
         pixel = self._target_pixel(tracks, status)
         if pixel is not None:
             # steer ROI to the re-identified target; with no target yet, the strategy keeps its own
@@ -277,8 +280,13 @@ class TrackingPipeline:
             return None
         return self._centre_extent(tr)
 
+    def _projection(self, tr: TrackState) -> np.ndarray:
+        """[neck_u, neck_v, ankle_u, ankle_v] of the track at the current pose (this frame's, once)."""
+        z = self._seen.get(tr.id)
+        return z if z is not None else self.tracker.project(tr, self.pose)
+
     def _centre_extent(self, tr: TrackState):
-        nu, nv, au, av = self.tracker.project(tr, self.pose)
+        nu, nv, au, av = self._projection(tr)
         u = circular_mean_u([nu, au], self.camera.width) if self.camera.wraps else 0.5 * (nu + au)
         return (float(u), float(0.5 * (nv + av))), float(av - nv)
 
@@ -315,7 +323,7 @@ class TrackingPipeline:
     def _output(self, tr: TrackState, status: TargetStatus) -> TrackOutput:
         x, y = tr.robot_position(self.pose)
         vx, vy = tr.robot_velocity(self.pose)
-        nu, nv, au, av = self.tracker.project(tr, self.pose)
+        nu, nv, au, av = self._projection(tr)
         det = tr.detection if tr.misses == 0 else None
         is_target = status.target_id is not None and tr.id == status.target_id
         c, s_ = np.cos(self.pose.yaw), np.sin(self.pose.yaw)

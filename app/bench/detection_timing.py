@@ -92,41 +92,70 @@ def time_interleaved(
     frames: list[np.ndarray],
     n_frames: int,
     warmup: int = 3,
+    rounds: int = 1,
 ) -> list[StrategyTiming]:
     """`time_strategy` for several (label, strategy, estimator) at once, interleaved: frame k goes
     through every runner in turn before frame k + 1, so a load change on a shared machine hits
-    all of them alike. Each timing's `extra` is its label (e.g. backend and precision)."""
+    all of them alike; `warmup` untimed frames through every runner first (OpenVINO compiles
+    each input shape on its first use), then `rounds` rounds of n_frames, the runners' order
+    rotating by one from round to round. Each timing's `extra` is its label (e.g. backend and
+    precision) plus `fps_rounds`: per round, 1000 / the median frame's total ms (a burst of
+    load on a shared machine moves a mean, hardly a median)."""
     strategies = [make_strategy(name, est, config) for _, name, est in runners]
     H, W = frames[0].shape[:2]
     camera = EquirectCamera(W, H)
-    rows: list[list[dict]] = [[] for _ in runners]
+    for k in range(warmup):
+        for strategy in strategies:
+            strategy.detect(frames[k % len(frames)], camera)
+    rows: list[list[list[dict]]] = [[[] for _ in range(rounds)] for _ in runners]
     counts = [0] * len(runners)
-    for k in range(warmup + n_frames):
-        for i, strategy in enumerate(strategies):
-            r = strategy.detect(frames[k % len(frames)], camera)
-            if k >= warmup:
-                rows[i].append(r.timing_ms)
+    k = warmup
+    for rnd in range(rounds):
+        order = list(range(len(runners)))
+        order = order[rnd % len(order):] + order[: rnd % len(order)]
+        for _ in range(n_frames):
+            frame = frames[k % len(frames)]
+            k += 1
+            for i in order:
+                r = strategies[i].detect(frame, camera)
+                rows[i][rnd].append(r.timing_ms)
                 counts[i] += len(r.detections)
     out = []
-    for (label, name, _), rr, c in zip(runners, rows, counts):
+    for (label, name, _), per_round, c in zip(runners, rows, counts):
+        rr = [row for rnd in per_round for row in rnd]
         ms = {s: float(np.mean([row.get(s, 0.0) for row in rr])) for s in STAGES}
         ms["total_median"] = float(np.median([row["total"] for row in rr]))
         best = min(rr, key=lambda row: row["total"])
         ms["total_best"] = float(best["total"])
         ms["inference_best"] = float(best.get("inference", 0.0))
-        out.append(StrategyTiming(name, n_frames, ms, c / max(1, n_frames), dict(label)))
+        fps_rounds = [round(1000.0 / float(np.median([row["total"] for row in rnd])), 2) for rnd in per_round]
+        out.append(StrategyTiming(name, n_frames * rounds, ms, c / max(1, n_frames * rounds),
+                                  {**label, "rounds": rounds, "fps_rounds": fps_rounds}))
     return out
 
 
 def backend_rows(timings: list[StrategyTiming], auto: tuple[str, str] | None) -> list[dict]:
-    """One row per backend x precision x strategy, with the ratio of its frames/s to onnxruntime
-    fp32's on the same strategy (same run) and whether it is what `auto` picks here."""
-    ref = {t.strategy: t.fps for t in timings if (t.extra.get("backend"), t.extra.get("precision")) == ("onnxruntime", "fp32")}
+    """One row per backend x precision x strategy, with its speed relative to onnxruntime fp32 on
+    the same strategy (same run) and whether it is what `auto` picks here:
+
+        ratio_to_onnxruntime_fp32 = median over rounds r of fps_r / fps_r(onnxruntime fp32)
+        ratio_spread              = [min, max] of those per-round ratios
+        ratio_of_mean_fps         = fps / fps(onnxruntime fp32), fps = 1000 / mean total ms
+
+    (fps_r: 1000 / the median frame of round r, `time_interleaved`)."""
+    ref = {t.strategy: t for t in timings if (t.extra.get("backend"), t.extra.get("precision")) == ("onnxruntime", "fp32")}
     rows = []
     for t in timings:
         row = t.to_json()
         key = (row.get("backend"), row.get("precision"))
-        row["ratio_to_onnxruntime_fp32"] = round(t.fps / ref[t.strategy], 3) if t.strategy in ref and ref[t.strategy] > 0 else None
+        base = ref.get(t.strategy)
+        row["ratio_to_onnxruntime_fp32"] = row["ratio_spread"] = row["ratio_of_mean_fps"] = None
+        if base is not None and base.fps > 0:
+            per_round = [a / b for a, b in zip(t.extra.get("fps_rounds", []), base.extra.get("fps_rounds", [])) if b > 0]
+            if per_round:
+                row["ratio_to_onnxruntime_fp32"] = round(float(np.median(per_round)), 3)
+                row["ratio_spread"] = [round(min(per_round), 3), round(max(per_round), 3)]
+            row["ratio_of_mean_fps"] = round(t.fps / base.fps, 3)
         row["auto"] = auto is not None and key == tuple(auto)
         rows.append(row)
     return rows
@@ -307,15 +336,19 @@ def markdown(doc: dict) -> str:
     if "backends" in doc:
         lines += [
             "",
-            f"Backends side by side (interleaved, same frames; auto = {' '.join(doc['auto'])} here):",
+            f"Backends side by side (interleaved frame by frame, same frames, {doc.get('rounds', 1)} rounds; "
+            f"auto = {' '.join(doc['auto'])} here):",
             "",
-            *_table_head(["backend", "precision", "strategy", "model ms", "total ms", "frames/s", "x onnxruntime fp32", "non-model share"]),
+            *_table_head(["backend", "precision", "strategy", "model ms", "total ms", "frames/s", "frames/s per round",
+                          "x onnxruntime fp32 (median of rounds)", "spread of rounds", "non-model share"]),
         ]
         for r in doc["backends"]:
-            ratio = r["ratio_to_onnxruntime_fp32"]
+            ratio, spread = r["ratio_to_onnxruntime_fp32"], r.get("ratio_spread")
             lines.append(f"| {r['backend']}{' (auto)' if r['auto'] else ''} | {r['precision']} | {r['strategy'].upper()} | "
                          f"{r['ms']['inference']:.1f} | {r['ms']['total']:.1f} | {r['fps']:.1f} | "
-                         f"{'-' if ratio is None else f'{ratio:.2f}'} | {100 * r['non_model_share']:.1f} % |")
+                         f"{' / '.join(f'{x:.1f}' for x in r.get('fps_rounds', []))} | "
+                         f"{'-' if ratio is None else f'{ratio:.2f}'} | {'-' if not spread else f'{spread[0]:.2f}-{spread[1]:.2f}'} | "
+                         f"{100 * r['non_model_share']:.1f} % |")
     if "tile_sizes" in doc:
         ctx = doc["recall_context"]
         hf = list(doc["tile_sizes"][0]["recall_by_hfov_deg"])

@@ -36,6 +36,9 @@ def register(sub) -> None:
     p.add_argument("--tile-input", default=None, metavar="WxH", help=f"TILES model input per tile (default {DEFAULT_TILE_INPUT[0]}x{DEFAULT_TILE_INPUT[1]})")
     p.add_argument("--compare-backends", action="store_true",
                    help="time every available backend x precision side by side (interleaved), with the ratio to onnxruntime fp32")
+    p.add_argument("--rounds", type=int, default=3, metavar="N",
+                   help="with --compare-backends: N rounds of --frames frames each (the ratio is the median of the "
+                        "rounds' ratios, with their spread; default 3)")
     p.add_argument("--md", metavar="FILE", default=None, help="also write the tables as Markdown to FILE")
     add_model_flag(p)
     add_backend_flags(p)
@@ -46,6 +49,8 @@ def register(sub) -> None:
 def run(args) -> int:
     if args.frames <= 0 or args.warmup < 0:
         raise InputError("--frames must be positive and --warmup not negative")
+    if not 1 <= args.rounds <= 100:
+        raise InputError(f"--rounds must be 1..100, not {args.rounds}")
     names = [s.strip() for s in args.strategies.split(",") if s.strip()]
     bad = [s for s in names if s not in STRATEGY_NAMES]
     if bad or not names:
@@ -66,7 +71,8 @@ def run(args) -> int:
     for name in names:
         log(f"timing {name} on {args.frames} frames")
         timings.append(time_strategy(name, estimator, config, frames, args.frames, args.warmup))
-        timings[-1].extra.update(backend=estimator.describe()["backend"], precision=estimator.describe()["precision"])
+        timings[-1].extra.update(backend=estimator.describe()["backend"], precision=estimator.describe()["precision"],
+                                 **tile_input_field(name, config))
     doc = {
         "input": described,
         "frame_size": list(BENCH_SIZE),
@@ -78,6 +84,7 @@ def run(args) -> int:
         "strategies": [t.to_json() for t in timings],
     }
     if args.compare_backends:
+        doc["rounds"] = args.rounds
         doc["auto"], doc["backends"] = compare_backends(args, config, names, frames, log)
     if args.recall:
         results, others = recall_study(estimator, config, sizes, log=log)
@@ -111,7 +118,15 @@ def compare_backends(args, config: DetectorConfig, names: list[str], frames, log
             log(f"{be} {prec}: not available ({exc})")
             continue
         label = {"backend": be, "precision": est.describe()["precision"]}
-        runners += [(label, name, est) for name in names]
-    log(f"timing {len(runners)} backend x strategy runs, interleaved, on {args.frames} frames")
+        runners += [({**label, **tile_input_field(name, config)}, name, est) for name in names]
+    log(f"timing {len(runners)} backend x strategy runs, interleaved, {args.rounds} rounds of {args.frames} frames")
     auto = backend_choice.resolve("auto", "auto", args.model, config.threads)
-    return list(auto), backend_rows(time_interleaved(runners, config, frames, args.frames, args.warmup), auto)
+    timings = time_interleaved(runners, config, frames, args.frames, args.warmup, rounds=args.rounds)
+    return list(auto), backend_rows(timings, auto)
+
+
+def tile_input_field(strategy: str, config: DetectorConfig) -> dict:
+    """{"tile_input": "WxH"} of TILES' model input per tile; None for the strategies without tiles."""
+    if strategy != "tiles":
+        return {"tile_input": None}
+    return {"tile_input": "x".join(map(str, config.tile_input_size or DEFAULT_TILE_INPUT))}

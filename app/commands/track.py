@@ -39,6 +39,8 @@ def register(sub) -> None:
     p.add_argument("--detections", action="store_true", help="also write each frame's raw detections")
     p.add_argument("--prefetch", type=int, default=2, metavar="N",
                    help="frames decoded ahead on a reader thread while the model runs (default 2; 0 = serial loop)")
+    p.add_argument("--tile-input", default=None, metavar="WxH",
+                   help="TILES model input per tile, multiples of 32 (default 800x480; also ROI's first frames)")
     add_roi_flags(p)
     add_bag_input_flags(p)
     add_robot_output_flags(p)
@@ -62,6 +64,10 @@ def run(args) -> int:
         config = replace(config, tracker=replace(config.tracker, association=args.association))
     if args.target_rule:
         config = replace(config, target=replace(config.target, rule=args.target_rule))
+    if args.tile_input:
+        from .detect import parse_size
+
+        config = replace(config, detector=replace(config.detector, tile_input_size=parse_size(args.tile_input, "--tile-input")))
     config = replace(config, detector=backend_config(args, config.detector))
     config = roi_config(args, config)
     os.environ.setdefault("OPENCV_FFMPEG_LOGLEVEL", "-8")
@@ -98,6 +104,7 @@ def run(args) -> int:
         **tally.model_share(run.wall_s * 1000.0),
         "stage_ms_per_frame": tally.stage_breakdown(run.clock, run.wall_s * 1000.0),
         "backend": estimator.describe(),
+        "tile_input": tile_input_of(pipe),
         **{k: v for k, v in pipe.summary().items() if k != "frames"},
         **input_summary(src),
         **odo.to_json(),
@@ -111,3 +118,13 @@ def run(args) -> int:
         if "out_bag" in summary:
             print(f"ROS 2 bag written to {os.path.abspath(summary['out_bag']['path'])}")
     return 0
+
+
+def tile_input_of(pipe) -> str | None:
+    """"WxH" of the tiles' model input where the run used TILES (the strategy, or ROI's first
+    frames before the target is chosen), else None."""
+    for strat in (pipe.strategy, pipe.bootstrap):
+        size = getattr(strat, "input_size", None) if getattr(strat, "name", None) == "tiles" else None
+        if size is not None:
+            return f"{size[0]}x{size[1]}"
+    return None
