@@ -90,14 +90,18 @@ def test_track_json_reports_end_to_end_fps_and_the_backend(capsys, tmp_path):
 def test_compare_backends_has_a_row_per_backend_precision_strategy(capsys):
     from pipeline.detection import backend_choice
 
-    assert main(["bench-detect", "--frames", "2", "--warmup", "2", "--strategies", "full,roi", "--compare-backends", "--json"]) == 0
+    assert main(["bench-detect", "--frames", "2", "--warmup", "2", "--strategies", "full,roi", "--compare-backends",
+                 "--rounds", "2", "--json"]) == 0
     doc = json.loads(capsys.readouterr().out)
     rows = doc["backends"]
     want = {(be, prec, s) for be, prec in backend_choice.candidates() for s in ("full", "roi")}
     assert {(r["backend"], r["precision"], r["strategy"]) for r in rows} == want
     for r in rows:
         assert r["fps"] > 0 and {"backend", "precision", "strategy", "fps", "ratio_to_onnxruntime_fp32", "auto"} <= set(r)
+        assert r["rounds"] == 2 and len(r["fps_rounds"]) == 2 and r["frames"] == 4 and r["tile_input"] is None
+        lo, hi = r["ratio_spread"]
+        assert lo <= r["ratio_to_onnxruntime_fp32"] <= hi  # the median of the rounds' ratios
         if (r["backend"], r["precision"]) == ("onnxruntime", "fp32"):
-            assert r["ratio_to_onnxruntime_fp32"] == 1.0
+            assert r["ratio_to_onnxruntime_fp32"] == 1.0 and r["ratio_spread"] == [1.0, 1.0]
     assert sum(r["auto"] for r in rows) == 2  # auto is one of them, on both strategies
     assert all("backend" in t and "precision" in t for t in doc["strategies"])

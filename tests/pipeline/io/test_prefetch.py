@@ -96,3 +96,71 @@ def test_an_exception_of_the_consumer_stops_the_reader():
     with pytest.raises(RuntimeError, match="writer failed"):
         run_video(pipe, frames(1000), fail_at_2, prefetch=1)
     assert reader_threads() == []
+
+
+class PacedRecorder(Recorder):
+    """A processor that, like TrackingPipeline, says when the model is done with a frame
+    (`model_done`) and prepares frames ahead (`prepare_frame`, on the reader thread)."""
+
+    def __init__(self, log: list, fail_prepare_at: int | None = None):
+        super().__init__()
+        self.model_done = None
+        self.log = log  # indices the source has yielded so far
+        self.read_before_done: list[int] = []
+        self.prepared: list = []
+        self.prepare_threads: set[str] = set()
+        self.fail_prepare_at = fail_prepare_at
+
+    def prepare_frame(self, image):
+        self.prepare_threads.add(threading.current_thread().name)
+        if int(image[0, 0, 0]) == self.fail_prepare_at:
+            raise ValueError("cannot prepare this one")
+        return ("prepared", int(image[0, 0, 0]))
+
+    def process(self, image, index, t, prepared=None):
+        self.prepared.append(prepared)
+        time.sleep(0.005)  # the model: the reader must not run ahead meanwhile
+        self.read_before_done.append(len(self.log))
+        if self.model_done is not None:
+            self.model_done()
+        return super().process(image, index, t)
+
+
+@pytest.mark.parametrize("depth", [1, 2])
+def test_the_reader_reads_one_more_frame_each_time_the_model_is_done(depth):
+    read: list[int] = []
+    pipe = PacedRecorder(read)
+    out = []
+    assert run_video(pipe, frames(12, read), out.append, prefetch=depth) == 12
+    # while frame i was on the model, frames 0..i-1 had been released: at most depth + i read
+    assert all(n <= depth + i for i, n in enumerate(pipe.read_before_done))
+    assert [r[0] for r in out] == list(range(12))
+    assert pipe.model_done is None  # the loop's hook is taken off again
+    assert reader_threads() == []
+
+
+def test_prepare_frame_runs_on_the_reader_and_its_result_reaches_process():
+    pipe = PacedRecorder([])
+    run_video(pipe, frames(6), prefetch=2)
+    assert pipe.prepared == [("prepared", i) for i in range(6)]
+    assert pipe.prepare_threads == {"panotrack-reader"}
+
+
+def test_a_failing_prepare_frame_only_means_process_does_that_work_itself():
+    pipe = PacedRecorder([], fail_prepare_at=3)
+    out = []
+    assert run_video(pipe, frames(6), out.append, prefetch=2) == 6
+    assert pipe.prepared == [("prepared", 0), ("prepared", 1), ("prepared", 2), None, ("prepared", 4), ("prepared", 5)]
+    assert [r[0] for r in out] == list(range(6))
+
+
+def test_the_serial_loop_prepares_nothing_and_the_clock_adds_up():
+    from pipeline.io.tracks_jsonl import LoopClock
+
+    pipe, clock = PacedRecorder([]), LoopClock()
+    t0 = time.perf_counter()
+    run_video(pipe, frames(5), lambda r: time.sleep(0.002), prefetch=0, clock=clock)
+    wall = time.perf_counter() - t0
+    assert pipe.prepared == [None] * 5
+    assert clock.process >= 5 * 0.005 and clock.emit >= 5 * 0.002
+    assert clock.read + clock.process + clock.emit <= wall and clock.decode == clock.read

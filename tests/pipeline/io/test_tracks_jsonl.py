@@ -79,3 +79,22 @@ def test_the_model_share_is_model_time_over_wall_time():
     # 2 frames in 60 ms of wall time, 30 ms of them in the model: half of the time is not the model
     assert tally.model_share(60.0) == {"model_ms_per_frame": 15.0, "wall_ms_per_frame": 30.0, "non_model_share": 0.5}
     assert RunTally().model_share(60.0) == {}  # no model ran (nothing to share)
+
+
+def test_stage_breakdown_splits_the_wall_time_into_parts_that_add_up():
+    from types import SimpleNamespace
+
+    from pipeline.io.tracks_jsonl import LoopClock, RunTally
+
+    tally = RunTally()
+    for inference in (10.0, 14.0):  # ms; the rest of each frame the same
+        tally.add(SimpleNamespace(target_id=None, tracks=[], timing_ms={
+            "detect_inference": inference, "detect": inference + 2.0, "egomotion": 1.0, "track": 0.5, "reid": 0.25,
+            "total": inference + 4.0}))
+    clock = LoopClock(read=0.002, process=0.032, emit=0.001, decode=0.005)  # seconds, both frames
+    parts = tally.stage_breakdown(clock, wall_ms=40.0)
+    assert parts == {"model": 12.0, "detection_other": 2.0, "egomotion": 1.0, "tracker": 0.5, "reid": 0.25,
+                     "pipeline_other": 0.25, "read_wait": 1.0, "emit": 0.5, "loop_other": 2.5, "wall": 20.0,
+                     "decode": 2.5}
+    assert sum(v for k, v in parts.items() if k not in ("wall", "decode")) == pytest.approx(parts["wall"])
+    assert RunTally().stage_breakdown(clock, 40.0) == {}

@@ -129,3 +129,38 @@ def test_live_odometry_feed():
     assert not live.push(0.1, 0, 0, 0) and live.skipped_rows == 1
     assert len(live) == 3
     assert live.pose_at(0.35).x == pytest.approx(3.5)
+
+
+def test_a_band_computed_ahead_gives_the_same_yaw_to_the_last_bit():
+    # what the pipelined frame loop does: band_signal on the reader thread, update(..., band=)
+    from pipeline.tracking.egomotion import band_signal
+
+    base = panorama(4)
+    cfg = EgomotionConfig()
+    inline, ahead = VisualYawEstimator(cfg), VisualYawEstimator(cfg)
+    for k in range(40):  # 40 frames, 6 px per frame: several keyframes
+        img = np.roll(base, 6 * k, axis=1)
+        boxes = [(float(100 + 9 * k), 400.0, float(160 + 9 * k), 900.0)]
+        a = inline.update(img, boxes)
+        b = ahead.update(img, boxes, band=band_signal(img, cfg))
+        assert (a.yaw, inline.last) == (b.yaw, ahead.last)
+    assert inline.keyframes == ahead.keyframes > 1
+
+
+def test_the_keyframe_spectra_give_the_ncc_of_the_two_bands():
+    # the estimator keeps the keyframe's side (band_spectra) instead of transforming it again
+    from pipeline.tracking.egomotion import band_spectra, masked_circular_ncc, ncc_of_spectra
+
+    rng = np.random.default_rng(5)
+    f1, f2 = rng.normal(size=(2, 16, 128)).astype(np.float32)
+    m1, m2 = np.ones(128), np.ones(128)
+    m1[10:30], m2[50:70] = 0.0, 0.0
+    want = masked_circular_ncc(f1, m1, f2, m2)
+    assert np.array_equal(ncc_of_spectra(band_spectra(f1, m1), band_spectra(f2, m2)), want)
+    # and what the spectra stand for: the masked normalised correlation, shift by shift
+    A = m1 * (f1 - (f1 * m1).sum(axis=1, keepdims=True) / m1.sum())
+    B = m2 * (f2 - (f2 * m2).sum(axis=1, keepdims=True) / m2.sum())
+    for s in (0, 5, 77):
+        Bs, ms = np.roll(B, -s, axis=1), np.roll(m2, -s)
+        direct = (A * Bs).sum() / np.sqrt((A * A * ms).sum() * (m1 * Bs * Bs).sum())
+        assert want[s] == pytest.approx(direct, rel=1e-9)
