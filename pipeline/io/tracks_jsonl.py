@@ -89,6 +89,10 @@ PREFETCH_FRAMES = 2  # frames decoded ahead of the pipeline (bounded: memory sta
 # FFmpeg threads for a video read by the pipelined loop's reader (sources.VideoSource): one,
 # decoding only when the reader asks, on the core the model leaves free.
 READER_DECODE_THREADS = 1
+# The reader thread's niceness: where it and the model's threads (or the tracking) want the same
+# core, they go first (measured on 2 cores: ego-motion right after the model 0.7-0.9 ms instead
+# of 1.3-1.6 ms while the reader decodes, and more frames/s in each of three paired runs).
+READER_NICE = 10
 
 
 @dataclass
@@ -120,7 +124,8 @@ def run_video(pipeline: Processor, source: Iterable[Frame], on_frame: Callable[[
     `model_done` attribute calls it from `process`; any other processor counts as done when
     `process` returns). On a machine whose cores the model fills, decoding and that
     preparation then run beside the single-threaded tracking, on the core the model left,
-    instead of slowing the model down (FFmpeg and OpenCV release the GIL). Same frames,
+    instead of slowing the model down (FFmpeg and OpenCV release the GIL); the reader runs at a
+    lower priority (READER_NICE), so where it still meets the model on a core, the model wins. Same frames,
     same order, none dropped: the queue blocks the reader instead. An exception of the source is
     raised here, in the caller's thread, after the frames before it were processed; when the
     loop stops early (max_frames, an exception) the reader is stopped and joined before this
@@ -236,6 +241,16 @@ class RunTally:
         }
 
 
+def _lower_priority(nice: int) -> None:
+    """Raise the calling thread's niceness by `nice` (Linux: per thread; elsewhere, or when
+    refused, nothing happens)."""
+    try:
+        tid = threading.get_native_id()
+        os.setpriority(os.PRIO_PROCESS, tid, min(19, os.getpriority(os.PRIO_PROCESS, tid) + nice))
+    except (AttributeError, OSError):
+        pass
+
+
 def _safe(prepare_frame: Callable) -> Callable:
     """Frame -> prepare_frame(frame.image), or None when that fails: `process` then does the work
     itself and reports any problem with the frame as it always does."""
@@ -295,6 +310,7 @@ class _Prefetcher:
         return False
 
     def _read(self) -> None:
+        _lower_priority(READER_NICE)
         try:
             it = iter(self._source)
             while self._token():

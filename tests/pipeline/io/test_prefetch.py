@@ -164,3 +164,21 @@ def test_the_serial_loop_prepares_nothing_and_the_clock_adds_up():
     assert pipe.prepared == [None] * 5
     assert clock.process >= 5 * 0.005 and clock.emit >= 5 * 0.002
     assert clock.read + clock.process + clock.emit <= wall and clock.decode == clock.read
+
+
+def test_the_reader_thread_runs_at_a_lower_priority_than_the_caller():
+    import os
+
+    from pipeline.io.tracks_jsonl import READER_NICE
+
+    seen = []
+
+    def source():
+        for f in frames(3):
+            seen.append(os.getpriority(os.PRIO_PROCESS, threading.get_native_id()))
+            yield f
+
+    mine = os.getpriority(os.PRIO_PROCESS, threading.get_native_id())
+    run_video(Recorder(), source(), prefetch=2)
+    assert seen == [min(19, mine + READER_NICE)] * 3
+    assert os.getpriority(os.PRIO_PROCESS, threading.get_native_id()) == mine  # the caller's own is untouched
