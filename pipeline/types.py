@@ -70,7 +70,7 @@ class Detection:
             "x": _m(self.x),
             "y": _m(self.y),
             "height": _m(self.height),
-            "keypoints": [[round(float(u), 2), round(float(v), 2), round(float(s), 3)] for u, v, s in self.keypoints],
+            "keypoints": [[round(u, 2), round(v, 2), round(s, 3)] for u, v, s in np.asarray(self.keypoints, dtype=float).tolist()],
         }
 
 
@@ -121,7 +121,7 @@ class TrackOutput:
             "box": None if self.box is None else [round(float(b), 2) for b in self.box],
             "keypoints": None
             if self.keypoints is None
-            else [[round(float(u), 2), round(float(v), 2), round(float(s), 3)] for u, v, s in self.keypoints],
+            else [[round(u, 2), round(v, 2), round(s, 3)] for u, v, s in np.asarray(self.keypoints, dtype=float).tolist()],
         }
         d.update(self.extra)
         return d
