@@ -1,6 +1,7 @@
 """`panotrack model fetch|check`: provision and inspect the pose model."""
 from __future__ import annotations
 
+import os
 from pathlib import Path
 
 from pipeline.detection import model_store
@@ -16,6 +17,9 @@ def register(sub) -> None:
     f.add_argument("--force", action="store_true", help="provision again even if the cache is valid")
     f.add_argument("--cache", metavar="DIR", default=None, help="cache folder (default: $PANOTRACK_CACHE or ~/.cache/panotrack)")
     f.add_argument("--no-int8", action="store_true", help="do not quantise the model to int8 (NNCF, calibrated on rendered scenes)")
+    f.add_argument("--vtest", metavar="PATH", default=None,
+                   help="a copy of OpenCV's sample video vtest.avi (the side/back-view scene people; default: $PANOTRACK_VTEST, "
+                        "the installed Debian opencv-doc, else `apt-get download opencv-doc`)")
     add_json_flag(f)
     f.set_defaults(func=_fetch)
     c = msub.add_parser("check", help="validate the model that would be used, and measure `--backend auto` here")
@@ -30,12 +34,19 @@ def register(sub) -> None:
 def _fetch(args) -> int:
     log = (lambda s: None) if args.json else print
     cache = Path(args.cache) if args.cache else None
+    from pipeline.scenes import sample_video
+
+    vtest = args.vtest if args.vtest is not None else os.environ.get(sample_video.VIDEO_ENV) or None
+    if vtest is not None:
+        sample_video.check_explicit(vtest)  # a user's wrong path fails before the long steps
     path = model_store.fetch(cache, force=args.force, log=log)
+    video = sample_video.provision(cache, vtest, log=log)
     # provisioning time: the int8 model (once), then which backend `auto` is on this machine
     int8 = _int8(path, args.force, args.no_int8, log, cache)
     choice = _backend_choice(path, args.force, log, cache)
     if args.json:
-        print_json({"model": str(path), "sha256": model_store.sha256_file(path), "int8": int8, "backend_auto": choice})
+        print_json({"model": str(path), "sha256": model_store.sha256_file(path), "int8": int8, "backend_auto": choice,
+                    "vtest": str(video)})
     return 0
 
 

@@ -41,6 +41,8 @@ class CutOut:
     neck: Pixel  # shoulders' midpoint
     left_ankle: Pixel
     right_ankle: Pixel
+    view: str = "front"  # "front" | "side" | "back" (video_people.py) | "sitting" (seated())
+    facing: int = 0  # side views: +1 faces image-right, -1 image-left
 
     @property
     def ankle(self) -> Pixel:
@@ -50,7 +52,8 @@ class CutOut:
         """Left-right flip: the person's left ankle becomes the right one."""
         w = self.bgra.shape[1]
         flip = lambda p: (w - 1.0 - p[0], p[1])
-        return CutOut(name, np.ascontiguousarray(self.bgra[:, ::-1]), flip(self.neck), flip(self.right_ankle), flip(self.left_ankle))
+        return CutOut(name, np.ascontiguousarray(self.bgra[:, ::-1]), flip(self.neck), flip(self.right_ankle), flip(self.left_ankle),
+                      self.view, -self.facing)
 
 
 # -- building the cache ------------------------------------------------------------------------
