@@ -27,12 +27,17 @@ from dataclasses import dataclass, field, replace
 import numpy as np
 
 from pipeline.config import STRATEGY_NAMES, DetectorConfig
+from pipeline.scenes.people import Looks
 from pipeline.scenes.render import PeopleRenderer, PreparedCutOut
 from pipeline.scenes.script import PersonScript, PersonTruth, RobotPath, Scene, Stand
 from pipeline.types import Detection
 from pipeline.wrap import pixel_distance
 
 BANDS = ((1.0, 2.0), (2.0, 4.0), (4.0, 6.0), (6.0, 8.0), (8.0, 10.0), (10.0, 12.0), (12.0, 15.0))
+VIEW_BANDS = ((2.0, 4.0), (4.0, 6.0), (6.0, 8.0))  # the per-view study's default bands
+# the per-view study: name -> (PersonScript view, posture); every person of a frame drawn so
+VIEW_STYLES = {"front": ("front", "standing"), "side": ("side", "standing"), "back": ("back", "standing"),
+               "sitting": ("front", "sitting")}
 TARGET_KEYS = ("roi", "roi_fixed", "full@target")
 PEOPLE_PER_FRAME = 4
 MIN_SEPARATION_DEG = 45.0
@@ -40,8 +45,12 @@ MIN_TOL_PX = 6.0
 TOL_FRACTION = 0.3
 
 
-def band_scene(band: tuple[float, float], index: int, seed: int, width: int = 1920, height: int = 960) -> Scene:
-    """One frame of people standing in the band (a one-frame Scene)."""
+def band_scene(band: tuple[float, float], index: int, seed: int, width: int = 1920, height: int = 960,
+               view: str = "front") -> Scene:
+    """One frame of people standing in the band (a one-frame Scene). `view` (VIEW_STYLES) draws
+    every person so; the placements depend only on (band, index, seed), so every view's frame
+    `index` has the same people at the same places: the views are compared pairwise."""
+    style, posture = VIEW_STYLES[view]
     rng = np.random.default_rng([seed, int(band[0] * 10), index])
     base = rng.uniform(0, 360)
     step = 360.0 / PEOPLE_PER_FRAME
@@ -51,22 +60,27 @@ def band_scene(band: tuple[float, float], index: int, seed: int, width: int = 19
     for i in range(PEOPLE_PER_FRAME):
         b = math.radians(base + i * step + rng.uniform(-jitter, jitter))
         r = rng.uniform(*band)
-        people.append(PersonScript(i + 1, i == 0, float(rng.uniform(1.55, 1.95)), int(looks[i % 5]), Stand(r * math.cos(b), r * math.sin(b))))
+        people.append(PersonScript(i + 1, i == 0, float(rng.uniform(1.55, 1.95)), int(looks[i % 5]), Stand(r * math.cos(b), r * math.sin(b)),
+                                   view=style, posture=posture))
     env = "indoor" if index % 2 == 0 else "outdoor"
-    return Scene(f"recall_{band[0]:g}_{band[1]:g}_{index}", "recall frame", 1.0, tuple(people), RobotPath(), fps=1.0,
+    tag = "" if view == "front" else f"{view}_"
+    return Scene(f"recall_{tag}{band[0]:g}_{band[1]:g}_{index}", "recall frame", 1.0, tuple(people), RobotPath(), fps=1.0,
                  width=width, height=height, environment=env, seed=seed * 1000 + index)
 
 
-def render_band_frame(band: tuple[float, float], index: int, seed: int, prepared: list[PreparedCutOut]):
-    """Render frame `index` of a band -> (image BGR, camera, truth of its people)."""
+def render_band_frame(band: tuple[float, float], index: int, seed: int, prepared: list[PreparedCutOut] | Looks,
+                      view: str = "front"):
+    """Render frame `index` of a band -> (image BGR, camera, truth of its people). `prepared`:
+    the front cut-outs (appearance i -> prepared[i % n]) or every look (Looks.pick)."""
     from pipeline.scenes.background import BackgroundRenderer, build_environment
 
-    scene = band_scene(band, index, seed)
+    scene = band_scene(band, index, seed, view=view)
     cam = scene.camera()
     bg, depth = BackgroundRenderer(build_environment(scene), cam).render((0.0, 0.0, 0.0))
     img = bg.copy()
     truth = scene.truth_at(0)
-    PeopleRenderer(cam).draw_all(img, depth, [(prepared[p.appearance % len(prepared)], p) for p in truth])
+    looks = prepared if isinstance(prepared, Looks) else Looks(front=tuple(prepared))
+    PeopleRenderer(cam).draw_all(img, depth, [(looks.pick(p.appearance, p.view, p.facing, p.posture), p) for p in truth])
     return img, cam, truth
 
 
@@ -97,6 +111,7 @@ def match(detections: list[Detection], truth: list[PersonTruth], width: int) -> 
 @dataclass
 class BandStats:
     band: tuple[float, float]
+    view: str = "front"  # VIEW_STYLES key
     people: int = 0
     targets: int = 0
     hits: dict[str, int] = field(default_factory=dict)  # "full", "tiles": all people; "roi", "full@target": targets
@@ -125,6 +140,7 @@ class RecallReport:
     seed: int
     backend: dict = field(default_factory=dict)  # what ran the model (PoseEstimator.describe)
     agreement: dict | None = None  # against onnxruntime fp32 on the same frames (--against-fp32)
+    by_view: bool = False  # the per-view study (run_recall(views=...)): rows are (view, band)
 
     def to_json(self) -> dict:
         keys = ("full", "tiles", "roi", "roi_fixed", "full@target")
@@ -135,8 +151,8 @@ class RecallReport:
             "seed": self.seed,
             "render_ms_per_frame": round(self.render_ms, 1),
             "detect_ms_per_frame": {k: round(v, 1) for k, v in self.detect_ms.items()},
-            "bands": [
-                {
+            ("views" if self.by_view else "bands"): [
+                ({"view": b.view} if self.by_view else {}) | {
                     "band_m": list(b.band),
                     "people": b.people,
                     "targets": b.targets,
@@ -149,6 +165,8 @@ class RecallReport:
         }
 
     def table(self) -> str:
+        if self.by_view:
+            return self.view_table()
         rows = [
             "| distance | people | FULL | TILES | targets | ROI (target) | ROI 576x192 fixed (same targets) | FULL (same targets) "
             "| median pos. error FULL / TILES / ROI | median range ratio FULL / TILES / ROI |",
@@ -161,6 +179,16 @@ class RecallReport:
                 f"| {b.band[0]:g}-{b.band[1]:g} m | {b.people} | {_pct(b.recall('full'))} | {_pct(b.recall('tiles'))} | "
                 f"{b.targets} | {_pct(b.recall('roi'))} | {_pct(b.recall('roi_fixed'))} | {_pct(b.recall('full@target'))} | {err} | {ratio} |"
             )
+        return "\n".join(rows)
+
+
+    def view_table(self) -> str:
+        rows = ["| view | distance | people | FULL | TILES | ROI (target) | median pos. error FULL / TILES / ROI |",
+                "|---|---|---|---|---|---|---|"]
+        for b in self.bands:
+            err = " / ".join(_fmt_m(b.median_error(k)) for k in ("full", "tiles", "roi"))
+            rows.append(f"| {b.view} | {b.band[0]:g}-{b.band[1]:g} m | {b.people} | {_pct(b.recall('full'))} | "
+                        f"{_pct(b.recall('tiles'))} | {_pct(b.recall('roi'))} ({b.targets}) | {err} |")
         return "\n".join(rows)
 
 
@@ -199,14 +227,17 @@ def run_recall(
     progress=None,
     detector=None,
     against_reference: bool = False,
+    views: tuple[str, ...] | None = None,
 ) -> RecallReport:
     """Render the band frames and run FULL, TILES and ROI on them (the real model). With
     `against_reference`, onnxruntime fp32 runs the same strategies on the same frames too and the
     report carries the agreement of the detector's boxes and keypoints with it
-    (backend_choice.agreement: paired detections, median box corner and keypoint differences)."""
+    (backend_choice.agreement: paired detections, median box corner and keypoint differences).
+    With `views` (VIEW_STYLES keys), every band is measured once per view, all people of a frame
+    drawn in that view (band_scene), and the report's rows are (view, band)."""
     from pipeline.detection.pose import PoseEstimator
     from pipeline.detection.strategies import make_strategy
-    from pipeline.scenes.people import scene_people
+    from pipeline.scenes.people import scene_looks
 
 
     detector = detector or DetectorConfig()
@@ -222,14 +253,21 @@ def run_recall(
         reference = {name: make_strategy(name, ref_est, ref_roi if name == "roi" else ref_cfg) for name in STRATEGY_NAMES}
     outputs: list = []
     ref_outputs: list = []
-    prepared = [PreparedCutOut.of(c) for c in (cutouts if cutouts is not None else scene_people(model_path=model_path))]
-    stats = [BandStats(tuple(b)) for b in bands]
+    by_view = views is not None
+    views = tuple(views) if by_view else ("front",)
+    if cutouts is not None:
+        looks = cutouts if isinstance(cutouts, Looks) else Looks(front=tuple(cutouts))
+    else:
+        looks = scene_looks(model_path=model_path, views=any(v in ("side", "back") for v in views))
+    prepared = looks.map(PreparedCutOut.of)
+    jobs = [(v, tuple(b)) for v in views for b in bands]
+    stats = [BandStats(band, view) for view, band in jobs]
     detect_ms = {k: 0.0 for k in strategies}
     render_s, n_frames = 0.0, 0
-    for bi, band in enumerate(bands):
+    for bi, (view, band) in enumerate(jobs):
         for k in range(frames_per_band):
             t0 = time.perf_counter()
-            img, cam, truth = render_band_frame(band, k, seed, prepared)
+            img, cam, truth = render_band_frame(band, k, seed, prepared, view)
             render_s += time.perf_counter() - t0
             n_frames += 1
             st = stats[bi]
@@ -263,8 +301,9 @@ def run_recall(
                             st.errors.setdefault(key, []).append(math.hypot(d.x - p.x, d.y - p.y))
                             st.range_ratios.setdefault(key, []).append(math.hypot(d.x, d.y) / math.hypot(p.x, p.y))
             if progress is not None:
-                progress(n_frames, len(bands) * frames_per_band)
-    report = RecallReport(stats, {k: v / max(1, n_frames) for k, v in detect_ms.items()}, 1000.0 * render_s / max(1, n_frames), frames_per_band, seed)
+                progress(n_frames, len(jobs) * frames_per_band)
+    report = RecallReport(stats, {k: v / max(1, n_frames) for k, v in detect_ms.items()}, 1000.0 * render_s / max(1, n_frames), frames_per_band, seed,
+                          by_view=by_view)
     report.backend = estimator.describe()
     if reference is not None:
         from pipeline.detection.backend_choice import agreement

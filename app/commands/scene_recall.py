@@ -20,6 +20,9 @@ def register(sub) -> None:
     p.add_argument("--tile-input", metavar="WxH", default=None, help="TILES model input (default: the strategy's, 800x480)")
     p.add_argument("--bands", metavar="A-B,...", default=None,
                    help="distance bands in metres (default: 1-2,2-4,4-6,6-8,8-10,10-12,12-15)")
+    p.add_argument("--views", metavar="V,...", default=None,
+                   help="the per-view study: recall per view (front, side, back, sitting) and band "
+                        "(default bands 2-4,4-6,6-8), every person of a frame drawn in that view")
     add_model_flag(p)
     add_backend_flags(p)
     add_json_flag(p)
@@ -65,6 +68,14 @@ def _run(args) -> int:
     if args.tile_input:
         detector = replace(detector, tile_input_size=parse_size(args.tile_input, "--tile-input"))
     kwargs = {"bands": _bands(args.bands)} if args.bands else {}
+    if args.views is not None:
+        from app.bench.scene_recall import VIEW_BANDS, VIEW_STYLES
+
+        views = tuple(v.strip() for v in args.views.split(",") if v.strip())
+        bad = [v for v in views if v not in VIEW_STYLES]
+        if not views or bad:
+            raise InputError(f"--views: unknown view {', '.join(bad) or repr(args.views)}; valid: {', '.join(VIEW_STYLES)}")
+        kwargs = {"bands": kwargs.get("bands", VIEW_BANDS), "views": views}
     report = run_recall(frames_per_band=frames, seed=seed, model_path=args.model, progress=progress, detector=detector,
                         against_reference=args.against_fp32, **kwargs)
     if args.json:

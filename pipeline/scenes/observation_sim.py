@@ -126,7 +126,9 @@ def simulate(
             if rng.random() < p_ankles_hidden:
                 for j in ("left_ankle", "right_ankle", "left_knee", "right_knee"):
                     scores[KP[j]] = LOW_SCORE
-            sk = _skeleton(body_pixels(cam, p.x, p.y, p.height_m), scores, cam, rng.uniform(0.6, 0.95), rng, noise_px)
+            # a seated person: the standing body scaled so its neck is at the seated neck height (the
+            # joints' pixels, not the posture, are what the tracker sees)
+            sk = _skeleton(body_pixels(cam, p.x, p.y, p.height_m if p.posture == "standing" else p.neck_height / NECK_FRACTION), scores, cam, rng.uniform(0.6, 0.95), rng, noise_px)
             dets.append(describe(sk, cam, keypoint_threshold))
         n_false = 0
         if rng.random() < p_false:

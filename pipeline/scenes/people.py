@@ -305,3 +305,91 @@ def appearance_variants(base: list[CutOut]) -> list[CutOut]:
 def scene_people(cache: Path | None = None, model_path=None) -> list[CutOut]:
     """What the renderer uses: appearance index i -> scene_people()[i % N_VARIANTS]."""
     return appearance_variants(load_cutouts(cache, model_path))
+
+
+# -- seated people -----------------------------------------------------------------------------
+
+# Where the hips and knees are along a standing front view's neck-to-ankle length: the stature
+# fractions of script.py (neck 0.82, hips 0.53) and of the observation simulator (knees 0.285),
+# the ankle at ~0.057 (0.10 m of 1.75 m): hips (0.82 - 0.53) / (0.82 - 0.057) = 0.38 of the
+# way down, knees (0.82 - 0.285) / 0.763 = 0.70.
+HIP_AT, KNEE_AT = 0.38, 0.70
+THIGH_KEEP = 0.1  # a seated person's thighs point at the camera: foreshortened to a tenth
+
+
+def seated(c: CutOut, name: str | None = None) -> CutOut:
+    """A front view made to sit: the thighs' rows (hips to knees) squeezed to THIGH_KEEP of their
+    height, so the knees come up under the hips and the shins hang below them to the ankles.
+
+    Rows above the hips and below the knees keep their exact pixels; the neck stays where it
+    was and the ankles move up by the rows removed. Rendered with the seated neck height
+    (script.PersonScript.neck_height) the body keeps within ~3 % of its standing scale:
+    neck-to-ankle 1 - (1 - THIGH_KEEP)(KNEE_AT - HIP_AT) = 0.71 of the standing length, against
+    (1.0375 - 0.10) / (1.435 - 0.10) = 0.70 for a 1.75 m person.
+    """
+    bN, bA = c.neck[1], c.ankle[1]
+    hip = int(round(bN + HIP_AT * (bA - bN)))
+    knee = int(round(bN + KNEE_AT * (bA - bN)))
+    thigh = c.bgra[hip:knee]
+    keep = max(1, int(round(THIGH_KEEP * (knee - hip))))
+    squeezed = cv2.resize(thigh, (thigh.shape[1], keep), interpolation=cv2.INTER_AREA)
+    bgra = np.ascontiguousarray(np.concatenate([c.bgra[:hip], squeezed, c.bgra[knee:]], axis=0))
+    up = (knee - hip) - keep
+    lift = lambda p: (p[0], p[1] - up)
+    return CutOut(name or f"{c.name}_seated", bgra, c.neck, lift(c.left_ankle), lift(c.right_ankle), "sitting", 0)
+
+
+# -- every look the renderer draws -------------------------------------------------------------
+
+
+@dataclass(frozen=True)
+class Looks:
+    """The cut-outs by how a person is drawn (any item type: CutOut, render.PreparedCutOut).
+
+    pick(appearance, view, facing, posture): sitting -> sitting[a % n]; side -> side[a % n],
+    facing image-right (+1) or its mirror (-1, side_left); back -> back[a % n]; else
+    front[a % N_VARIANTS] - the front views exactly as before views existed.
+    """
+
+    front: tuple
+    side: tuple = ()  # facing image-right
+    side_left: tuple = ()  # the same, mirrored
+    back: tuple = ()
+    sitting: tuple = ()
+
+    def pick(self, appearance: int, view: str = "front", facing: int = 0, posture: str = "standing"):
+        if posture == "sitting" and self.sitting:
+            table = self.sitting
+        elif view == "side" and self.side:
+            table = self.side_left if facing < 0 else self.side
+        elif view == "back" and self.back:
+            table = self.back
+        else:
+            table = self.front
+        return table[appearance % len(table)]
+
+    def map(self, f) -> "Looks":
+        return Looks(*(tuple(f(x) for x in getattr(self, k)) for k in ("front", "side", "side_left", "back", "sitting")))
+
+
+def looks_of(front: list[CutOut], others: list[CutOut] = ()) -> Looks:
+    """Looks from front cut-outs (sitting: their seated versions) and video_people's side/back ones."""
+    side = tuple(c for c in others if c.view == "side")
+    side = tuple(c if c.facing >= 0 else c.mirrored(c.name) for c in side)
+    return Looks(
+        front=tuple(front),
+        side=side,
+        side_left=tuple(c.mirrored(f"{c.name}_left") for c in side),
+        back=tuple(c for c in others if c.view == "back"),
+        sitting=tuple(seated(c) for c in front),
+    )
+
+
+def scene_looks(cache: Path | None = None, model_path=None, views: bool = True) -> Looks:
+    """Every look: the photo's front variants, and with `views` the video's side/back people."""
+    others: list[CutOut] = []
+    if views:
+        from .video_people import load_video_cutouts
+
+        others = load_video_cutouts(cache, model_path)
+    return looks_of(scene_people(cache, model_path), others)

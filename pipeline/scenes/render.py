@@ -44,7 +44,7 @@ import cv2
 import numpy as np
 
 from ..camera import EquirectCamera
-from .people import CutOut
+from .people import CutOut, Looks, looks_of
 from .script import PersonTruth
 
 MAX_LEVEL = 4  # cut-out pyramid: 1, 1/2, ..., 1/16
@@ -208,14 +208,19 @@ class PeopleRenderer:
 class SceneRenderer:
     """Frame i of a scene: background for the robot's pose, then the people at their truth."""
 
-    def __init__(self, scene, cutouts: list[CutOut] | None = None, cache=None):
+    def __init__(self, scene, cutouts: list[CutOut] | Looks | None = None, cache=None):
         from .background import BackgroundRenderer, build_environment
-        from .people import scene_people
+        from .people import scene_looks
 
         self.scene = scene
         self.camera = scene.camera()
-        variants = cutouts if cutouts is not None else scene_people(cache)
-        self.prepared = [PreparedCutOut.of(c) for c in variants]
+        if cutouts is None:
+            # the video's side/back people only where the scene asks for them (they need vtest.avi)
+            looks = scene_looks(cache, views=any(p.view != "front" for p in scene.people))
+        else:
+            looks = cutouts if isinstance(cutouts, Looks) else cutout_looks(cutouts)
+        self.looks = looks.map(PreparedCutOut.of)
+        self.prepared = list(self.looks.front)
         self.environment = build_environment(scene)
         self.background = BackgroundRenderer(self.environment, self.camera)
         self.people = PeopleRenderer(self.camera)
@@ -225,5 +230,16 @@ class SceneRenderer:
         truth = self.scene.truth_at(frame)
         bg, depth = self.background.render(self.scene.robot_pose_at(frame))
         img = bg.copy()
-        self.people.draw_all(img, depth, [(self.prepared[p.appearance % len(self.prepared)], p) for p in truth])
+        self.people.draw_all(img, depth, [(self.prepared_for(p), p) for p in truth])
         return img, truth
+
+    def prepared_for(self, p: PersonTruth) -> PreparedCutOut:
+        """The cut-out drawn for a person: by appearance, drawn view, facing and posture (Looks.pick)."""
+        return self.looks.pick(p.appearance, p.view, p.facing, p.posture)
+
+
+def cutout_looks(cutouts: list[CutOut]) -> Looks:
+    """Looks from a plain list (tests, scene-recall): its front views are the front table (all of
+    it when none is marked front), its side/back ones the side/back tables."""
+    front = [c for c in cutouts if c.view == "front"] or list(cutouts)
+    return looks_of(front, [c for c in cutouts if c.view in ("side", "back")])

@@ -29,6 +29,13 @@ from ..errors import InputError
 from .occlusion import occluded_fractions
 
 NECK_FRACTION = 0.82  # shoulders' midpoint over stature (anthropometric tables: 0.81-0.83)
+HIP_FRACTION = 0.53  # hip joint over stature (the same tables; observation_sim's hips)
+SEAT_HEIGHT_M = 0.45  # a chair's or bench's seat
+HIP_ABOVE_SEAT_M = 0.08  # a seated person's hip joint above the seat (the buttocks' thickness)
+POSTURES = ("standing", "sitting")
+VIEWS = ("front", "side", "back", "auto")
+STILL_SPEED = 0.2  # m/s relative to the robot: slower, an "auto" person faces the camera
+VIEW_DT = 0.2  # s, the half-interval of the finite difference that gives an "auto" view's motion
 ANKLE_HALF_GAP = 0.10  # m, half the sideways distance between the ankles
 BODY_HALF_WIDTH = 0.22  # m, half the shoulder width, for occlusion
 OCCLUDED_ABOVE = 0.6  # a person more than this fraction covered by nearer people is not visible
@@ -202,17 +209,65 @@ class RobotPath:
 
 @dataclass(frozen=True)
 class PersonScript:
-    """One person: `appearance` indexes the cut-out variants (render.people), `path` the walk."""
+    """One person: `appearance` indexes the cut-out variants (render.people), `path` the walk.
+
+    `view` is how the camera sees them: "front" (the photo's people, the default), "side" or
+    "back" (video_people.py), or "auto": from their motion relative to the robot (resolve_view).
+    `posture` "sitting" puts the neck at seat height + torso (neck_height) and draws a seated
+    cut-out (people.seated). view and posture are left out of the repr, so the scenes that
+    use neither keep the cache digest (cache.py) they had before the two existed.
+    """
 
     id: int
     is_target: bool
     height_m: float
     appearance: int
     path: Path2D
+    view: str = field(default="front", repr=False)
+    posture: str = field(default="standing", repr=False)
+
+    def __post_init__(self):
+        if self.view not in VIEWS:
+            raise InputError(f"person {self.id}: view must be one of {', '.join(VIEWS)}, got {self.view!r}")
+        if self.posture not in POSTURES:
+            raise InputError(f"person {self.id}: posture must be one of {', '.join(POSTURES)}, got {self.posture!r}")
 
     @property
     def neck_height(self) -> float:
+        """Standing: NECK_FRACTION * stature. Sitting: the hip joint at SEAT_HEIGHT_M +
+        HIP_ABOVE_SEAT_M, the torso (hip to neck, (NECK_FRACTION - HIP_FRACTION) * stature) upright
+        above it: 1.75 m -> 0.45 + 0.08 + 0.29 * 1.75 = 1.0375 m (standing 1.435 m)."""
+        if self.posture == "sitting":
+            return SEAT_HEIGHT_M + HIP_ABOVE_SEAT_M + (NECK_FRACTION - HIP_FRACTION) * self.height_m
         return NECK_FRACTION * self.height_m
+
+
+def resolve_view(view: str, posture: str, vr: float, vt: float, appearance: int) -> tuple[str, int]:
+    """(scripted view, posture, radial and tangential speed relative to the robot m/s, appearance)
+    -> (drawn view, facing).
+
+    vr > 0: moving away; vt > 0: the bearing grows (counter-clockwise), i.e. the person moves to
+    the image's left (u = (pi - theta) W / 2 pi), so facing = -sign(vt) (+1: image-right).
+    - sitting: "front" (the seated cut-outs are front views);
+    - "front" / "back": as scripted, facing 0;
+    - "side": facing from the motion; standing still, +1 for even appearances, -1 for odd;
+    - "auto": slower than STILL_SPEED -> "front"; else |vr| >= |vt| -> "back" if moving away,
+      "front" if approaching; else "side" with the motion's facing.
+    """
+    if posture == "sitting":
+        return "front", 0
+    if view in ("front", "back"):
+        return view, 0
+    moving = math.hypot(vr, vt) >= STILL_SPEED
+    if view == "side":
+        if moving and vt != 0:
+            return "side", -int(math.copysign(1, vt))
+        return "side", 1 if appearance % 2 == 0 else -1
+    if not moving:
+        return "front", 0
+    if abs(vr) >= abs(vt):
+        return ("back" if vr > 0 else "front"), 0
+    return "side", -int(math.copysign(1, vt))
 
 
 @dataclass(frozen=True)
@@ -234,6 +289,9 @@ class PersonTruth:
     occluded: float = 0.0  # fraction of the body's bearing extent covered by nearer people
     height_m: float = 0.0
     appearance: int = 0
+    view: str = "front"  # as drawn (resolve_view): "front" | "side" | "back"
+    facing: int = 0  # side view: +1 faces image-right, -1 image-left
+    posture: str = "standing"
 
     @property
     def distance(self) -> float:
@@ -293,14 +351,11 @@ class Scene:
     def truth_at(self, frame: int) -> list[PersonTruth]:
         """Exact ground truth of every person at frame (see the module docstring)."""
         t = self.time_of(frame)
-        rx, ry, yaw = self.robot.pose(t)
         cam = self.camera()
-        c, s = math.cos(yaw), math.sin(yaw)
         rows = []
         for p in self.people:
             wx, wy = p.path.position(t)
-            dx, dy = wx - rx, wy - ry
-            rows.append((p, wx, wy, c * dx + s * dy, -s * dx + c * dy))
+            rows.append((p, wx, wy, *self._relative(p, t)))
         dist = np.array([math.hypot(r[3], r[4]) for r in rows])
         bear = np.array([math.atan2(r[4], r[3]) for r in rows])
         occ = occluded_fractions(dist, bear, BODY_HALF_WIDTH)
@@ -316,6 +371,9 @@ class Scene:
             ru, rv = cam.project(rx_, ry_, cam.ankle_height_m)
             W = cam.width
             nu, au, lu, ru = (float(wrap_col(c_, W)) for c_ in (nu, au, lu, ru))
+            view, facing = "front", 0
+            if p.view != "front" or p.posture != "standing":
+                view, facing = resolve_view(p.view, p.posture, *self._radial_tangential(p, t), p.appearance)
             out.append(
                 PersonTruth(
                     id=p.id,
@@ -333,9 +391,30 @@ class Scene:
                     occluded=float(o),
                     height_m=float(p.height_m),
                     appearance=int(p.appearance),
+                    view=view,
+                    facing=facing,
+                    posture=p.posture,
                 )
             )
         return out
+
+
+    def _relative(self, p: PersonScript, t: float) -> tuple[float, float]:
+        """The person's (x, y) in the robot frame at time t (module docstring)."""
+        rx, ry, yaw = self.robot.pose(t)
+        wx, wy = p.path.position(t)
+        c, s = math.cos(yaw), math.sin(yaw)
+        dx, dy = wx - rx, wy - ry
+        return (c * dx + s * dy, -s * dx + c * dy)
+
+    def _radial_tangential(self, p: PersonScript, t: float) -> tuple[float, float]:
+        """(vr, vt) m/s of the person relative to the robot, central differences over +-VIEW_DT:
+        vr = d rho / dt, vt = rho d theta / dt (theta wrapped)."""
+        t0, t1 = max(0.0, t - VIEW_DT), t + VIEW_DT
+        (x0, y0), (x1, y1) = self._relative(p, t0), self._relative(p, t1)
+        r0, r1 = math.hypot(x0, y0), math.hypot(x1, y1)
+        dth = (math.atan2(y1, x1) - math.atan2(y0, x0) + math.pi) % (2 * math.pi) - math.pi
+        return ((r1 - r0) / (t1 - t0), 0.5 * (r0 + r1) * dth / (t1 - t0))
 
 
 def wrap_col(u, width: int):

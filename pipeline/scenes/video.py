@@ -84,7 +84,9 @@ def annotation_set(scene: Scene, video_name: str, truths: list[list[PersonTruth]
                     id=len(anns) + 1,
                     position=(p.x, p.y),
                     neck_height=p.neck_height,
-                    extra={"occluded": round(p.occluded, 3), "world": [round(p.world_x, 4), round(p.world_y, 4)]},
+                    extra={"occluded": round(p.occluded, 3), "world": [round(p.world_x, 4), round(p.world_y, 4)]}
+                    | ({"view": p.view, "facing": p.facing} if p.view != "front" else {})
+                    | ({"posture": p.posture} if p.posture != "standing" else {}),
                 )
             )
     return AnnotationSet(
@@ -105,6 +107,8 @@ def annotation_set(scene: Scene, video_name: str, truths: list[list[PersonTruth]
                 "render_version": RENDER_VERSION,
                 "people": [
                     {"track_id": p.id, "is_target": p.is_target, "height_m": round(p.height_m, 4), "appearance": p.appearance}
+                    | ({"view": p.view} if p.view != "front" else {})
+                    | ({"posture": p.posture} if p.posture != "standing" else {})
                     for p in scene.people
                 ],
             }
@@ -150,7 +154,7 @@ def render_scene(
                 bg, depth = renderer.background.render(scene.robot_pose_at(i))
                 img = bg.copy()
                 t1 = time.perf_counter()
-                renderer.people.draw_all(img, depth, [(renderer.prepared[p.appearance % len(renderer.prepared)], p) for p in truth])
+                renderer.people.draw_all(img, depth, [(renderer.prepared_for(p), p) for p in truth])
                 t2 = time.perf_counter()
                 writer.write(img)
                 t3 = time.perf_counter()
