@@ -2,7 +2,9 @@
 
 Conditions covered (paper, section 4): indoor / outdoor, static / moving camera, one to five
 people, target up to 8 m away (one scene recedes to 9.5 m on purpose); two more scenes (a hall,
-a plaza) put the target out to 11-12 m and bystanders 10-15 m away (issue 18). Motions: the target walks
+a plaza) put the target out to 11-12 m and bystanders 10-15 m away (issue 18); three more show
+bystanders from the side and from behind (side_crossings, walking_away: drawn by their motion,
+PersonScript view "auto") and seated (seated_bystanders). Motions: the target walks
 ahead and around the robot, people cross the 0/360 deg seam (directly behind the robot),
 recede to 8-10 m and approach to 1 m, a second person passes between the robot and the target,
 two walk side by side and swap sides, the robot turns and drives.
@@ -45,8 +47,9 @@ class _Draw:
         return tuple((float(x + dx), float(y + dy)) for (x, y), (dx, dy) in zip(points, off))
 
 
-def _person(d: _Draw, pid: int, path, target: bool = False) -> PersonScript:
-    return PersonScript(id=pid, is_target=target, height_m=d.height(), appearance=d.appearances[pid - 1], path=path)
+def _person(d: _Draw, pid: int, path, target: bool = False, view: str = "front", posture: str = "standing") -> PersonScript:
+    return PersonScript(id=pid, is_target=target, height_m=d.height(), appearance=d.appearances[pid - 1], path=path,
+                        view=view, posture=posture)
 
 
 def _indoor_demo(d: _Draw) -> dict:
@@ -245,6 +248,52 @@ def _plaza_far(d: _Draw) -> dict:
     )
 
 
+def _side_crossings(d: _Draw) -> dict:
+    # bystanders drawn by their motion ("auto"): seen from the front while they approach, from
+    # the side while they cross, from behind once they walk off (video_people.py's cut-outs)
+    return dict(
+        description="bystanders cross in front of and behind the robot, seen from the front, the side and behind; the target loops 2.5-4.5 m ahead",
+        duration_s=15.0,
+        environment="indoor",
+        people=(
+            _person(d, 1, Walk(d.pts((2.6, 0.0), (3.5, 1.3), (4.5, 0.0), (3.5, -1.3)), d.speed(0.8), loop=True), True),
+            _person(d, 2, Walk(d.pts((1.5, 5.0), (1.5, -5.0)), d.speed(1.1), start_s=1.0), view="auto"),
+            _person(d, 3, Walk(d.pts((6.2, -6.0), (6.2, 6.0)), d.speed(1.2)), view="auto"),
+            _person(d, 4, Walk(d.pts((-3.0, 5.0), (-3.0, -5.0)), d.speed(0.9), start_s=2.0), view="auto"),
+        ),
+    )
+
+
+def _walking_away(d: _Draw) -> dict:
+    # people start near the robot and walk off in three directions (back views), then turn
+    # along the room's edge (side views); the target stays 3-5 m ahead
+    return dict(
+        description="three bystanders start beside the robot and walk away from it (seen from behind), then turn aside; the target walks 3-5 m ahead",
+        duration_s=15.0,
+        environment="outdoor",
+        people=(
+            _person(d, 1, Walk(d.pts((3.0, 0.5), (5.0, -0.3), (3.8, -1.6)), d.speed(0.7), loop=True), True),
+            _person(d, 2, Walk(d.pts((0.3, 1.6), (-3.5, 7.5), (-7.5, 7.0), (-10.0, 4.0)), d.speed(1.1)), view="auto"),
+            _person(d, 3, Walk(d.pts((-1.5, -0.6), (-8.0, -3.0), (-8.5, -6.5), (-5.0, -9.0)), d.speed(1.2), start_s=0.5), view="auto"),
+            _person(d, 4, Walk(d.pts((1.2, -1.6), (5.5, -7.0), (9.5, -7.0)), d.speed(1.0), start_s=1.0), view="auto"),
+        ),
+    )
+
+
+def _seated_bystanders(d: _Draw) -> dict:
+    return dict(
+        description="two bystanders sit 3-4 m from the robot (a seated cut-out, neck at seat height + torso); the target walks past them; one more crosses behind",
+        duration_s=12.0,
+        environment="indoor",
+        people=(
+            _person(d, 1, Walk(d.pts((2.5, -0.8), (4.2, 0.5), (3.2, 2.0), (1.6, 1.0)), d.speed(0.8), loop=True), True),
+            _person(d, 2, Stand(*d.pts((2.2, 3.2))[0]), posture="sitting"),
+            _person(d, 3, Stand(*d.pts((-2.8, -2.2))[0]), posture="sitting"),
+            _person(d, 4, Walk(d.pts((-4.5, 4.0), (-4.5, -5.0)), d.speed(1.0)), view="auto"),
+        ),
+    )
+
+
 _BUILDERS: dict[str, Callable[[_Draw], dict]] = {
     "indoor_demo": _indoor_demo,
     "target_ahead": _target_ahead,
@@ -261,6 +310,9 @@ _BUILDERS: dict[str, Callable[[_Draw], dict]] = {
     "stand_and_go": _stand_and_go,
     "hall_far": _hall_far,
     "plaza_far": _plaza_far,
+    "side_crossings": _side_crossings,
+    "walking_away": _walking_away,
+    "seated_bystanders": _seated_bystanders,
 }
 # Default seed of each scene: its position in the suite (stable as long as scenes are appended).
 _DEFAULT_SEEDS = {name: i for i, name in enumerate(_BUILDERS)}

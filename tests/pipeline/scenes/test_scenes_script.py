@@ -59,7 +59,8 @@ def test_ground_truth_pixels_are_projections_of_the_3d_points(name):
     cam = scene.camera()
     for f in np.linspace(0, scene.n_frames - 1, 7).astype(int):
         for p in scene.truth_at(int(f)):
-            assert p.neck_height == pytest.approx(NECK_FRACTION * p.height_m)
+            expected = NECK_FRACTION * p.height_m if p.posture == "standing" else 0.53 + 0.29 * p.height_m
+            assert p.neck_height == pytest.approx(expected)
             nu, nv, au, av = cam.observe(p.x, p.y, p.neck_height)
             assert _du(nu, p.neck_px[0]) < 0.5 and abs(nv - p.neck_px[1]) < 0.5
             assert _du(au, p.ankle_px[0]) < 0.5 and abs(av - p.ankle_px[1]) < 0.5
