@@ -31,8 +31,12 @@ def ensure_scene(name: str, cache: Path | None = None, seed: int | None = None) 
     video, ann, stamp = out / f"{name}.mp4", out / f"{name}.json", out / f"{name}.stamp.json"
     # the scene's full description (walks, robot, seed) is in its repr: a changed suite renders again
     # (views and postures are outside the repr: added here only where used, so the scenes that use
-    # neither keep their digest)
+    # neither keep their digest; the side/back cut-outs' version is part of theirs)
     styled = [(p.id, p.view, p.posture) for p in scene.people if (p.view, p.posture) != ("front", "standing")]
+    if styled:
+        from .video_people import CACHE_VERSION as VIDEO_PEOPLE_VERSION
+
+        styled.append(("video_people", VIDEO_PEOPLE_VERSION))
     digest = hashlib.sha256((repr(scene) + (repr(styled) if styled else "")).encode()).hexdigest()[:16]
     want = {"render_version": RENDER_VERSION, "seed": scene.seed, "duration_s": scene.duration_s, "scene": digest}
     if _fresh(stamp, want, video, ann):

@@ -330,6 +330,8 @@ def seated(c: CutOut, name: str | None = None) -> CutOut:
     bN, bA = c.neck[1], c.ankle[1]
     hip = int(round(bN + HIP_AT * (bA - bN)))
     knee = int(round(bN + KNEE_AT * (bA - bN)))
+    if knee - hip < 2:  # a cut-out a few pixels tall: nothing to squeeze
+        return replace(c, name=name or f"{c.name}_seated", view="sitting", facing=0)
     thigh = c.bgra[hip:knee]
     keep = max(1, int(round(THIGH_KEEP * (knee - hip))))
     squeezed = cv2.resize(thigh, (thigh.shape[1], keep), interpolation=cv2.INTER_AREA)

@@ -39,7 +39,7 @@ from ..types import KP
 from . import sample_video
 from .people import CutOut, people_dir
 
-CACHE_VERSION = 1  # bump when the extraction changes: old caches are rebuilt
+CACHE_VERSION = 2  # bump when the extraction changes: old caches are rebuilt
 POSE_INPUT = (1536, 1152)  # twice the video's 768x576: the people are 60-130 px tall
 FRAME_STEP = 5
 BACKGROUND_STEP = 8  # frames in the median background: every 8th (100 of 795)
@@ -176,7 +176,7 @@ def foreground_mask(frame: np.ndarray, background: np.ndarray, box, keypoints: n
     except cv2.error:
         pass  # a uniform crop leaves grabCut nothing to model: the seeds alone decide
     fg = np.isin(mask, (cv2.GC_FGD, cv2.GC_PR_FGD)).astype(np.uint8)
-    fg = cv2.morphologyEx(fg, cv2.MORPH_OPEN, np.ones((2, 2), np.uint8))
+    fg = cv2.morphologyEx(fg, cv2.MORPH_OPEN, cv2.getStructuringElement(cv2.MORPH_CROSS, (3, 3)))  # symmetric: no shift
     n, labels, stats, _ = cv2.connectedComponentsWithStats(fg)
     if n > 1:
         fg = (labels == 1 + int(np.argmax(stats[1:, cv2.CC_STAT_AREA]))).astype(np.uint8)
