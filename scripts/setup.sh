@@ -3,7 +3,9 @@
 # Debian chromium for the browser tests, a virtual environment in .venv with the package and its
 # test extras, Ray (the `ray` extra, for `batch --ray` and its tests: ~15 s from PyPI) and NNCF (the
 # `int8` extra: `model fetch` quantises the pose model with it), and the pose model in the cache
-# (`panotrack model fetch`: the ONNX, its int8 version, the measured `--backend auto`).
+# (`panotrack model fetch`: the ONNX, its int8 version, the measured `--backend auto`, and OpenCV's
+# sample video vtest.avi for the side/back-view scene people: from an installed Debian opencv-doc,
+# else `apt-get download opencv-doc`, no root needed).
 set -euo pipefail
 cd "$(dirname "$0")/.."
 

@@ -7,6 +7,8 @@ ultralytics live only there, and the folder is deleted afterwards), and stores i
     <cache>/models/yolo11n-pose.onnx     the model (input `images` [N,3,H,W], output [N,56,A])
     <cache>/models/manifest.json         sha256 of the ONNX and of the source weights
     <cache>/assets/*.jpg                 the sample photos ultralytics ships (scene people)
+    <cache>/assets/vtest.avi             OpenCV's sample video (side/back-view scene people;
+                                         pipeline/scenes/sample_video.py, run by `model fetch`)
 
 Lookup order for the model: an explicit path, then $PANOTRACK_MODEL, then the cache. The cache is
 $PANOTRACK_CACHE, else $XDG_CACHE_HOME/panotrack, else ~/.cache/panotrack. At run time only

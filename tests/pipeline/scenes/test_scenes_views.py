@@ -333,3 +333,56 @@ def test_the_real_extraction_finds_side_and_back_people(tmp_path):
     again = video_people.load_video_cutouts(cache)
     assert [a.name for a in again] == [c.name for c in cuts]
     assert all(np.array_equal(a.bgra, c.bgra) for a, c in zip(again, cuts))
+
+
+# -- the renderer draws the look of the drawn view ------------------------------------------------
+
+
+def _block(colour_left, colour_right, view="front", facing=0) -> CutOut:
+    """A 41 x 200 block 'person', its left and right halves coloured, neck (20.5, 40.5), ankles at row 180.5."""
+    img = np.zeros((200, 41, 4), np.uint8)
+    img[10:195, 5:20] = (*colour_left, 255)
+    img[10:195, 21:36] = (*colour_right, 255)
+    img[10:195, 20] = (*colour_left, 255)
+    return CutOut(view, img, (20.5, 40.5), (17.5, 180.5), (23.5, 180.5), view=view, facing=facing)
+
+
+def _colours_beside_the_axis(img, p):
+    """The pixels 3 columns left and right of the person's neck column, halfway down the body."""
+    v = int(round((p.neck_px[1] + p.ankle_px[1]) / 2))
+    u = int(round(p.neck_px[0]))
+    return img[v, (u - 3) % img.shape[1]].tolist(), img[v, (u + 3) % img.shape[1]].tolist()
+
+
+def test_a_crossing_walker_is_drawn_with_the_side_look_mirrored_by_direction():
+    from pipeline.scenes.render import SceneRenderer
+
+    front = _block((128, 128, 128), (128, 128, 128))
+    side = _block((255, 0, 0), (0, 0, 255), "side", facing=1)  # blue back half on the left, red front on the right
+    back = _block((0, 255, 0), (0, 255, 0), "back")
+    for start, end, facing in (((2.0, 3.0), (2.0, -3.0), 1), ((2.0, -3.0), (2.0, 3.0), -1)):
+        scene = Scene("x", "", 4.0, (PersonScript(1, False, 1.75, 0, Walk((start, end), 1.0), view="auto"),), fps=10.0)
+        img, (p,) = SceneRenderer(scene, cutouts=[front, side, back]).render(30)  # at (2, 0): straight across
+        assert (p.view, p.facing) == ("side", facing)
+        left, right = _colours_beside_the_axis(img, p)
+        # facing image-right: the cut-out as stored; facing left: mirrored
+        assert (left, right) == (([255, 0, 0], [0, 0, 255]) if facing == 1 else ([0, 0, 255], [255, 0, 0]))
+
+
+def test_a_walker_going_away_is_drawn_from_behind_and_a_seated_one_lower():
+    from pipeline.scenes.render import SceneRenderer
+
+    front = _block((128, 128, 128), (128, 128, 128))
+    back = _block((0, 255, 0), (0, 255, 0), "back")
+    away = PersonScript(1, False, 1.75, 0, Walk(((2.0, 0.0), (6.0, 0.0)), 1.0), view="auto")
+    sit = PersonScript(2, False, 1.75, 0, Stand(0.0, 3.0), posture="sitting")
+    scene = Scene("y", "", 2.0, (away, sit), fps=10.0)
+    img, truth = SceneRenderer(scene, cutouts=[front, back]).render(5)
+    p_away, p_sit = truth
+    assert p_away.view == "back" and _colours_beside_the_axis(img, p_away) == ([0, 255, 0], [0, 255, 0])
+    assert p_sit.posture == "sitting" and _colours_beside_the_axis(img, p_sit) == ([128, 128, 128], [128, 128, 128])
+    # the seated person's neck pixel is that of 1.0375 m, and the body is drawn down to the ankle
+    cam = scene.camera()
+    assert p_sit.neck_px[1] == pytest.approx(cam.observe(p_sit.x, p_sit.y, 1.0375)[1])
+    u = int(round(p_sit.neck_px[0]))
+    assert img[int(p_sit.ankle_px[1]) - 3, u].tolist() == [128, 128, 128]
