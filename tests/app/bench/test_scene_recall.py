@@ -50,3 +50,26 @@ def test_against_fp32_reports_the_agreement_with_onnxruntime():
     assert ag["reference_detections"] >= 4 and ag["paired"] == ag["reference_detections"] == ag["candidate_detections"]
     assert ag["box_median_px"] < 0.05 and ag["keypoint_median_px"] < 0.05
     assert report.to_json()["backend"]["backend"] == "openvino"
+
+
+@pytest.mark.model
+def test_the_per_view_study_has_a_row_per_view_and_band():
+    """2-3 m, one frame per view: side, back and seated people are found by TILES as the front
+    ones are (the same four places in every view's frame)."""
+    from app.bench.scene_recall import run_recall
+
+    report = run_recall(frames_per_band=1, bands=((2.0, 3.0),), views=("side", "back", "sitting"))
+    assert [(b.view, b.band) for b in report.bands] == [("side", (2.0, 3.0)), ("back", (2.0, 3.0)), ("sitting", (2.0, 3.0))]
+    for b in report.bands:
+        assert b.people == 4 and b.recall("tiles") == 1.0, b.view
+    doc = report.to_json()
+    assert "bands" not in doc and [r["view"] for r in doc["views"]] == ["side", "back", "sitting"]
+    assert "| sitting | 2-3 m |" in report.table()
+
+
+def test_unknown_views_are_one_line(capsys):
+    from app.cli import main
+
+    assert main(["scene-recall", "--views", "front,upside-down"]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "--views: unknown view upside-down; valid: front, side, back, sitting" in err[0]
