@@ -29,16 +29,7 @@ def ensure_scene(name: str, cache: Path | None = None, seed: int | None = None) 
     scene = get_scene(name, seed)
     out = scenes_dir(cache)
     video, ann, stamp = out / f"{name}.mp4", out / f"{name}.json", out / f"{name}.stamp.json"
-    # the scene's full description (walks, robot, seed) is in its repr: a changed suite renders again
-    # (views and postures are outside the repr: added here only where used, so the scenes that use
-    # neither keep their digest; the side/back cut-outs' version is part of theirs)
-    styled = [(p.id, p.view, p.posture) for p in scene.people if (p.view, p.posture) != ("front", "standing")]
-    if styled:
-        from .video_people import CACHE_VERSION as VIDEO_PEOPLE_VERSION
-
-        styled.append(("video_people", VIDEO_PEOPLE_VERSION))
-    digest = hashlib.sha256((repr(scene) + (repr(styled) if styled else "")).encode()).hexdigest()[:16]
-    want = {"render_version": RENDER_VERSION, "seed": scene.seed, "duration_s": scene.duration_s, "scene": digest}
+    want = {"render_version": RENDER_VERSION, "seed": scene.seed, "duration_s": scene.duration_s, "scene": scene_digest(scene)}
     if _fresh(stamp, want, video, ann):
         return video, ann
     out.mkdir(parents=True, exist_ok=True)
@@ -48,6 +39,19 @@ def ensure_scene(name: str, cache: Path | None = None, seed: int | None = None) 
             render_scene(scene, out, cache=Path(cache) if cache else None)
             atomic_write_json(stamp, want)
     return video, ann
+
+
+def scene_digest(scene) -> str:
+    """16 hex digits naming what a render shows. The scene's full description (walks, robot,
+    seed) is its repr: a changed suite renders again. Views and postures are outside the repr
+    (script.PersonScript): they are added only where a person uses one, with the side/back
+    cut-outs' version, so the scenes that use neither keep the digest they had before views."""
+    styled = [(p.id, p.view, p.posture) for p in scene.people if (p.view, p.posture) != ("front", "standing")]
+    if styled:
+        from .video_people import CACHE_VERSION as VIDEO_PEOPLE_VERSION
+
+        styled.append(("video_people", VIDEO_PEOPLE_VERSION))
+    return hashlib.sha256((repr(scene) + (repr(styled) if styled else "")).encode()).hexdigest()[:16]
 
 
 def _fresh(stamp: Path, want: dict, video: Path, ann: Path) -> bool:

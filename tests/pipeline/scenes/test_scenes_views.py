@@ -386,3 +386,21 @@ def test_a_walker_going_away_is_drawn_from_behind_and_a_seated_one_lower():
     assert p_sit.neck_px[1] == pytest.approx(cam.observe(p_sit.x, p_sit.y, 1.0375)[1])
     u = int(round(p_sit.neck_px[0]))
     assert img[int(p_sit.ankle_px[1]) - 3, u].tolist() == [128, 128, 128]
+
+
+def test_the_render_cache_digest_changes_with_view_and_posture_only_where_used():
+    from pipeline.scenes.cache import scene_digest
+    from pipeline.scenes.suite import SUITE
+
+    def one(**kw):
+        return Scene("d", "", 1.0, (PersonScript(1, True, 1.75, 0, Stand(3.0, 0.0), **kw),), fps=1.0)
+
+    plain, sitting, side = one(), one(posture="sitting"), one(view="side")
+    assert len({scene_digest(plain), scene_digest(sitting), scene_digest(side)}) == 3
+    # a front, standing person leaves the repr (and the digest) as before views existed
+    assert "view" not in repr(plain) and scene_digest(plain) == scene_digest(one(view="front", posture="standing"))
+    # the old scenes' digest is their repr's, as before views existed: their cached renders stay valid
+    import hashlib
+
+    assert scene_digest(SUITE["indoor_demo"]) == hashlib.sha256(repr(SUITE["indoor_demo"]).encode()).hexdigest()[:16]
+    assert scene_digest(SUITE["side_crossings"]) != hashlib.sha256(repr(SUITE["side_crossings"]).encode()).hexdigest()[:16]
