@@ -41,12 +41,17 @@ def _fetch(args) -> int:
         sample_video.check_explicit(vtest)  # a user's wrong path fails before the long steps
     path = model_store.fetch(cache, force=args.force, log=log)
     video = sample_video.provision(cache, vtest, log=log)
+    # the side/back scene people are cut out of it once, here (~40 s), not at a scene's first render
+    from pipeline.scenes import video_people
+
+    walkers = video_people.load_video_cutouts(cache, path)
+    log(f"side/back-view scene people: {len(walkers)} cut-outs in {video_people.video_people_dir(cache)}")
     # provisioning time: the int8 model (once), then which backend `auto` is on this machine
     int8 = _int8(path, args.force, args.no_int8, log, cache)
     choice = _backend_choice(path, args.force, log, cache)
     if args.json:
         print_json({"model": str(path), "sha256": model_store.sha256_file(path), "int8": int8, "backend_auto": choice,
-                    "vtest": str(video)})
+                    "vtest": str(video), "video_people": [c.name for c in walkers]})
     return 0
 
 

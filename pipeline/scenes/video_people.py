@@ -266,11 +266,14 @@ def _nearest_ankle(neck: np.ndarray, skeletons, max_px: float) -> np.ndarray | N
     return best
 
 
-def find_candidates(frames: list[np.ndarray], estimator) -> list[Candidate]:
-    """Whole, isolated, confident people of a clear view walking that way (module docstring)."""
+def find_candidates(frames: list[np.ndarray], estimator, at: list[int] | None = None) -> list[Candidate]:
+    """Whole, isolated, confident people of a clear view walking that way (module docstring),
+    in the frames `at` (default every FRAME_STEP-th); their neighbours +-FRAME_STEP are looked at
+    for the walking direction."""
     H, W = frames[0].shape[:2]
-    idx = list(range(0, len(frames), FRAME_STEP))
-    found = {i: estimator.infer([frames[i]], input_size=POSE_INPUT)[0] for i in idx}
+    idx = list(range(0, len(frames), FRAME_STEP)) if at is None else sorted(at)
+    looked = sorted({j for i in idx for j in (i - FRAME_STEP, i, i + FRAME_STEP) if 0 <= j < len(frames)})
+    found = {i: estimator.infer([frames[i]], input_size=POSE_INPUT)[0] for i in looked}
     joints = [KP[n] for n in ("left_shoulder", "right_shoulder", "left_hip", "right_hip", "left_ankle", "right_ankle")]
     out = []
     for i in idx:

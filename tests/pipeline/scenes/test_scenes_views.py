@@ -311,14 +311,11 @@ def test_cached_video_cutouts_are_read_back_exactly(tmp_path, monkeypatch, fake_
 
 
 @pytest.mark.model
-def test_the_real_extraction_finds_side_and_back_people(tmp_path):
-    """vtest.avi through the real pose model: 2-3 side views facing right after normalising, 2-3
-    back views, each an opaque person of the video's scale (neck-to-ankle >= 55 px)."""
-    cache = tmp_path / "cache"
-    sample_video.provision(cache, source=sample_video.video_path(), log=lambda s: None)  # the real cache's copy
-    from pipeline.detection import model_store
-
-    cuts = video_people.build_video_cutouts(cache, model_store.default_model_path())
+def test_the_real_extraction_found_side_and_back_people():
+    """The cut-outs of vtest.avi by the real pose model (`model fetch` builds them, ~40 s; here on
+    first use if it did not): 2-3 side views facing right once normalised, 2-3 back views, each a
+    person of the video's scale (neck-to-ankle >= 55 px) with an opaque torso."""
+    cuts = video_people.load_video_cutouts()
     side = [c for c in cuts if c.view == "side"]
     back = [c for c in cuts if c.view == "back"]
     assert 2 <= len(side) <= 3 and 2 <= len(back) <= 3
@@ -326,13 +323,25 @@ def test_the_real_extraction_finds_side_and_back_people(tmp_path):
     for c in cuts:
         assert c.ankle[1] - c.neck[1] >= 55
         alpha = c.bgra[..., 3]
-        # the torso (just below the neck) is opaque; the corners are not the person
         assert alpha[int(c.neck[1]) + 5, int(round(c.neck[0]))] == 255
-        assert alpha[0, 0] < 255 or alpha[-1, -1] < 255
-    # and read back from the cache as built
-    again = video_people.load_video_cutouts(cache)
-    assert [a.name for a in again] == [c.name for c in cuts]
-    assert all(np.array_equal(a.bgra, c.bgra) for a, c in zip(again, cuts))
+        assert alpha[0, 0] < 255 or alpha[-1, -1] < 255  # a person, not the crop's rectangle
+
+
+@pytest.mark.model
+def test_the_real_model_labels_a_kept_walker_again_in_its_frame():
+    """Pose model on a kept walker's frame and its neighbours +-5 (3 inferences): the candidate
+    search finds that person again, with the same view and box."""
+    from pipeline.config import DetectorConfig
+    from pipeline.detection.pose import PoseEstimator
+
+    video_people.load_video_cutouts()
+    meta = json.loads((video_people.video_people_dir() / "people.json").read_text())
+    frames = video_people.read_frames(sample_video.video_path())
+    est = PoseEstimator(None, DetectorConfig(backend="onnxruntime"))
+    for e in (next(e for e in meta["people"] if e["view"] == v) for v in ("side", "back")):
+        cands = video_people.find_candidates(frames, est, at=[e["frame"]])
+        same = [c for c in cands if np.allclose(c.box, e["video_box"], atol=0.5)]
+        assert len(same) == 1 and same[0].view == e["view"], e["name"]
 
 
 # -- the renderer draws the look of the drawn view ------------------------------------------------
