@@ -118,8 +118,50 @@ def build_environment(scene: Scene) -> Environment:
     bx0, by0, bx1, by1 = trajectory_bounds(scene)
     bx0, by0, bx1, by1 = bx0 - PERSON_MARGIN_M, by0 - PERSON_MARGIN_M, bx1 + PERSON_MARGIN_M, by1 + PERSON_MARGIN_M
     if scene.environment == "indoor":
-        return _indoor(rng, (bx0, by0, bx1, by1))
-    return _outdoor(rng, (bx0, by0, bx1, by1))
+        env = _indoor(rng, (bx0, by0, bx1, by1))
+    else:
+        env = _outdoor(rng, (bx0, by0, bx1, by1))
+    _add_seats(env, scene)
+    return env
+
+
+SEAT_SIZE_M = 0.45  # a seat's footprint side; its height is script.SEAT_HEIGHT_M
+SEAT_BEHIND_M = 0.35  # the seat's centre behind a seated person's billboard (their hips over it)
+
+
+def _add_seats(env: Environment, scene: Scene) -> None:
+    """A seat (a solid box, SEAT_SIZE_M square, SEAT_HEIGHT_M high) under every seated person who
+    stays put: centred SEAT_BEHIND_M beyond the person along the ray from the robot's start, so
+    its near face is ~0.1 m behind the billboard (the person is drawn over it) and the seated
+    hips are over it. Added after everything else is drawn from the seed: scenes without seated
+    people keep their exact world."""
+    from .script import SEAT_HEIGHT_M, Stand
+
+    seated = [p for p in scene.people if p.posture == "sitting" and isinstance(p.path, Stand)]
+    if not seated:
+        return
+    ab_tile = _append_tile(env, np.full((32, 32, 3), (60, 90, 130), np.uint8), 40.0)  # a brown wooden seat
+    rx, ry, _ = scene.robot.pose(0.0)
+    half = SEAT_SIZE_M / 2
+    for p in seated:
+        dx, dy = p.path.x - rx, p.path.y - ry
+        d = max(math.hypot(dx, dy), 1e-6)
+        cx, cy = p.path.x + SEAT_BEHIND_M * dx / d, p.path.y + SEAT_BEHIND_M * dy / d
+        env.blocks.append(Block(cx - half, cy - half, cx + half, cy + half, 0.0, SEAT_HEIGHT_M, ab_tile))
+
+
+def _append_tile(env: Environment, img: np.ndarray, px_per_m: float) -> int:
+    """One more texture under the atlas (as _AtlasBuilder lays them out) -> its tile index."""
+    h, w = img.shape[:2]
+    y0 = env.atlas.shape[0]
+    padded = np.pad(img, ((0, 2), (0, 2), (0, 0)), mode="wrap")
+    width = max(env.atlas.shape[1], padded.shape[1])
+    atlas = np.zeros((y0 + h + 4, width, 3), np.uint8)
+    atlas[:y0, : env.atlas.shape[1]] = env.atlas
+    atlas[y0 : y0 + padded.shape[0], : padded.shape[1]] = padded
+    env.atlas = atlas
+    env.tiles.append(Tile(0, y0, w, h, px_per_m))
+    return len(env.tiles) - 1
 
 
 def _floor_tiles(ab: _AtlasBuilder, t: tx.Texture) -> tuple[int, int, int]:

@@ -51,6 +51,10 @@ def scene_digest(scene) -> str:
         from .video_people import CACHE_VERSION as VIDEO_PEOPLE_VERSION
 
         styled.append(("video_people", VIDEO_PEOPLE_VERSION))
+    if any(p.posture == "sitting" for p in scene.people):
+        from .people import SEATED_VERSION
+
+        styled.append(("seated", SEATED_VERSION))
     return hashlib.sha256((repr(scene) + (repr(styled) if styled else "")).encode()).hexdigest()[:16]
 
 

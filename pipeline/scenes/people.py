@@ -315,6 +315,7 @@ def scene_people(cache: Path | None = None, model_path=None) -> list[CutOut]:
 # way down, knees (0.82 - 0.285) / 0.763 = 0.70.
 HIP_AT, KNEE_AT = 0.38, 0.70
 THIGH_KEEP = 0.1  # a seated person's thighs point at the camera: foreshortened to a tenth
+SEATED_VERSION = 2  # bump when seated people are drawn differently (2: a seat under them, background.py)
 
 
 def seated(c: CutOut, name: str | None = None) -> CutOut:

@@ -413,3 +413,23 @@ def test_the_render_cache_digest_changes_with_view_and_posture_only_where_used()
 
     assert scene_digest(SUITE["indoor_demo"]) == hashlib.sha256(repr(SUITE["indoor_demo"]).encode()).hexdigest()[:16]
     assert scene_digest(SUITE["side_crossings"]) != hashlib.sha256(repr(SUITE["side_crossings"]).encode()).hexdigest()[:16]
+
+
+def test_a_seated_person_gets_a_seat_behind_them_and_nobody_else_does():
+    from pipeline.scenes.background import SEAT_BEHIND_M, SEAT_SIZE_M, build_environment
+
+    standing = PersonScript(1, True, 1.75, 0, Stand(3.0, 0.0))
+    walker = PersonScript(3, False, 1.75, 1, Walk(((0.0, 3.0), (0.0, -3.0)), 1.0))
+    # the same people at the same places, person 2 standing or seated
+    base = Scene("seat", "", 1.0, (standing, walker, PersonScript(2, False, 1.75, 2, Stand(0.0, 4.0))), fps=1.0, seed=4)
+    with_seat = Scene("seat", "", 1.0, (standing, walker, PersonScript(2, False, 1.75, 2, Stand(0.0, 4.0), posture="sitting")),
+                      fps=1.0, seed=4)
+    env0, env1 = build_environment(base), build_environment(with_seat)
+    extra = env1.blocks[len(env0.blocks):]
+    assert len(extra) == 1 and env1.blocks[: len(env0.blocks)] == env0.blocks
+    b = extra[0]
+    # robot at the origin, person at (0, 4): the seat's centre 0.35 m farther along +y, 0.45 m square, 0.45 m high
+    assert ((b.x0 + b.x1) / 2, (b.y0 + b.y1) / 2) == (pytest.approx(0.0), pytest.approx(4.0 + SEAT_BEHIND_M))
+    assert (b.x1 - b.x0, b.y1 - b.y0, b.z0, b.z1) == (pytest.approx(SEAT_SIZE_M), pytest.approx(SEAT_SIZE_M), 0.0, 0.45)
+    # its texture appended under the atlas; the rest of the world as without it
+    assert np.array_equal(env1.atlas[: env0.atlas.shape[0], : env0.atlas.shape[1]], env0.atlas)
