@@ -8,8 +8,10 @@ radians, counter-clockwise, the robot's forward axis is (cos yaw, sin yaw). A pe
     y = -sin(yaw) (X - x_r) + cos(yaw) (Y - y_r)
 
 A person is a vertical segment: ankles at height k (camera.ankle_height_m), neck (the shoulders'
-midpoint) at NECK_FRACTION * stature. Everybody faces the camera (billboards, see render.py), so
-the person's left ankle is on the camera's right: with rho = |(x, y)| and
+midpoint) at NECK_FRACTION * stature standing, lower when seated (PersonScript.neck_height). The
+drawn view (front, side, back: resolve_view) only picks the picture; the billboard always faces
+the camera (render.py), and the nominal ankles are placed as for a front view, the person's left
+ankle on the camera's right: with rho = |(x, y)| and
 delta = asin(ANKLE_HALF_GAP / rho) the ankles lie on the circle of radius rho at bearings
 theta -+ delta (left, right). Both ankles are then exactly rho away and their pixel midpoint is
 the projection of the ankle midpoint (x, y, k): the annotation's camera-model ground truth
