@@ -25,7 +25,7 @@ from types import SimpleNamespace
 from typing import Callable
 
 
-from pipeline.errors import PanotrackError
+from pipeline.errors import PanotrackError, first_line
 from pipeline.io.atomic import atomic_write_json
 
 from . import manifest
@@ -37,10 +37,10 @@ PROGRESS_EVERY_S = 0.5  # frames are reported in batches, not one message per fr
 
 def one_line(exc: BaseException) -> str:
     """A failure as one line: a user error's own message, else the exception's type and first line."""
-    text = str(exc).strip().splitlines()[0] if str(exc).strip() else ""
-    if isinstance(exc, PanotrackError):
-        return text or type(exc).__name__
-    return f"{type(exc).__name__}: {text}" if text else type(exc).__name__
+    text = first_line(exc, limit=1000)
+    if isinstance(exc, PanotrackError) or text == type(exc).__name__:
+        return text
+    return f"{type(exc).__name__}: {text}"
 
 
 class WorkerContext:
