@@ -115,7 +115,7 @@ def provision(
     source = source if source is not None else os.environ.get(VIDEO_ENV) or None
     if source is not None:
         src = check_explicit(source)
-        if not _matches(dest) or src.resolve() != dest.resolve():
+        if not _matches(dest):
             _store(src, dest)
         log(f"{VIDEO} provisioned from {src}: {dest}")
         return dest

@@ -1,6 +1,5 @@
 """Side-, back-view and seated people: view labels, masks, postures, the drawn view, vtest.avi provisioning."""
 import json
-import math
 from pathlib import Path
 
 import cv2
@@ -10,7 +9,7 @@ import pytest
 from pipeline.errors import InputError, PanotrackError
 from pipeline.scenes import sample_video, video_people
 from pipeline.scenes.people import CutOut, Looks, looks_of, seated
-from pipeline.scenes.script import PersonScript, RobotPath, Scene, Stand, Walk, resolve_view
+from pipeline.scenes.script import PersonScript, Scene, Stand, Walk, resolve_view
 from pipeline.scenes.video_people import fill_holes, foreground_mask, view_label, walking_agrees
 from pipeline.types import KP
 
