@@ -282,7 +282,7 @@ def _walking_away(d: _Draw) -> dict:
 
 def _seated_bystanders(d: _Draw) -> dict:
     return dict(
-        description="two bystanders sit 3-4 m from the robot (a seated cut-out, neck at seat height + torso); the target walks past them; one more crosses behind",
+        description="two bystanders sit 3-4 m from the robot and one 7 m away (seated cut-outs on seats, neck at seat height + torso); the target walks past; one more crosses behind",
         duration_s=12.0,
         environment="indoor",
         people=(
@@ -290,6 +290,8 @@ def _seated_bystanders(d: _Draw) -> dict:
             _person(d, 2, Stand(*d.pts((2.2, 3.2))[0]), posture="sitting"),
             _person(d, 3, Stand(*d.pts((-2.8, -2.2))[0]), posture="sitting"),
             _person(d, 4, Walk(d.pts((-4.5, 4.0), (-4.5, -5.0)), d.speed(1.0)), view="auto"),
+            # seated 7 m away: where the recall study finds TILES weak on seated people
+            _person(d, 5, Stand(*d.pts((-3.5, -6.1))[0]), posture="sitting"),
         ),
     )
 
