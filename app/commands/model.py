@@ -5,7 +5,7 @@ import os
 from pathlib import Path
 
 from pipeline.detection import model_store
-from pipeline.errors import ModelError
+from pipeline.errors import ModelError, PanotrackError
 
 from ._common import add_json_flag, add_model_flag, print_json
 
@@ -40,19 +40,36 @@ def _fetch(args) -> int:
     if vtest is not None:
         sample_video.check_explicit(vtest)  # a user's wrong path fails before the long steps
     path = model_store.fetch(cache, force=args.force, log=log)
-    video = sample_video.provision(cache, vtest, log=log)
-    # the side/back scene people are cut out of it once, here (~40 s), not at a scene's first render
-    from pipeline.scenes import video_people
-
-    walkers = video_people.load_video_cutouts(cache, path)
-    log(f"side/back-view scene people: {len(walkers)} cut-outs in {video_people.video_people_dir(cache)}")
+    video, walkers, video_error = _video_people(cache, vtest, path, log)
     # provisioning time: the int8 model (once), then which backend `auto` is on this machine
     int8 = _int8(path, args.force, args.no_int8, log, cache)
     choice = _backend_choice(path, args.force, log, cache)
     if args.json:
         print_json({"model": str(path), "sha256": model_store.sha256_file(path), "int8": int8, "backend_auto": choice,
-                    "vtest": str(video), "video_people": [c.name for c in walkers]})
+                    "vtest": str(video) if video else None, "video_people": [c.name for c in walkers]}
+                   | ({"vtest_error": video_error} if video_error else {}))
     return 0
+
+
+def _video_people(cache, vtest, model, log):
+    """OpenCV's vtest.avi and the side/back scene people cut out of it once, here (~40 s), not at a
+    scene's first render -> (video path | None, cut-outs, error | None).
+
+    Only the suite scenes with side/back views need them, so where the video cannot be had (not
+    Debian, no network) and the user named no copy, fetch says so in one line and goes on: the
+    model, tracking and the other scenes work without it, and those scenes name the fix."""
+    from pipeline.scenes import sample_video, video_people
+
+    try:
+        video = sample_video.provision(cache, vtest, log=log)
+    except PanotrackError as exc:
+        if vtest is not None:
+            raise
+        log(f"side/back-view scene people: not provisioned ({exc})")
+        return None, [], str(exc)
+    walkers = video_people.load_video_cutouts(cache, model)
+    log(f"side/back-view scene people: {len(walkers)} cut-outs in {video_people.video_people_dir(cache)}")
+    return video, walkers, None
 
 
 def _int8(model, force: bool, skip: bool, log, cache=None) -> dict:

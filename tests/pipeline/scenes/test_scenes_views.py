@@ -280,6 +280,23 @@ def test_model_fetch_with_a_missing_video_is_one_line_and_exit_2(tmp_path, capsy
     assert not (tmp_path / "cache").exists()  # failed before anything was provisioned
 
 
+def test_model_fetch_goes_on_without_the_video_when_none_was_named(tmp_path, monkeypatch):
+    """Not Debian, no network: the model and tracking need no vtest.avi, so fetch says why in one
+    line and goes on; a copy the user named must exist (above)."""
+    from app.commands import model as model_cmd
+
+    def unavailable(cache, source, log):
+        raise PanotrackError("cannot download opencv-doc: `apt-get` is not installed (not Debian?)")
+
+    monkeypatch.setattr(sample_video, "provision", unavailable)
+    said = []
+    video, walkers, error = model_cmd._video_people(tmp_path, None, None, said.append)
+    assert (video, walkers) == (None, []) and "apt-get" in error
+    assert len(said) == 1 and said[0].startswith("side/back-view scene people: not provisioned (")
+    with pytest.raises(PanotrackError, match="apt-get"):
+        model_cmd._video_people(tmp_path, tmp_path / "named.avi", None, said.append)
+
+
 def test_a_missing_video_for_the_cutouts_names_model_fetch(tmp_path):
     with pytest.raises(PanotrackError, match="panotrack model fetch"):
         sample_video.video_path(tmp_path)
