@@ -400,7 +400,6 @@ class Scene:
             )
         return out
 
-
     def _relative(self, p: PersonScript, t: float) -> tuple[float, float]:
         """The person's (x, y) in the robot frame at time t (module docstring)."""
         rx, ry, yaw = self.robot.pose(t)
