@@ -162,7 +162,9 @@ class TrackJob:
             flags.odometry = str(beside)
         csv = csv_odometry(flags)
         config = s.config(ctx.threads)
-        src = open_input(flags, self.input.path)
+        from pipeline.io.tracks_jsonl import READER_DECODE_THREADS
+
+        src = open_input(flags, self.input.path, decode_threads=READER_DECODE_THREADS)  # the paced reader decodes
         with src:
             odo = input_odometry(flags, src, csv)
             pipe = TrackingPipeline(config, ctx.estimator(config.detector), s.strategy, odometry=odo.odometry,

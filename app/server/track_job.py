@@ -14,7 +14,7 @@ from typing import Callable
 
 from pipeline.errors import PanotrackError
 from pipeline.io.sources import open_source
-from pipeline.io.tracks_jsonl import TracksWriter, run_video
+from pipeline.io.tracks_jsonl import READER_DECODE_THREADS, TracksWriter, run_video
 
 
 class TrackJob:
@@ -51,7 +51,7 @@ class TrackJob:
 
     def _run(self) -> None:
         try:
-            src = open_source(self.video)
+            src = open_source(self.video, decode_threads=READER_DECODE_THREADS)  # run_video's paced reader decodes
             self._set(total=src.frame_count)
             odometry = None
             if src.kind == "bag":  # its own odometry keeps the tracks in the ground frame, as `track BAG`
