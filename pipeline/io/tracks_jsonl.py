@@ -125,8 +125,8 @@ def run_video(pipeline: Processor, source: Iterable[Frame], on_frame: Callable[[
     `process` returns). On a machine whose cores the model fills, decoding and that
     preparation then run beside the single-threaded tracking, on the core the model left,
     instead of slowing the model down (FFmpeg and OpenCV release the GIL); the reader runs at a
-    lower priority (READER_NICE), so where it still meets the model on a core, the model wins. Same frames,
-    same order, none dropped: the queue blocks the reader instead. An exception of the source is
+    lower priority (READER_NICE), so where it still meets the model on a core, the model wins.
+    Same frames, same order, none dropped: the queue blocks the reader instead. An exception of the source is
     raised here, in the caller's thread, after the frames before it were processed; when the
     loop stops early (max_frames, an exception) the reader is stopped and joined before this
     returns, so the caller may close the source. prefetch=0: the plain serial loop."""
@@ -267,8 +267,6 @@ class _Prefetcher:
     the same items in order and re-raises the source's exception where it happened. Pacing: the
     reader takes one token per item; it starts with `depth` and `release` gives one more, at most
     once per `arm` (run_video arms it for each frame)."""
-
-    _END = object()
 
     def __init__(self, source: Iterable, depth: int, derive: Callable | None = None):
         self._source = source
