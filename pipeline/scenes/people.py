@@ -72,6 +72,28 @@ def people_dir(cache: Path | None = None) -> Path:
     return (cache or model_store.cache_dir()) / "people"
 
 
+# the skeleton's segments that carry a body's pixels: arms, legs, shoulders, hips, flanks
+LIMBS = ((5, 7), (7, 9), (6, 8), (8, 10), (11, 13), (13, 15), (12, 14), (14, 16), (5, 6), (11, 12), (5, 11), (6, 12))
+
+
+def padded_crop(image: np.ndarray, box, pad_fraction: float) -> tuple[np.ndarray, int, int]:
+    """The box padded by pad_fraction of its height, clamped to the image -> (crop, a0, b0)."""
+    H, W = image.shape[:2]
+    u0, v0, u1, v1 = box
+    pad = pad_fraction * (v1 - v0)
+    a0, b0 = int(max(0, u0 - pad)), int(max(0, v0 - pad))
+    a1, b1 = int(min(W, u1 + pad)), int(min(H, v1 + pad))
+    return np.ascontiguousarray(image[b0:b1, a0:a1]), a0, b0
+
+
+def largest_component(fg: np.ndarray) -> np.ndarray:
+    """A 0/1 mask -> its largest 8-connected component (the mask itself when it has at most one)."""
+    n, labels, stats, _ = cv2.connectedComponentsWithStats(fg)
+    if n > 1:
+        return (labels == 1 + int(np.argmax(stats[1:, cv2.CC_STAT_AREA]))).astype(np.uint8)
+    return fg
+
+
 def cut_person(photo: np.ndarray, keypoints: np.ndarray, box) -> tuple[np.ndarray, tuple[int, int]]:
     """grabCut one person -> (BGRA crop, (a0, b0) of the crop in the photo).
 
@@ -80,21 +102,16 @@ def cut_person(photo: np.ndarray, keypoints: np.ndarray, box) -> tuple[np.ndarra
     shoe (down to the box's bottom) is probable foreground around a sure core; the rest of the
     box is probable background.
     """
-    H, W = photo.shape[:2]
     u0, v0, u1, v1 = box
-    pad = 0.08 * (v1 - v0)
-    a0, b0 = int(max(0, u0 - pad)), int(max(0, v0 - pad))
-    a1, b1 = int(min(W, u1 + pad)), int(min(H, v1 + pad))
-    crop = np.ascontiguousarray(photo[b0:b1, a0:a1])
+    crop, a0, b0 = padded_crop(photo, box, 0.08)
     kp = keypoints[:, :2] - (a0, b0)
     seen = keypoints[:, 2] >= MIN_JOINT_SCORE
     shoulder_w = float(np.hypot(*(kp[KP["left_shoulder"]] - kp[KP["right_shoulder"]])))
     mask = np.full(crop.shape[:2], cv2.GC_BGD, np.uint8)
     bx0, by0, bx1, by1 = (int(round(c)) for c in (u0 - a0, v0 - b0, u1 - a0, v1 - b0))
     mask[max(0, by0) : by1, max(0, bx0) : bx1] = cv2.GC_PR_BGD
-    limbs = [(5, 7), (7, 9), (6, 8), (8, 10), (11, 13), (13, 15), (12, 14), (14, 16), (5, 6), (11, 12), (5, 11), (6, 12)]
     pt = lambda i: (int(round(kp[i, 0])), int(round(kp[i, 1])))
-    for i, j in limbs:
+    for i, j in LIMBS:
         if seen[i] and seen[j]:
             cv2.line(mask, pt(i), pt(j), cv2.GC_PR_FGD, max(3, int(0.45 * shoulder_w)))
     head = [i for i in range(5) if seen[i]]
@@ -104,12 +121,12 @@ def cut_person(photo: np.ndarray, keypoints: np.ndarray, box) -> tuple[np.ndarra
     torso = [KP[n] for n in ("left_shoulder", "right_shoulder", "right_hip", "left_hip")]
     if seen[torso].all():
         cv2.fillConvexPoly(mask, np.round(kp[torso]).astype(np.int32), cv2.GC_FGD)
-    for i, j in limbs:
+    for i, j in LIMBS:
         if seen[i] and seen[j]:
             cv2.line(mask, pt(i), pt(j), cv2.GC_FGD, max(2, int(0.08 * shoulder_w)))
     # nothing far from the skeleton is the person (a bus wheel, a bollard, a shadow)
     allowed = np.zeros_like(mask)
-    for i, j in limbs:
+    for i, j in LIMBS:
         if seen[i] and seen[j]:
             cv2.line(allowed, pt(i), pt(j), 1, max(5, int(0.95 * shoulder_w)))
     if head:
@@ -149,9 +166,7 @@ def cut_person(photo: np.ndarray, keypoints: np.ndarray, box) -> tuple[np.ndarra
     cv2.grabCut(crop, mask, None, bgd, fgd, 6, cv2.GC_INIT_WITH_MASK)
     fg = np.isin(mask, (cv2.GC_FGD, cv2.GC_PR_FGD)).astype(np.uint8)
     fg = cv2.morphologyEx(fg, cv2.MORPH_OPEN, np.ones((3, 3), np.uint8))
-    n, labels, stats, _ = cv2.connectedComponentsWithStats(fg)
-    if n > 1:
-        fg = (labels == 1 + int(np.argmax(stats[1:, cv2.CC_STAT_AREA]))).astype(np.uint8)
+    fg = largest_component(fg)
     # a 1-2 px soft edge: the billboard's outline is not a jagged staircase
     alpha = cv2.GaussianBlur(fg.astype(np.float32), (5, 5), 1.0)
     alpha = np.clip(alpha * 255.0, 0, 255).astype(np.uint8)

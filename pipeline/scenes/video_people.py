@@ -37,7 +37,7 @@ from ..errors import PanotrackError
 from ..io.atomic import atomic_write_bytes, atomic_write_json
 from ..types import KP
 from . import sample_video
-from .people import CutOut, people_dir
+from .people import LIMBS, CutOut, largest_component, padded_crop, people_dir
 
 CACHE_VERSION = 2  # bump when the extraction changes: old caches are rebuilt
 POSE_INPUT = (1536, 1152)  # twice the video's 768x576: the people are 60-130 px tall
@@ -138,22 +138,17 @@ def foreground_mask(frame: np.ndarray, background: np.ndarray, box, keypoints: n
     person; the rest of the box probably background. The largest component is kept, its holes
     filled, its edge softened by 1 px.
     """
-    H, W = frame.shape[:2]
     u0, v0, u1, v1 = box
-    pad = 0.1 * (v1 - v0)
-    a0, b0 = int(max(0, u0 - pad)), int(max(0, v0 - pad))
-    a1, b1 = int(min(W, u1 + pad)), int(min(H, v1 + pad))
-    crop = np.ascontiguousarray(frame[b0:b1, a0:a1])
-    bg = background[b0:b1, a0:a1]
+    crop, a0, b0 = padded_crop(frame, box, 0.1)
+    bg = background[b0 : b0 + crop.shape[0], a0 : a0 + crop.shape[1]]
     diff = np.abs(cv2.GaussianBlur(crop, (3, 3), 0).astype(np.int16) - cv2.GaussianBlur(bg, (3, 3), 0).astype(np.int16)).max(axis=2)
     kp = keypoints[:, :2] - (a0, b0)
     seen = keypoints[:, 2] >= MIN_JOINT_SCORE
     neck, ankle = neck_ankle(keypoints)
     length = float(ankle[1] - neck[1])
     band = np.zeros(crop.shape[:2], np.uint8)
-    limbs = [(5, 7), (7, 9), (6, 8), (8, 10), (11, 13), (13, 15), (12, 14), (14, 16), (5, 6), (11, 12), (5, 11), (6, 12)]
     pt = lambda i: (int(round(kp[i, 0])), int(round(kp[i, 1])))
-    for i, j in limbs:
+    for i, j in LIMBS:
         if seen[i] and seen[j]:
             cv2.line(band, pt(i), pt(j), 1, max(3, int(0.22 * length)))
     head = [i for i in range(5) if keypoints[i, 2] >= 0.3] or [KP["left_shoulder"], KP["right_shoulder"]]
@@ -177,9 +172,7 @@ def foreground_mask(frame: np.ndarray, background: np.ndarray, box, keypoints: n
         pass  # a uniform crop leaves grabCut nothing to model: the seeds alone decide
     fg = np.isin(mask, (cv2.GC_FGD, cv2.GC_PR_FGD)).astype(np.uint8)
     fg = cv2.morphologyEx(fg, cv2.MORPH_OPEN, cv2.getStructuringElement(cv2.MORPH_CROSS, (3, 3)))  # symmetric: no shift
-    n, labels, stats, _ = cv2.connectedComponentsWithStats(fg)
-    if n > 1:
-        fg = (labels == 1 + int(np.argmax(stats[1:, cv2.CC_STAT_AREA]))).astype(np.uint8)
+    fg = largest_component(fg)
     fg = fill_holes(fg, diff)
     alpha = np.clip(cv2.GaussianBlur(fg.astype(np.float32), (3, 3), 0.7) * 255.0, 0, 255).astype(np.uint8)
     ys, xs = np.nonzero(alpha)
