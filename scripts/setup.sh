@@ -19,6 +19,14 @@ if ! command -v chromium >/dev/null 2>&1; then
   fi
 fi
 
+# `model fetch` downloads opencv-doc with apt-get (for vtest.avi): that needs the package lists,
+# which a machine that came with chromium may never have fetched
+if [ "$(id -u)" = "0" ] && [ ! -f /usr/share/doc/opencv-doc/examples/data/vtest.avi ] \
+   && ! apt-cache policy opencv-doc 2>/dev/null | grep -q "Candidate: [0-9]"; then
+  echo "[setup] refreshing the Debian package lists (opencv-doc, for the side/back scene people)"
+  apt-get update -qq >/dev/null || true
+fi
+
 if [ ! -x .venv/bin/python ]; then
   echo "[setup] creating .venv"
   python3 -m venv .venv
