@@ -14,6 +14,7 @@ from __future__ import annotations
 import json
 from dataclasses import dataclass, replace
 from pathlib import Path
+from typing import Callable
 
 import cv2
 import numpy as np
@@ -221,24 +222,35 @@ def build_cutouts(cache: Path | None = None, model_path=None) -> list[CutOut]:
     return cutouts
 
 
+CACHE_DAMAGE = (OSError, ValueError, KeyError, TypeError)  # what read_cutout_cache raises: rebuild
+
+
+def read_cutout_cache(meta_path: Path, is_current: Callable[[dict], bool]) -> list[CutOut]:
+    """A people.json and its PNGs -> the cut-outs (view "front" and facing 0 where an entry has
+    none). Raises one of CACHE_DAMAGE when the file is missing, stale (`is_current(meta)` false),
+    damaged or empty: the caller then builds the cut-outs again."""
+    meta = json.loads(meta_path.read_text())
+    if not is_current(meta):
+        raise ValueError("stale")
+    out = []
+    for e in meta["people"]:
+        bgra = cv2.imread(str(meta_path.parent / e["file"]), cv2.IMREAD_UNCHANGED)
+        if bgra is None or bgra.ndim != 3 or bgra.shape[2] != 4:
+            raise ValueError("bad png")
+        out.append(CutOut(e["name"], bgra, tuple(e["neck"]), tuple(e["left_ankle"]), tuple(e["right_ankle"]),
+                          view=e.get("view", "front"), facing=int(e.get("facing", 0))))
+    if not out:
+        raise ValueError("empty")
+    return out
+
+
 def load_cutouts(cache: Path | None = None, model_path=None) -> list[CutOut]:
     """The cached base cut-outs, built on first use (needs the pose model once)."""
     photo = photo_path(cache)
-    meta_path = people_dir(cache) / "people.json"
     try:
-        meta = json.loads(meta_path.read_text())
-        if meta.get("version") != CACHE_VERSION or meta.get("photo_sha256") != model_store.sha256_file(photo):
-            raise ValueError("stale")
-        out = []
-        for e in meta["people"]:
-            bgra = cv2.imread(str(meta_path.parent / e["file"]), cv2.IMREAD_UNCHANGED)
-            if bgra is None or bgra.ndim != 3 or bgra.shape[2] != 4:
-                raise ValueError("bad png")
-            out.append(CutOut(e["name"], bgra, tuple(e["neck"]), tuple(e["left_ankle"]), tuple(e["right_ankle"])))
-        if not out:
-            raise ValueError("empty")
-        return out
-    except (OSError, ValueError, KeyError, TypeError):
+        return read_cutout_cache(people_dir(cache) / "people.json", lambda meta: meta.get("version") == CACHE_VERSION
+                                 and meta.get("photo_sha256") == model_store.sha256_file(photo))
+    except CACHE_DAMAGE:
         return build_cutouts(cache, model_path)
 
 

@@ -26,7 +26,6 @@ renderer mirrors by the walking direction alone.
 """
 from __future__ import annotations
 
-import json
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -37,7 +36,7 @@ from ..errors import PanotrackError
 from ..io.atomic import atomic_write_bytes, atomic_write_json
 from ..types import KP
 from . import sample_video
-from .people import LIMBS, CutOut, largest_component, padded_crop, people_dir
+from .people import CACHE_DAMAGE, LIMBS, CutOut, largest_component, padded_crop, people_dir, read_cutout_cache
 
 CACHE_VERSION = 2  # bump when the extraction changes: old caches are rebuilt
 POSE_INPUT = (1536, 1152)  # twice the video's 768x576: the people are 60-130 px tall
@@ -359,20 +358,8 @@ def _length(c: Candidate) -> float:
 def load_video_cutouts(cache: Path | None = None, model_path=None) -> list[CutOut]:
     """The cached side/back cut-outs, built on first use (needs the video and the pose model once)."""
     sample_video.video_path(cache)  # a clear error if the video was never provisioned
-    meta_path = video_people_dir(cache) / "people.json"
     try:
-        meta = json.loads(meta_path.read_text())
-        if meta.get("version") != CACHE_VERSION or meta.get("video_sha256") != sample_video.VIDEO_SHA256:
-            raise ValueError("stale")
-        out = []
-        for e in meta["people"]:
-            bgra = cv2.imread(str(meta_path.parent / e["file"]), cv2.IMREAD_UNCHANGED)
-            if bgra is None or bgra.ndim != 3 or bgra.shape[2] != 4:
-                raise ValueError("bad png")
-            out.append(CutOut(e["name"], bgra, tuple(e["neck"]), tuple(e["left_ankle"]), tuple(e["right_ankle"]),
-                              view=e["view"], facing=int(e["facing"])))
-        if not out:
-            raise ValueError("empty")
-        return out
-    except (OSError, ValueError, KeyError, TypeError):
+        return read_cutout_cache(video_people_dir(cache) / "people.json", lambda meta: meta.get("version") == CACHE_VERSION
+                                 and meta.get("video_sha256") == sample_video.VIDEO_SHA256)
+    except CACHE_DAMAGE:
         return build_video_cutouts(cache, model_path)
