@@ -81,25 +81,36 @@ class Environment:
 
 
 class _AtlasBuilder:
+    """Textures stacked into one atlas, top to bottom; `extending` continues a built one."""
+
     def __init__(self):
-        self.images: list[np.ndarray] = []
+        self.images: list[tuple[int, np.ndarray]] = []  # (top row, pixels)
         self.tiles: list[Tile] = []
         self.y = 0
+
+    @classmethod
+    def extending(cls, env: "Environment") -> "_AtlasBuilder":
+        """A builder whose atlas starts as env's (same tiles, same rows): added tiles go below."""
+        ab = cls()
+        ab.images.append((0, env.atlas))
+        ab.tiles = list(env.tiles)
+        ab.y = env.atlas.shape[0]
+        return ab
 
     def add(self, img: np.ndarray, px_per_m: float) -> int:
         h, w = img.shape[:2]
         self.tiles.append(Tile(0, self.y, w, h, px_per_m))
         # two wrapped columns and rows past the tile: a bilinear lookup at x in [w-1, w) blends
         # column w-1 with column 0, as a repeating texture should
-        self.images.append(np.pad(img, ((0, 2), (0, 2), (0, 0)), mode="wrap"))
+        self.images.append((self.y, np.pad(img, ((0, 2), (0, 2), (0, 0)), mode="wrap")))
         self.y += h + 4
         return len(self.tiles) - 1
 
     def build(self) -> np.ndarray:
-        w = max(im.shape[1] for im in self.images)
+        w = max(im.shape[1] for _, im in self.images)
         atlas = np.zeros((self.y, w, 3), np.uint8)
-        for t, im in zip(self.tiles, self.images):
-            atlas[t.y0 : t.y0 + im.shape[0], : im.shape[1]] = im
+        for y0, im in self.images:
+            atlas[y0 : y0 + im.shape[0], : im.shape[1]] = im
         return atlas
 
 
@@ -140,7 +151,9 @@ def _add_seats(env: Environment, scene: Scene) -> None:
     seated = [p for p in scene.people if p.posture == "sitting" and isinstance(p.path, Stand)]
     if not seated:
         return
-    ab_tile = _append_tile(env, np.full((32, 32, 3), (60, 90, 130), np.uint8), 40.0)  # a brown wooden seat
+    ab = _AtlasBuilder.extending(env)
+    ab_tile = ab.add(np.full((32, 32, 3), (60, 90, 130), np.uint8), 40.0)  # a brown wooden seat
+    env.atlas, env.tiles = ab.build(), ab.tiles
     rx, ry, _ = scene.robot.pose(0.0)
     half = SEAT_SIZE_M / 2
     for p in seated:
@@ -148,20 +161,6 @@ def _add_seats(env: Environment, scene: Scene) -> None:
         d = max(math.hypot(dx, dy), 1e-6)
         cx, cy = p.path.x + SEAT_BEHIND_M * dx / d, p.path.y + SEAT_BEHIND_M * dy / d
         env.blocks.append(Block(cx - half, cy - half, cx + half, cy + half, 0.0, SEAT_HEIGHT_M, ab_tile))
-
-
-def _append_tile(env: Environment, img: np.ndarray, px_per_m: float) -> int:
-    """One more texture under the atlas (as _AtlasBuilder lays them out) -> its tile index."""
-    h, w = img.shape[:2]
-    y0 = env.atlas.shape[0]
-    padded = np.pad(img, ((0, 2), (0, 2), (0, 0)), mode="wrap")
-    width = max(env.atlas.shape[1], padded.shape[1])
-    atlas = np.zeros((y0 + h + 4, width, 3), np.uint8)
-    atlas[:y0, : env.atlas.shape[1]] = env.atlas
-    atlas[y0 : y0 + padded.shape[0], : padded.shape[1]] = padded
-    env.atlas = atlas
-    env.tiles.append(Tile(0, y0, w, h, px_per_m))
-    return len(env.tiles) - 1
 
 
 def _floor_tiles(ab: _AtlasBuilder, t: tx.Texture) -> tuple[int, int, int]:
