@@ -91,11 +91,12 @@ class Strategy:
         """Forget per-video state (a new video, a seek)."""
 
     def prepare_frame(self, frame: np.ndarray) -> dict[str, LetterboxedBatch]:
-        """The model inputs that depend on the frame alone (FULL's downscaled frame, TILES'
-        tiles), letterboxed into arrays of their own: the pipelined frame loop builds them on its
-        reader thread and hands them to `detect` (`prepared`), which gives the same result as
-        without them. Pure: reads only the frame and the config."""
-        return {}
+        """The model inputs that depend on the frame alone, letterboxed into arrays of their own:
+        the pipelined frame loop builds them on its reader thread and hands them to `detect`
+        (`prepared`), which gives the same result as without them. Pure: reads only the frame
+        and the config. Here the downscaled frame (FULL, and ROI, whose crops follow the target,
+        known only after this frame's tracking); TILES has its tiles."""
+        return {"full": self.estimator.letterbox([frame], self.config.full_size)}
 
     def detect(self, frame: np.ndarray, camera: EquirectCamera,
                prepared: dict[str, LetterboxedBatch] | None = None) -> DetectionResult:
@@ -176,9 +177,6 @@ class Strategy:
 
 class FullStrategy(Strategy):
     name = "full"
-
-    def prepare_frame(self, frame: np.ndarray) -> dict[str, LetterboxedBatch]:
-        return {"full": self.estimator.letterbox([frame], self.config.full_size)}
 
     def detect(self, frame: np.ndarray, camera: EquirectCamera,
                prepared: dict[str, LetterboxedBatch] | None = None) -> DetectionResult:
@@ -264,10 +262,6 @@ class RoiStrategy(Strategy):
             return None
         zoom = zoom_factor(self.target_extent, width, self.config)
         return roi_region(self.target, width, height, crop_size(self.config, zoom, width, height))
-
-    def prepare_frame(self, frame: np.ndarray) -> dict[str, LetterboxedBatch]:
-        """The downscaled frame only: the crops follow the target, known after this frame's tracking."""
-        return {"full": self.estimator.letterbox([frame], self.config.full_size)}
 
     def detect(self, frame: np.ndarray, camera: EquirectCamera,
                prepared: dict[str, LetterboxedBatch] | None = None) -> DetectionResult:
