@@ -181,7 +181,6 @@ class RecallReport:
             )
         return "\n".join(rows)
 
-
     def view_table(self) -> str:
         rows = ["| view | distance | people | FULL | TILES | ROI (target) | median pos. error FULL / TILES / ROI |",
                 "|---|---|---|---|---|---|---|"]

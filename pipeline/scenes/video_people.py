@@ -334,7 +334,7 @@ def build_video_cutouts(cache: Path | None = None, model_path=None) -> list[CutO
                             "frame": c.frame, "score": round(c.score, 3), "video_box": [round(b, 1) for b in c.box],
                             "mirrored": bool(view == "side" and c.facing < 0)})
             cutouts.append(cut)
-    if not any(c.view == v for c in cutouts for v in VIEWS):
+    if not cutouts:  # every kept one is of a VIEWS view
         raise PanotrackError(f"no side- or back-view person found in {path}; run `panotrack model fetch --force`")
     atomic_write_json(out_dir / "people.json", {"version": CACHE_VERSION, "video": sample_video.VIDEO,
                                                 "video_sha256": sample_video.VIDEO_SHA256, "license": sample_video.LICENSE,
