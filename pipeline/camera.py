@@ -92,14 +92,17 @@ class EquirectCamera:
 
     def bearing_to_pixel(self, theta, phi):
         """(theta, phi) deg -> (u, v) px; u in [0, W) on a wrapping panorama."""
-        theta = np.asarray(theta, dtype=float)
-        phi = np.asarray(phi, dtype=float)
-        u = (self.fov_h_deg / 2.0 - theta) / self.deg_per_px_u
+        return self._column(theta), self._row(phi)
+
+    def _column(self, theta):
+        u = (self.fov_h_deg / 2.0 - np.asarray(theta, dtype=float)) / self.deg_per_px_u
         if self.wraps:
             u = np.mod(u, self.width)
             u = u - self.width * (u >= self.width)  # np.mod(-1e-14, W) rounds up to exactly W
-        v = (self.fov_v_deg / 2.0 - phi) / self.deg_per_px_v
-        return u, v
+        return u
+
+    def _row(self, phi):
+        return (self.fov_v_deg / 2.0 - np.asarray(phi, dtype=float)) / self.deg_per_px_v
 
     # -- ground position and neck height (eq. 2-4) ---------------------------------------------
     def ground_distance(self, v_ankle):
@@ -134,10 +137,16 @@ class EquirectCamera:
         return self.bearing_to_pixel(theta, phi)
 
     def observe(self, x, y, neck_height):
-        """Person at (x, y) with neck height h_N -> (neck_u, neck_v, ankle_u, ankle_v) px."""
-        nu, nv = self.project(x, y, neck_height)
-        au, av = self.project(x, y, self.ankle_height_m)
-        return nu, nv, au, av
+        """Person at (x, y) with neck height h_N -> (neck_u, neck_v, ankle_u, ankle_v) px: `project`
+        of the neck and of the ankle point, sharing what they have in common (rho, theta and so
+        the column: neck_u == ankle_u), the same numbers at half the cost (the tracker's hot path)."""
+        x = np.asarray(x, dtype=float)
+        y = np.asarray(y, dtype=float)
+        rho = np.hypot(x, y)
+        u = self._column(np.degrees(np.arctan2(y, x)))
+        nv = self._row(np.degrees(np.arctan2(np.asarray(neck_height, dtype=float) - self.height_m, rho)))
+        av = self._row(np.degrees(np.arctan2(np.asarray(self.ankle_height_m, dtype=float) - self.height_m, rho)))
+        return u, nv, u.copy(), av
 
     def person_from_pixels(self, neck, ankle):
         """Neck and ankle-midpoint pixels -> (x, y, h_N), the paper's 3D person; NaN if undefined."""

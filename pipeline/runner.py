@@ -242,7 +242,7 @@ class TrackingPipeline:
         self._protected = {status.target_id} if status.target_id is not None else set()
         t3 = time.perf_counter()
         # each track seen from the robot's pose once: the ROI steering and the outputs share it
-        self._seen = {tr.id: self.tracker.project(tr, self.pose) for tr in tracks}
+        self._seen = dict(zip([tr.id for tr in tracks], self.tracker.project_all(tracks, self.pose)))
         pixel = self._target_pixel(tracks, status)
         if pixel is not None:
             # steer ROI to the re-identified target; with no target yet, the strategy keeps its own

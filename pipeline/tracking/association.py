@@ -16,6 +16,7 @@ TrackerConfig.association; both take (cost, allowed, miss_cost)).
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import cached_property
 from typing import Callable, Mapping
 
 import numpy as np
@@ -30,17 +31,26 @@ FORBIDDEN = 1e9
 
 @dataclass
 class Observations:
-    """M observations: z (M, 4) [neck_u, neck_v, ankle_u, ankle_v], NaN where a part is not seen."""
+    """M observations: z (M, 4) [neck_u, neck_v, ankle_u, ankle_v], NaN where a part is not seen
+    (z is not changed after construction: which parts are seen is computed once)."""
 
     z: np.ndarray
 
-    @property
+    @cached_property
     def has_neck(self) -> np.ndarray:
         return np.isfinite(self.z[:, 0])
 
-    @property
+    @cached_property
     def has_ankle(self) -> np.ndarray:
         return np.isfinite(self.z[:, 2])
+
+    @cached_property
+    def patterns(self) -> dict[tuple[int, ...], list[int]]:
+        """The observed parts (dims_of) -> the observations with exactly those, in order."""
+        out: dict[tuple[int, ...], list[int]] = {}
+        for j, (n, a) in enumerate(zip(self.has_neck.tolist(), self.has_ankle.tolist())):
+            out.setdefault(dims_of(n, a), []).append(j)
+        return out
 
     def __len__(self) -> int:
         return self.z.shape[0]
@@ -56,10 +66,7 @@ def mahalanobis2(pred: MeasurementPrediction, obs: Observations, period: float |
     out = np.full((N, M), np.inf)
     if N == 0 or M == 0:
         return out
-    patterns = {}
-    for j in range(M):
-        patterns.setdefault(dims_of(obs.has_neck[j], obs.has_ankle[j]), []).append(j)
-    for dims, cols in patterns.items():
+    for dims, cols in obs.patterns.items():
         if not dims:
             continue
         idx = list(dims)

@@ -120,6 +120,12 @@ class Tracker:
         """The track's state seen from `pose`: [neck_u, neck_v, ankle_u, ankle_v] in pixels."""
         return observe_states(self.camera, pose, track.x[None])[0]
 
+    def project_all(self, tracks: list[TrackState], pose: Pose2D) -> np.ndarray:
+        """`project` of every track in one camera-model call: (len(tracks), 4)."""
+        if not tracks:
+            return np.zeros((0, 4))
+        return observe_states(self.camera, pose, np.stack([tr.x for tr in tracks]))
+
     # -- observations -------------------------------------------------------------------------
     def observations(self, detections: list[Detection]) -> tuple[Observations, list[Detection]]:
         """Valid observations and the detections they came from; the rest are counted and dropped."""

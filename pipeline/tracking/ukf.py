@@ -184,7 +184,8 @@ class BatchUKF:
         dz = wrap_residual(Z, z[:, None, :], IS_U, self.period)
         dx = X - x[:, None, :]
         dzw = dz * self.Wc[None, :, None]
-        r = np.broadcast_to(measurement_var(self.camera, self.config, predicted_extent(self.camera, pose, x)), (len(x),))
+        # sigma point 0 is the mean itself: its projection is h(x), the extent R is sized from
+        r = np.broadcast_to(measurement_var(self.camera, self.config, Z[:, 0, 3] - Z[:, 0, 1]), (len(x),))
         S = np.swapaxes(dzw, 1, 2) @ dz + r[:, None, None] * np.eye(DIM_Z)  # sum_k Wc_k dz_k dz_k^T + R
         Pxz = np.swapaxes(dx, 1, 2) @ dzw  # sum_k Wc_k dx_k dz_k^T
         return MeasurementPrediction(z, S, Pxz)
