@@ -80,8 +80,10 @@ def circular_mean_u(us, width: float, weights=None) -> float:
     """Mean column on the circle (for a box or keypoints that straddle the seam), in [0, W)."""
     us = np.asarray(us, dtype=float)
     ang = us / width * 2.0 * np.pi
-    w = np.ones_like(ang) if weights is None else np.asarray(weights, dtype=float)
-    s = np.sum(w * np.sin(ang))
-    c = np.sum(w * np.cos(ang))
+    if weights is None:  # (1 * x is x: no weights to multiply)
+        s, c = np.sum(np.sin(ang)), np.sum(np.cos(ang))
+    else:
+        w = np.asarray(weights, dtype=float)
+        s, c = np.sum(w * np.sin(ang)), np.sum(w * np.cos(ang))
     u = float(np.mod(np.arctan2(s, c) / (2.0 * np.pi) * width, width))
     return 0.0 if u >= width else u  # np.mod of a tiny negative number rounds up to exactly W

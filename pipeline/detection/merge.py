@@ -39,6 +39,21 @@ def torso_box(skeleton: Skeleton, width: float, kp_threshold: float = 0.3) -> Bo
     return points_box(kp[seen, 0], kp[seen, 1], width)
 
 
+def torso_boxes(skeletons: list[Skeleton], width: float, kp_threshold: float = 0.3,
+                cache: dict[int, Box] | None = None) -> list[Box]:
+    """`torso_box` of each skeleton; `cache` (id(skeleton) -> box, filled here) lets the two
+    merge steps of one frame share them (a frame's skeletons are not changed in between)."""
+    if cache is None:
+        return [torso_box(s, width, kp_threshold) for s in skeletons]
+    out = []
+    for s in skeletons:
+        box = cache.get(id(s))
+        if box is None:
+            box = cache[id(s)] = torso_box(s, width, kp_threshold)
+        out.append(box)
+    return out
+
+
 def box_area(box: Box) -> float:
     return max(0.0, box[2] - box[0]) * max(0.0, box[3] - box[1])
 
@@ -61,12 +76,13 @@ def merge_duplicates(
     threshold: float = 0.9,
     kp_threshold: float = 0.3,
     across_sources_only: bool = True,
+    torso: dict[int, Box] | None = None,
 ) -> list[Skeleton]:
     """Keep one skeleton per person. Greedy, best first: a skeleton is dropped when its torso box
     scores S >= threshold with one already kept (from another crop, as in the paper: NMS has
-    already separated people within one crop)."""
+    already separated people within one crop). `torso`: torso_boxes' cache."""
     order = sorted(skeletons, key=skeleton_quality, reverse=True)
-    boxes = {id(s): torso_box(s, width, kp_threshold) for s in order}
+    boxes = dict(zip(map(id, order), torso_boxes(order, width, kp_threshold, torso)))
     kept: list[Skeleton] = []
     for s in order:
         duplicate = any(
@@ -87,6 +103,7 @@ def drop_cut_copies(
     kp_threshold: float = 0.3,
     height: float | None = None,
     touch_px: float = 0.0,
+    torso: dict[int, Box] | None = None,
 ) -> list[Skeleton]:
     """Remove the copy of a person that a crop's border cuts, when another crop sees that person too.
 
@@ -106,8 +123,9 @@ def drop_cut_copies(
     box is a sliver: only the hips are inside the crop) and that the tracker took for a second
     person 0.2 m farther.
     It yields when CUT_INSIDE of its person box lies within an uncut copy's person box.
+    `torso`: torso_boxes' cache.
     """
-    boxes = [torso_box(s, width, kp_threshold) for s in skeletons]
+    boxes = torso_boxes(skeletons, width, kp_threshold, torso)
     centres = [((b[0] + b[2]) / 2.0) % width for b in boxes]
 
     def near_edge(i: int) -> bool:

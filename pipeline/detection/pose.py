@@ -183,9 +183,9 @@ class PoseEstimator:
                 results.append([])
                 continue
             cand = output[i][:, keep]  # [56, k]
-            cx, cy, bw, bh = cand[0], cand[1], cand[2], cand[3]
-            xywh = np.stack([cx - bw / 2, cy - bh / 2, bw, bh], axis=1)
-            sel = cv2.dnn.NMSBoxes(xywh.tolist(), cand[4].tolist(), cfg.score_threshold, cfg.nms_iou)
+            xywh = cand[:4].T.copy()  # [k, 4] (cx, cy, bw, bh) -> (x, y, bw, bh), float32 as the model gave it
+            xywh[:, :2] -= xywh[:, 2:] / 2
+            sel = cv2.dnn.NMSBoxes(xywh, cand[4], cfg.score_threshold, cfg.nms_iou)
             sel = np.asarray(sel, dtype=int).reshape(-1)
             if sel.size == 0:
                 results.append([])
@@ -198,17 +198,13 @@ class PoseEstimator:
             kp[..., 0] = (kp[..., 0] - lb.pad_x) * inv
             kp[..., 1] = (kp[..., 1] - lb.pad_y) * inv
             b = xywh[sel].astype(np.float64)
-            u0 = np.clip((b[:, 0] - lb.pad_x) * inv, 0.0, lb.width)
-            v0 = np.clip((b[:, 1] - lb.pad_y) * inv, 0.0, lb.height)
-            u1 = np.clip((b[:, 0] + b[:, 2] - lb.pad_x) * inv, 0.0, lb.width)
-            v1 = np.clip((b[:, 1] + b[:, 3] - lb.pad_y) * inv, 0.0, lb.height)
-            conf = cand[4, sel]
-            results.append(
-                [
-                    Skeleton(keypoints=kp[j], box=(float(u0[j]), float(v0[j]), float(u1[j]), float(v1[j])), score=float(conf[j]), source=src)
-                    for j in range(sel.size)
-                ]
-            )
+            # (u0, v0, u1, v1) = ((x, y, x + bw, y + bh) - pad) / r, clipped into the image
+            corners = np.concatenate([b[:, :2], b[:, :2] + b[:, 2:]], axis=1)
+            corners -= (lb.pad_x, lb.pad_y, lb.pad_x, lb.pad_y)
+            corners *= inv
+            np.minimum(np.maximum(corners, 0.0, out=corners), (lb.width, lb.height, lb.width, lb.height), out=corners)
+            results.append([Skeleton(keypoints=k, box=tuple(box), score=score, source=src)
+                             for k, box, score in zip(kp, corners.tolist(), cand[4, sel].tolist())])
         return results
 
     # -- all three -----------------------------------------------------------------------------

@@ -44,12 +44,22 @@ DEFAULT_TILE_INPUT = (800, 480)
 
 def shift_skeleton(s: Skeleton, du: float, dv: float, width: float, height: float, source: str) -> Skeleton:
     """A skeleton found in a crop whose top-left is (du, dv) in the frame -> frame pixels:
-    u mod W, v clamped into [0, H]."""
-    kp = s.keypoints.copy()
-    kp[:, 0] = np.mod(kp[:, 0] + du, width)
-    kp[:, 1] = np.clip(kp[:, 1] + dv, 0.0, height)
-    u0, v0, u1, v1 = s.box
-    return Skeleton(kp, normalize_box((u0 + du, v0 + dv, u1 + du, v1 + dv), width), s.score, source)
+    u mod W, v clamped into [0, H]; the box shifted, its u0 taken into [0, W) (normalize_box)."""
+    return shift_skeletons([s], du, dv, width, height, source)[0]
+
+
+def shift_skeletons(skeletons: list[Skeleton], du: float, dv: float, width: float, height: float, source: str) -> list[Skeleton]:
+    """`shift_skeleton` of each skeleton, in one array computation."""
+    if not skeletons:
+        return []
+    kp = np.stack([s.keypoints for s in skeletons])  # a copy: the skeletons keep theirs
+    kp[..., 0] = np.mod(kp[..., 0] + du, width)
+    kp[..., 1] = np.clip(kp[..., 1] + dv, 0.0, height)
+    b = np.array([s.box for s in skeletons], dtype=float) + (du, dv, du, dv)
+    span = b[:, 2] - b[:, 0]  # normalize_box: u0 into [0, W), the width kept
+    b[:, 0] = np.mod(b[:, 0], width)
+    b[:, 2] = b[:, 0] + span
+    return [Skeleton(k, tuple(box), s.score, source) for k, box, s in zip(kp, b.tolist(), skeletons)]
 
 
 def tile_regions(width: int, height: int, config: DetectorConfig) -> list[Box]:
@@ -129,20 +139,23 @@ class Strategy:
         for r, found, src in zip(regions, per_crop, sources):
             # crop_wrap shifts rows to stay inside the frame; recompute the top row it used
             v0 = min(max(int(r[1]), 0), frame.shape[0] - (int(r[3]) - int(r[1])))
-            out.extend(shift_skeleton(s, r[0], v0, W, frame.shape[0], src) for s in found)
+            out.extend(shift_skeletons(found, r[0], v0, W, frame.shape[0], src))
         timing["postprocess"] = timing.get("postprocess", 0.0) + (time.perf_counter() - t1) * 1000.0
         return out
 
     def _drop_cut_copies(
-        self, skeletons: list[Skeleton], regions: dict[str, Box], width: int, height: int, timing: dict
+        self, skeletons: list[Skeleton], regions: dict[str, Box], width: int, height: int, timing: dict,
+        torso: dict[int, Box] | None = None,
     ) -> list[Skeleton]:
-        """Before the paper's merge: drop copies cut by a crop border that another crop sees whole."""
+        """Before the paper's merge: drop copies cut by a crop border that another crop sees whole.
+        `torso`: the frame's torso boxes (merge.torso_boxes' cache, shared with `_finish`)."""
         if self.config.cut_copy_strip_px <= 0:
             return skeletons
         t0 = time.perf_counter()
         strip = self.config.cut_copy_strip_px * pixel_scale(width)
         out = drop_cut_copies(skeletons, regions, width, strip, self.config.keypoint_threshold,
-                              height=height, touch_px=self.config.cut_copy_touch_px * pixel_scale(width))
+                              height=height, touch_px=self.config.cut_copy_touch_px * pixel_scale(width),
+                              torso=torso)
         timing["merge_cut"] = timing.get("merge_cut", 0.0) + (time.perf_counter() - t0) * 1000.0
         return out
 
@@ -154,13 +167,15 @@ class Strategy:
         else:
             found = self.estimator.infer([frame], size, timing=timing, source="full")[0]
         H, W = frame.shape[:2]
-        return [shift_skeleton(s, 0.0, 0.0, W, H, "full") for s in found]
+        return shift_skeletons(found, 0.0, 0.0, W, H, "full")
 
     def _finish(
-        self, skeletons: list[Skeleton], camera: EquirectCamera, timing: dict, regions: list[Box], t_start: float
+        self, skeletons: list[Skeleton], camera: EquirectCamera, timing: dict, regions: list[Box], t_start: float,
+        torso: dict[int, Box] | None = None,
     ) -> DetectionResult:
         t0 = time.perf_counter()
-        merged = merge_duplicates(skeletons, camera.width, self.config.merge_threshold, self.config.keypoint_threshold)
+        merged = merge_duplicates(skeletons, camera.width, self.config.merge_threshold, self.config.keypoint_threshold,
+                                  torso=torso)
         detections = describe_all(merged, camera, self.config.keypoint_threshold)
         t1 = time.perf_counter()
         timing["merge"] = (t1 - t0) * 1000.0 + timing.pop("merge_cut", 0.0)
@@ -209,8 +224,9 @@ class TilesStrategy(Strategy):
         regions = tile_regions(camera.width, camera.height, self.config)
         sources = [f"tile{i}" for i in range(len(regions))]
         skeletons = self._run_crops(frame, regions, self.input_size, sources, timing, (prepared or {}).get("tiles"))
-        skeletons = self._drop_cut_copies(skeletons, dict(zip(sources, regions)), camera.width, camera.height, timing)
-        return self._finish(skeletons, camera, timing, regions, t_start)
+        torso: dict[int, Box] = {}
+        skeletons = self._drop_cut_copies(skeletons, dict(zip(sources, regions)), camera.width, camera.height, timing, torso)
+        return self._finish(skeletons, camera, timing, regions, t_start, torso)
 
 
 class RoiStrategy(Strategy):
@@ -280,12 +296,13 @@ class RoiStrategy(Strategy):
             regions.append(look.box)
             sources.append(look.source)
         timing["looks"] = float(len(regions) - (target_box is not None))
+        torso: dict[int, Box] = {}
         if regions:
             t0 = time.perf_counter()
             skeletons = skeletons + self._run_crops(frame, regions, tuple(self.config.roi_size), sources, timing)
             timing["crops"] = (time.perf_counter() - t0) * 1000.0
-            skeletons = self._drop_cut_copies(skeletons, dict(zip(sources, regions)), W, H, timing)
-        result = self._finish(skeletons, camera, timing, regions, t_start)
+            skeletons = self._drop_cut_copies(skeletons, dict(zip(sources, regions)), W, H, timing, torso)
+        result = self._finish(skeletons, camera, timing, regions, t_start, torso)
         result.full_reach_px = self.config.roi_full_reach_px * pixel_scale(W)
         for key in ("looks", "crops"):
             result.timing_ms[key] = timing.get(key, 0.0)
