@@ -27,6 +27,23 @@ GRAD_BINS = 8
 _BLOCKS = (HS_BINS[0] * HS_BINS[1], V_BINS, HS_BINS[0] * HS_BINS[1], V_BINS, GRAD_BINS)
 FEATURE_DIM = int(sum(_BLOCKS))
 _EDGES = np.cumsum((0,) + _BLOCKS)
+MIN_SATURATION = 40  # hue means nothing for grey pixels
+_TORSO_ROWS = slice(int(TORSO[0] * CROP_H), int(TORSO[1] * CROP_H))
+_LEGS_ROWS = slice(int(LEGS[0] * CROP_H), int(LEGS[1] * CROP_H))
+
+
+def _colour_bins() -> tuple[np.ndarray, np.ndarray]:
+    """Lookup tables of the colour histograms' bins, by OpenCV's 8-bit HSV values: (hue,
+    saturation) -> hue x saturation bin (HS_BINS; a grey pixel, saturation < MIN_SATURATION, goes
+    to the extra bin HS_BINS[0] * HS_BINS[1], dropped), value -> value bin (V_BINS)."""
+    h = np.arange(256)[:, None] * HS_BINS[0] // 180
+    sat = np.arange(256)[None, :]
+    s_bin = np.clip((sat - MIN_SATURATION) * HS_BINS[1] // (256 - MIN_SATURATION), 0, HS_BINS[1] - 1)
+    hs = np.where(sat >= MIN_SATURATION, h * HS_BINS[1] + s_bin, HS_BINS[0] * HS_BINS[1])
+    return hs.astype(np.intp), (np.arange(256) * V_BINS // 256).astype(np.intp)
+
+
+_HS_BIN, _V_BIN = _colour_bins()
 
 
 def body_crop(image: np.ndarray, neck, ankle, config: TargetConfig = TargetConfig(), wraps: bool = True):
@@ -58,16 +75,12 @@ def appearance_features(crop: np.ndarray) -> np.ndarray:
     """(FEATURE_DIM,) float: the blocks of the module docstring, each summing to 1."""
     small = cv2.resize(crop, (CROP_W, CROP_H), interpolation=cv2.INTER_AREA)
     hsv = cv2.cvtColor(small, cv2.COLOR_BGR2HSV)
-    h = hsv[..., 0].astype(np.intp) * HS_BINS[0] // 180
-    sat = hsv[..., 1].astype(np.intp)
-    s_bin = np.clip((sat - 40) * HS_BINS[1] // (256 - 40), 0, HS_BINS[1] - 1)
-    hs_idx = h * HS_BINS[1] + s_bin
-    coloured = sat >= 40  # hue means nothing for grey pixels
-    v_idx = hsv[..., 2].astype(np.intp) * V_BINS // 256
+    hs_idx = _HS_BIN[hsv[..., 0], hsv[..., 1]]  # (the tables: _colour_bins)
+    v_idx = _V_BIN[hsv[..., 2]]
+    nhs = HS_BINS[0] * HS_BINS[1]
     out = []
-    for a, b in (TORSO, LEGS):
-        rows = slice(int(a * CROP_H), int(b * CROP_H))
-        hs = np.bincount(hs_idx[rows][coloured[rows]], minlength=HS_BINS[0] * HS_BINS[1]).astype(np.float64)
+    for rows in (_TORSO_ROWS, _LEGS_ROWS):
+        hs = np.bincount(hs_idx[rows].ravel(), minlength=nhs + 1)[:nhs].astype(np.float64)  # the grey bin dropped
         out.append(_normalised(hs))
         out.append(_normalised(np.bincount(v_idx[rows].ravel(), minlength=V_BINS).astype(np.float64)))
     grey = cv2.cvtColor(small, cv2.COLOR_BGR2GRAY).astype(np.float32)
