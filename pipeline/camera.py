@@ -82,13 +82,16 @@ class EquirectCamera:
     # -- pixel <-> bearing (eq. 2, first two terms) --------------------------------------------
     def pixel_to_bearing(self, u, v):
         """(u, v) px -> (theta, phi) deg."""
-        u = np.asarray(u, dtype=float)
-        v = np.asarray(v, dtype=float)
-        theta = self.fov_h_deg / 2.0 - self.deg_per_px_u * u
-        phi = self.fov_v_deg / 2.0 - self.deg_per_px_v * v
-        if self.wraps:
-            theta = wrap_deg(theta)
-        return theta, phi
+        return self.azimuth(u), self.elevation(v)
+
+    def azimuth(self, u):
+        """Column u px -> theta deg (pixel_to_bearing's first half)."""
+        theta = self.fov_h_deg / 2.0 - self.deg_per_px_u * np.asarray(u, dtype=float)
+        return wrap_deg(theta) if self.wraps else theta
+
+    def elevation(self, v):
+        """Row v px -> phi deg (pixel_to_bearing's second half)."""
+        return self.fov_v_deg / 2.0 - self.deg_per_px_v * np.asarray(v, dtype=float)
 
     def bearing_to_pixel(self, theta, phi):
         """(theta, phi) deg -> (u, v) px; u in [0, W) on a wrapping panorama."""
@@ -107,23 +110,20 @@ class EquirectCamera:
     # -- ground position and neck height (eq. 2-4) ---------------------------------------------
     def ground_distance(self, v_ankle):
         """rho = (h - k) / tan(-phi_ankle); NaN at or above the horizon."""
-        _, phi = self.pixel_to_bearing(0.0, v_ankle)
-        down = np.tan(np.radians(-phi))
+        down = np.tan(np.radians(-self.elevation(v_ankle)))
         with np.errstate(divide="ignore", invalid="ignore"):
             rho = np.where(down > 0, (self.height_m - self.ankle_height_m) / down, np.nan)
         return rho
 
     def ground_position(self, u_ankle, v_ankle):
         """Ankle midpoint pixel -> (x, y) m in the robot frame (eq. 4); NaN where undefined."""
-        theta, _ = self.pixel_to_bearing(u_ankle, 0.0)
         rho = self.ground_distance(v_ankle)
-        t = np.radians(theta)
+        t = np.radians(self.azimuth(u_ankle))
         return rho * np.cos(t), rho * np.sin(t)
 
     def neck_height(self, rho, v_neck):
         """h_N = h + rho * tan(phi_neck) (eq. 3)."""
-        _, phi = self.pixel_to_bearing(0.0, v_neck)
-        return self.height_m + np.asarray(rho, dtype=float) * np.tan(np.radians(phi))
+        return self.height_m + np.asarray(rho, dtype=float) * np.tan(np.radians(self.elevation(v_neck)))
 
     # -- 3D -> pixel (the inverse, for the tracker's observation model) ------------------------
     def project(self, x, y, z):

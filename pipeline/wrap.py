@@ -20,6 +20,11 @@ def du_wrap(u1, u2, width: float):
     return np.mod(d + width / 2.0, width) - width / 2.0
 
 
+def du_wrap_scalar(u1: float, u2: float, width: float) -> float:
+    """`du_wrap` of two numbers, as a Python float (the same arithmetic without arrays)."""
+    return (float(u1) - float(u2) + width / 2.0) % width - width / 2.0
+
+
 def pixel_distance(p1, p2, width: float | None):
     """Paper eq. 6: sqrt(min(|du|, W - |du|)^2 + dv^2) for points (..., 2) arrays or pairs;
     width None: an image that does not wrap (less than 360 deg wide), |du| as it is."""
@@ -56,7 +61,7 @@ def normalize_box(box, width: float):
     """(u0, v0, u1, v1) -> same box with u0 in [0, W) and u1 >= u0 (u1 may exceed W)."""
     u0, v0, u1, v1 = (float(b) for b in box)
     span = u1 - u0
-    u0 = float(np.mod(u0, width))
+    u0 = u0 % width  # (Python's float % is np.mod's floored modulo, on a scalar)
     return (u0, v0, u0 + span, v1)
 
 

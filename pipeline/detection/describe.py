@@ -54,22 +54,25 @@ def describe_all(skeletons: list[Skeleton], camera: EquirectCamera, kp_threshold
     au, av, has_ankle = _pair_midpoint(kp, *_ANKLES, W, wraps, kp_threshold, need_both=False)
     boxes = np.array([s.box for s in skeletons], dtype=float)
     box_u = np.mod((boxes[:, 0] + boxes[:, 2]) / 2.0, W)
-    theta, _ = camera.pixel_to_bearing(np.where(has_neck, nu, box_u), 0.0)
+    theta = camera.azimuth(np.where(has_neck, nu, box_u))
     gx, gy = camera.ground_position(au, av)
     gx, gy = np.where(has_ankle, gx, np.nan), np.where(has_ankle, gy, np.nan)
     h = np.where(has_neck, camera.neck_height(np.hypot(gx, gy), nv), np.nan)
     out = []
-    for i, s in enumerate(skeletons):
-        x, y = _finite(gx[i]), _finite(gy[i])
+    # one conversion to Python floats per array, not one per element
+    rows = zip(skeletons, nu.tolist(), nv.tolist(), has_neck.tolist(), au.tolist(), av.tolist(), has_ankle.tolist(),
+               np.atleast_1d(theta).tolist(), gx.tolist(), gy.tolist(), h.tolist())
+    for s, nu_i, nv_i, neck_i, au_i, av_i, ankle_i, theta_i, gx_i, gy_i, h_i in rows:
+        x, y = _finite(gx_i), _finite(gy_i)
         ok = x is not None and y is not None
         out.append(Detection(
             skeleton=s,
-            neck=(float(nu[i]), float(nv[i])) if has_neck[i] else None,
-            ankle=(float(au[i]), float(av[i])) if has_ankle[i] else None,
-            bearing_deg=float(np.atleast_1d(theta)[i]),
+            neck=(nu_i, nv_i) if neck_i else None,
+            ankle=(au_i, av_i) if ankle_i else None,
+            bearing_deg=theta_i,
             x=x if ok else None,
             y=y if ok else None,
-            height=_finite(h[i]) if ok else None,
+            height=_finite(h_i) if ok else None,
         ))
     return out
 

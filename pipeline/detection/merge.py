@@ -12,7 +12,7 @@ from __future__ import annotations
 import numpy as np
 
 from ..types import KP, Box, Skeleton
-from ..wrap import box_intersection_area, circular_mean_u, du_wrap, normalize_box
+from ..wrap import box_intersection_area, circular_mean_u, du_wrap, du_wrap_scalar, normalize_box
 
 CUT_INSIDE = 0.7  # a copy cut above or below is part of a person whose box holds 70 % of its box
 TORSO_JOINTS = (KP["left_shoulder"], KP["right_shoulder"], KP["left_hip"], KP["right_hip"])
@@ -23,8 +23,8 @@ def points_box(us, vs, width: float) -> Box:
     us = np.asarray(us, dtype=float)
     vs = np.asarray(vs, dtype=float)
     c = circular_mean_u(us, width)
-    d = du_wrap(us, c, width)
-    return normalize_box((c + d.min(), vs.min(), c + d.max(), vs.max()), width)
+    d = du_wrap(us, c, width).tolist()
+    return normalize_box((c + min(d), float(vs.min()), c + max(d), float(vs.max())), width)
 
 
 def torso_box(skeleton: Skeleton, width: float, kp_threshold: float = 0.3) -> Box:
@@ -132,8 +132,8 @@ def drop_cut_copies(
         r = regions.get(skeletons[i].source)
         if r is None:
             return False
-        left = float(du_wrap(centres[i], r[0], width))
-        right = float(du_wrap(r[2], centres[i], width))
+        left = du_wrap_scalar(centres[i], r[0], width)
+        right = du_wrap_scalar(r[2], centres[i], width)
         return 0.0 <= left < strip_px or 0.0 <= right < strip_px
 
     def cut_above_or_below(i: int) -> bool:
@@ -168,7 +168,7 @@ def drop_cut_copies(
 
 
 def _same_person(b1: Box, c1: float, b2: Box, c2: float, width: float) -> bool:
-    du = abs(float(du_wrap(c1, c2, width)))
+    du = abs(du_wrap_scalar(c1, c2, width))
     if du > max(8.0, 0.6 * max(b1[2] - b1[0], b2[2] - b2[0])):
         return False
     overlap = min(b1[3], b2[3]) - max(b1[1], b2[1])
