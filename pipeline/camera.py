@@ -111,9 +111,7 @@ class EquirectCamera:
     def ground_distance(self, v_ankle):
         """rho = (h - k) / tan(-phi_ankle); NaN at or above the horizon."""
         down = np.tan(np.radians(-self.elevation(v_ankle)))
-        with np.errstate(divide="ignore", invalid="ignore"):
-            rho = np.where(down > 0, (self.height_m - self.ankle_height_m) / down, np.nan)
-        return rho
+        return np.divide(self.height_m - self.ankle_height_m, down, out=np.full_like(down, np.nan), where=down > 0)
 
     def ground_position(self, u_ankle, v_ankle):
         """Ankle midpoint pixel -> (x, y) m in the robot frame (eq. 4); NaN where undefined."""

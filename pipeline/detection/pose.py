@@ -202,7 +202,7 @@ class PoseEstimator:
             corners = np.concatenate([b[:, :2], b[:, :2] + b[:, 2:]], axis=1)
             corners -= (lb.pad_x, lb.pad_y, lb.pad_x, lb.pad_y)
             corners *= inv
-            np.minimum(np.maximum(corners, 0.0, out=corners), (lb.width, lb.height, lb.width, lb.height), out=corners)
+            np.clip(corners, 0.0, (lb.width, lb.height, lb.width, lb.height), out=corners)
             results.append([Skeleton(keypoints=k, box=tuple(box), score=score, source=src)
                              for k, box, score in zip(kp, corners.tolist(), cand[4, sel].tolist())])
         return results

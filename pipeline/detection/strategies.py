@@ -48,18 +48,23 @@ def shift_skeleton(s: Skeleton, du: float, dv: float, width: float, height: floa
     return shift_skeletons([s], du, dv, width, height, source)[0]
 
 
-def shift_skeletons(skeletons: list[Skeleton], du: float, dv: float, width: float, height: float, source: str) -> list[Skeleton]:
-    """`shift_skeleton` of each skeleton, in one array computation."""
+def shift_skeletons(skeletons: list[Skeleton], du, dv, width: float, height: float, source) -> list[Skeleton]:
+    """`shift_skeleton` of each skeleton, in one array computation; du, dv and source either one
+    for all or one per skeleton (the crops of one batch)."""
     if not skeletons:
         return []
+    n = len(skeletons)
+    du = np.broadcast_to(np.asarray(du, dtype=float), (n,))[:, None]
+    dv = np.broadcast_to(np.asarray(dv, dtype=float), (n,))[:, None]
+    sources = [source] * n if isinstance(source, str) else list(source)
     kp = np.stack([s.keypoints for s in skeletons])  # a copy: the skeletons keep theirs
     kp[..., 0] = np.mod(kp[..., 0] + du, width)
     kp[..., 1] = np.clip(kp[..., 1] + dv, 0.0, height)
-    b = np.array([s.box for s in skeletons], dtype=float) + (du, dv, du, dv)
+    b = np.array([s.box for s in skeletons], dtype=float) + np.concatenate([du, dv, du, dv], axis=1)
     span = b[:, 2] - b[:, 0]  # normalize_box: u0 into [0, W), the width kept
     b[:, 0] = np.mod(b[:, 0], width)
     b[:, 2] = b[:, 0] + span
-    return [Skeleton(k, tuple(box), s.score, source) for k, box, s in zip(kp, b.tolist(), skeletons)]
+    return [Skeleton(k, tuple(box), s.score, src) for k, box, s, src in zip(kp, b.tolist(), skeletons, sources)]
 
 
 def tile_regions(width: int, height: int, config: DetectorConfig) -> list[Box]:
@@ -134,12 +139,15 @@ class Strategy:
             timing["preprocess"] = timing.get("preprocess", 0.0) + (time.perf_counter() - t0) * 1000.0
             per_crop = self.estimator.infer(crops, input_size, timing=timing, source=sources)
         t1 = time.perf_counter()
-        out: list[Skeleton] = []
-        W = frame.shape[1]
-        for r, found, src in zip(regions, per_crop, sources):
+        found, du, dv, src = [], [], [], []
+        for r, skels, name in zip(regions, per_crop, sources):
             # crop_wrap shifts rows to stay inside the frame; recompute the top row it used
             v0 = min(max(int(r[1]), 0), frame.shape[0] - (int(r[3]) - int(r[1])))
-            out.extend(shift_skeletons(found, r[0], v0, W, frame.shape[0], src))
+            found += skels
+            du += [r[0]] * len(skels)
+            dv += [v0] * len(skels)
+            src += [name] * len(skels)
+        out = shift_skeletons(found, du, dv, frame.shape[1], frame.shape[0], src)
         timing["postprocess"] = timing.get("postprocess", 0.0) + (time.perf_counter() - t1) * 1000.0
         return out
 

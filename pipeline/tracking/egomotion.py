@@ -15,6 +15,7 @@ tracks stop spinning with the robot, but a driving robot still sees them slide.
 """
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import cv2
@@ -55,9 +56,15 @@ def column_mask(boxes: list[Box], image_width: int, image_height: int, config: E
     for u0, v0, u1, v1 in boxes:
         if v1 < r0 or v0 > r1:
             continue
-        a = int(np.floor(u0 * scale)) - 1
-        b = int(np.ceil(u1 * scale)) + 1
-        m[np.arange(a, b + 1) % w] = 0.0
+        a = math.floor(u0 * scale) - 1
+        n = math.ceil(u1 * scale) + 1 - a + 1  # columns a .. b, mod w: one or two slices
+        if n >= w:
+            m[:] = 0.0
+            continue
+        a %= w
+        m[a:a + n] = 0.0
+        if a + n > w:
+            m[:a + n - w] = 0.0
     return m
 
 
