@@ -29,7 +29,7 @@ from .camera import EquirectCamera
 from .config import CameraConfig, EgomotionConfig, EgomotionMode, PanotrackConfig, apply_params
 from .errors import InputError
 from .tracking.egomotion import VisualYawEstimator, band_signal
-from .tracking.ground_frame import IDENTITY, Pose2D
+from .tracking.ground_frame import IDENTITY, Pose2D, rotate_to_robot, world_to_robot
 from .tracking.odometry import OdometrySource
 from .tracking.target import TargetManager, TargetStatus
 from .tracking.tracker import Tracker, TrackState
@@ -254,7 +254,7 @@ class TrackingPipeline:
                 self.strategy.set_target(centre)
         if hasattr(self.strategy, "set_bystanders"):
             self.strategy.set_bystanders(self._bystanders(tracks, status))
-        outputs = [self._output(tr, status) for tr in tracks]
+        outputs = self._outputs(tracks, status)
         self._last_boxes = [o.box for o in outputs if o.box is not None]
         timing.update(egomotion=(t1 - t0) * 1e3, track=(t2 - t1) * 1e3, reid=(t3 - t2) * 1e3)
         timing["total"] = (time.perf_counter() - t_start) * 1e3
@@ -320,14 +320,31 @@ class TrackingPipeline:
         crops = looks + (1 if self.strategy.target is not None else 0)
         self.strategy.looks = self._budget.observe(frame_ms, looks, det.timing_ms.get("crops", 0.0), crops)
 
-    def _output(self, tr: TrackState, status: TargetStatus) -> TrackOutput:
-        x, y = tr.robot_position(self.pose)
-        vx, vy = tr.robot_velocity(self.pose)
+    def _outputs(self, tracks: list[TrackState], status: TargetStatus) -> list[TrackOutput]:
+        """The frame's TrackOutputs: every track's robot-frame position and velocity in one array
+        computation (the same numbers as TrackState.robot_position / robot_velocity), the robot's
+        rotation computed once."""
+        if not tracks:
+            return []
+        X = np.stack([tr.x for tr in tracks])
+        xr, yr = world_to_robot(self.pose, X[:, 0], X[:, 1])
+        vx, vy = rotate_to_robot(self.pose, X[:, 2], X[:, 3])
+        c, s_ = np.cos(self.pose.yaw), np.sin(self.pose.yaw)
+        rot = np.array([[c, -s_], [s_, c]])  # robot axes -> ground axes
+        return [self._output(tr, status, pos, vel, rot)
+                for tr, pos, vel in zip(tracks, zip(xr.tolist(), yr.tolist()), zip(vx.tolist(), vy.tolist()))]
+
+    def _output(self, tr: TrackState, status: TargetStatus, position=None, velocity=None, rot=None) -> TrackOutput:
+        """One track's TrackOutput; position, velocity (robot frame) and rot (robot axes ->
+        ground axes) when `_outputs` computed them already."""
+        x, y = tr.robot_position(self.pose) if position is None else position
+        vx, vy = tr.robot_velocity(self.pose) if velocity is None else velocity
         nu, nv, au, av = self._projection(tr)
         det = tr.detection if tr.misses == 0 else None
         is_target = status.target_id is not None and tr.id == status.target_id
-        c, s_ = np.cos(self.pose.yaw), np.sin(self.pose.yaw)
-        rot = np.array([[c, -s_], [s_, c]])  # robot axes -> ground axes
+        if rot is None:
+            c, s_ = np.cos(self.pose.yaw), np.sin(self.pose.yaw)
+            rot = np.array([[c, -s_], [s_, c]])
         cov = rot.T @ tr.P[:2, :2] @ rot
         extra = {
             "world": [round(float(tr.x[0]), 4), round(float(tr.x[1]), 4)],
