@@ -326,7 +326,7 @@ class TrackingPipeline:
         rotation computed once."""
         if not tracks:
             return []
-        X = np.stack([tr.x for tr in tracks])
+        X = np.array([tr.x for tr in tracks])
         xr, yr = world_to_robot(self.pose, X[:, 0], X[:, 1])
         vx, vy = rotate_to_robot(self.pose, X[:, 2], X[:, 3])
         c, s_ = np.cos(self.pose.yaw), np.sin(self.pose.yaw)

@@ -49,7 +49,7 @@ def describe_all(skeletons: list[Skeleton], camera: EquirectCamera, kp_threshold
     if not skeletons:
         return []
     W, wraps = camera.width, camera.wraps
-    kp = np.stack([s.keypoints for s in skeletons]).astype(float)
+    kp = np.array([s.keypoints for s in skeletons], dtype=float)
     nu, nv, has_neck = _pair_midpoint(kp, *_SHOULDERS, W, wraps, kp_threshold, need_both=True)
     au, av, has_ankle = _pair_midpoint(kp, *_ANKLES, W, wraps, kp_threshold, need_both=False)
     boxes = np.array([s.box for s in skeletons], dtype=float)

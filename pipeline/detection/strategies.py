@@ -54,10 +54,10 @@ def shift_skeletons(skeletons: list[Skeleton], du, dv, width: float, height: flo
     if not skeletons:
         return []
     n = len(skeletons)
-    du = np.broadcast_to(np.asarray(du, dtype=float), (n,))[:, None]
-    dv = np.broadcast_to(np.asarray(dv, dtype=float), (n,))[:, None]
+    du = np.full((n, 1), du, dtype=float) if np.isscalar(du) else np.asarray(du, dtype=float).reshape(n, 1)
+    dv = np.full((n, 1), dv, dtype=float) if np.isscalar(dv) else np.asarray(dv, dtype=float).reshape(n, 1)
     sources = [source] * n if isinstance(source, str) else list(source)
-    kp = np.stack([s.keypoints for s in skeletons])  # a copy: the skeletons keep theirs
+    kp = np.array([s.keypoints for s in skeletons])  # a copy: the skeletons keep theirs
     kp[..., 0] = np.mod(kp[..., 0] + du, width)
     kp[..., 1] = np.clip(kp[..., 1] + dv, 0.0, height)
     b = np.array([s.box for s in skeletons], dtype=float) + np.concatenate([du, dv, du, dv], axis=1)

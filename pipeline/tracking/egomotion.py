@@ -83,7 +83,8 @@ class BandSpectra:
 def band_spectra(f: np.ndarray, m: np.ndarray) -> BandSpectra:
     """f (h, w) band, m (w,) column mask (or (h, w) with equal rows) -> its BandSpectra."""
     w = f.shape[1]
-    m = np.broadcast_to(m, (w,)).astype(np.float64) if np.ndim(m) <= 1 else np.asarray(m, np.float64)[0]
+    m = np.asarray(m, dtype=np.float64)
+    m = m[0] if m.ndim > 1 else m if m.shape == (w,) else np.broadcast_to(m, (w,)).copy()
     n = max(float(m.sum()), 1.0)
     X = m * (f - (f * m).sum(axis=1, keepdims=True) / n)
     F = np.fft.rfft

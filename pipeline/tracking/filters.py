@@ -45,8 +45,8 @@ class BatchedFilters:
         pass
 
     def predict(self, tracks, dt, pose):
-        X = np.stack([tr.x for tr in tracks])
-        P = np.stack([tr.P for tr in tracks])
+        X = np.array([tr.x for tr in tracks])  # (np.array of equal shapes is np.stack, without its overhead)
+        P = np.array([tr.P for tr in tracks])
         if dt > 0:
             X, P = self.ukf.predict(X, P, dt)
         for tr, x, p in zip(tracks, X, P):
@@ -60,8 +60,8 @@ class BatchedFilters:
         for dims, pairs in groups.items():
             ii = [i for i, _ in pairs]
             jj = [j for _, j in pairs]
-            X = np.stack([tracks[i].x for i in ii])
-            P = np.stack([tracks[i].P for i in ii])
+            X = np.array([tracks[i].x for i in ii])
+            P = np.array([tracks[i].P for i in ii])
             z = obs.z[jj][:, list(dims)]
             X, P, d2 = self.ukf.update_many(X, P, pred.z[ii], pred.S[ii], pred.Pxz[ii], z, dims)
             for k, i in enumerate(ii):

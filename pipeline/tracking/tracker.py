@@ -124,7 +124,7 @@ class Tracker:
         """`project` of every track in one camera-model call: (len(tracks), 4)."""
         if not tracks:
             return np.zeros((0, 4))
-        return observe_states(self.camera, pose, np.stack([tr.x for tr in tracks]))
+        return observe_states(self.camera, pose, np.array([tr.x for tr in tracks]))
 
     # -- observations -------------------------------------------------------------------------
     def observations(self, detections: list[Detection]) -> tuple[Observations, list[Detection]]:

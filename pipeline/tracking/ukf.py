@@ -95,8 +95,9 @@ def observe_states(camera: EquirectCamera, pose: Pose2D, states: np.ndarray) -> 
     dy = states[..., 1] - pose.y
     xr = c * dx + s * dy
     yr = -s * dx + c * dy
-    nu, nv, au, av = camera.observe(xr, yr, states[..., 4])
-    return np.stack([nu, nv, au, av], axis=-1)
+    out = np.empty(np.shape(xr) + (4,))
+    out[..., 0], out[..., 1], out[..., 2], out[..., 3] = camera.observe(xr, yr, states[..., 4])
+    return out
 
 
 def _period(camera: EquirectCamera) -> float | None:
@@ -185,7 +186,8 @@ class BatchUKF:
         dx = X - x[:, None, :]
         dzw = dz * self.Wc[None, :, None]
         # sigma point 0 is the mean itself: its projection is h(x), the extent R is sized from
-        r = np.broadcast_to(measurement_var(self.camera, self.config, Z[:, 0, 3] - Z[:, 0, 1]), (len(x),))
+        r = measurement_var(self.camera, self.config, Z[:, 0, 3] - Z[:, 0, 1])
+        r = r if np.shape(r) == (len(x),) else np.full(len(x), r)
         S = np.swapaxes(dzw, 1, 2) @ dz + r[:, None, None] * np.eye(DIM_Z)  # sum_k Wc_k dz_k dz_k^T + R
         Pxz = np.swapaxes(dx, 1, 2) @ dzw  # sum_k Wc_k dx_k dz_k^T
         return MeasurementPrediction(z, S, Pxz)
