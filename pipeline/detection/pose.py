@@ -172,40 +172,8 @@ class PoseEstimator:
 
     # -- post-processing -----------------------------------------------------------------------
     def decode(self, output: np.ndarray, letterboxes: list[Letterbox], source: str | list[str] = "full") -> list[list[Skeleton]]:
-        """Raw [N, 56, A] output -> skeletons in each image's own pixels (threshold + NMS)."""
-        cfg = self.config
-        results: list[list[Skeleton]] = []
-        for i, lb in enumerate(letterboxes):
-            src = source if isinstance(source, str) else source[i]
-            scores = output[i, 4]
-            keep = np.flatnonzero(scores >= cfg.score_threshold)
-            if keep.size == 0:
-                results.append([])
-                continue
-            cand = output[i][:, keep]  # [56, k]
-            xywh = cand[:4].T.copy()  # [k, 4] (cx, cy, bw, bh) -> (x, y, bw, bh), float32 as the model gave it
-            xywh[:, :2] -= xywh[:, 2:] / 2
-            sel = cv2.dnn.NMSBoxes(xywh, cand[4], cfg.score_threshold, cfg.nms_iou)
-            sel = np.asarray(sel, dtype=int).reshape(-1)
-            if sel.size == 0:
-                results.append([])
-                continue
-            sel = sel[np.argsort(-cand[4, sel])]
-            inv = 1.0 / lb.scale
-            kp = cand[5:, sel].reshape(NUM_KEYPOINTS, 3, sel.size).transpose(2, 0, 1).astype(np.float64)  # [m, 17, 3]
-            # Joints are not clipped: one just past a crop's border is where the model puts it
-            # (the strategies wrap u and clamp v in the frame).
-            kp[..., 0] = (kp[..., 0] - lb.pad_x) * inv
-            kp[..., 1] = (kp[..., 1] - lb.pad_y) * inv
-            b = xywh[sel].astype(np.float64)
-            # (u0, v0, u1, v1) = ((x, y, x + bw, y + bh) - pad) / r, clipped into the image
-            corners = np.concatenate([b[:, :2], b[:, :2] + b[:, 2:]], axis=1)
-            corners -= (lb.pad_x, lb.pad_y, lb.pad_x, lb.pad_y)
-            corners *= inv
-            np.clip(corners, 0.0, (lb.width, lb.height, lb.width, lb.height), out=corners)
-            results.append([Skeleton(keypoints=k, box=tuple(box), score=score, source=src)
-                             for k, box, score in zip(kp, corners.tolist(), cand[4, sel].tolist())])
-        return results
+        """Raw [N, 56, A] output -> skeletons in each image's own pixels (`decode_output`)."""
+        return decode_output(output, letterboxes, self.config.score_threshold, self.config.nms_iou, source)
 
     # -- all three -----------------------------------------------------------------------------
     def infer(
@@ -271,3 +239,40 @@ def letterbox_into(canvas: np.ndarray, pads: list, images: list[np.ndarray], inp
             dst[...] = cv2.resize(img, (nw, nh), interpolation=cv2.INTER_LINEAR)
         boxes.append(lb)
     return boxes
+
+
+def decode_output(output: np.ndarray, letterboxes: list[Letterbox], score_threshold: float, nms_iou: float,
+                  source: str | list[str] = "full") -> list[list[Skeleton]]:
+    """Raw [N, 56, A] output -> per image its skeletons, best score first, in the image's own
+    pixels: anchors with score >= score_threshold, non-maximum suppression at nms_iou
+    (cv2.dnn.NMSBoxes on the (x, y, w, h) boxes, float32 as the model gave them), then
+    u = (x - pad_x) / r, v = (y - pad_y) / r for the joints (not clipped: one just past a crop's
+    border is where the model puts it; the strategies wrap u and clamp v in the frame) and for the
+    box corners (clipped into the image). Each image's survivors are mapped in one array step."""
+    results: list[list[Skeleton]] = []
+    for i, lb in enumerate(letterboxes):
+        src = source if isinstance(source, str) else source[i]
+        keep = np.flatnonzero(output[i, 4] >= score_threshold)
+        if keep.size == 0:
+            results.append([])
+            continue
+        cand = output[i][:, keep]  # [56, k]
+        xywh = cand[:4].T.copy()  # [k, 4] (cx, cy, bw, bh) -> (x, y, bw, bh)
+        xywh[:, :2] -= xywh[:, 2:] / 2
+        sel = np.asarray(cv2.dnn.NMSBoxes(xywh, cand[4], score_threshold, nms_iou), dtype=int).reshape(-1)
+        if sel.size == 0:
+            results.append([])
+            continue
+        sel = sel[np.argsort(-cand[4, sel])]
+        inv = 1.0 / lb.scale
+        kp = cand[5:, sel].reshape(NUM_KEYPOINTS, 3, sel.size).transpose(2, 0, 1).astype(np.float64)  # [m, 17, 3]
+        kp[..., 0] = (kp[..., 0] - lb.pad_x) * inv
+        kp[..., 1] = (kp[..., 1] - lb.pad_y) * inv
+        b = xywh[sel].astype(np.float64)
+        corners = np.concatenate([b[:, :2], b[:, :2] + b[:, 2:]], axis=1)  # (x, y, x + w, y + h)
+        corners -= (lb.pad_x, lb.pad_y, lb.pad_x, lb.pad_y)
+        corners *= inv
+        np.clip(corners, 0.0, (lb.width, lb.height, lb.width, lb.height), out=corners)
+        results.append([Skeleton(keypoints=k, box=tuple(box), score=score, source=src)
+                        for k, box, score in zip(kp, corners.tolist(), cand[4, sel].tolist())])
+    return results

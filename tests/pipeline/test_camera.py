@@ -81,3 +81,21 @@ def test_custom_fov():
 def test_wrap_deg():
     assert wrap_deg(190.0) == pytest.approx(-170.0)
     assert wrap_deg(-180.0) == pytest.approx(180.0)
+
+
+def test_observe_is_project_of_the_neck_and_of_the_ankle_exactly():
+    # observe shares rho, theta and the column between the two points: the same numbers as two
+    # project calls, to the last bit, seam (behind the robot) included
+    cam = EquirectCamera(1920, 960)
+    rng = np.random.default_rng(3)
+    x = np.concatenate([rng.uniform(-12, 12, 500), [-3.0, -3.0, 2.0]])
+    y = np.concatenate([rng.uniform(-12, 12, 500), [1e-12, -1e-12, 0.0]])
+    h = rng.uniform(1.0, 1.8, x.size)
+    nu, nv, au, av = cam.observe(x, y, h)
+    pn, pa = cam.project(x, y, h), cam.project(x, y, cam.ankle_height_m)
+    assert np.array_equal(nu, pn[0]) and np.array_equal(nv, pn[1])
+    assert np.array_equal(au, pa[0]) and np.array_equal(av, pa[1])
+    assert np.all((nu >= 0) & (nu < 1920))
+    nu[0] = -1.0  # two arrays, not one array twice
+    assert au[0] != -1.0
+    assert [float(c) for c in cam.observe(3.0, 0.0, 1.5)] == [float(c) for c in (*cam.project(3.0, 0.0, 1.5), *cam.project(3.0, 0.0, 0.1))]

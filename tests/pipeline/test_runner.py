@@ -224,3 +224,21 @@ def test_each_track_reports_its_position_covariance_in_the_robots_axes():
     turned = pipe._output(tr, pipe.target._status(None, True, False)).extra["cov"]
     p = tr.P[:2, :2]
     assert np.ravel(turned) == pytest.approx([p[1, 1], -p[0, 1], -p[1, 0], p[0, 0]], abs=1e-5)
+
+
+def test_the_frames_outputs_in_one_array_step_equal_each_tracks_own():
+    # _outputs transforms every track at once; each must equal what the track itself says
+    from pipeline.tracking.ground_frame import Pose2D
+
+    sim, images = _crowd(12)
+    pipe = TrackingPipeline(PanotrackConfig(), strategy=SimStrategy(sim), egomotion="none")
+    for i in range(12):
+        pipe.process(images[i], sim[i].frame, sim[i].t)
+    pipe.pose = Pose2D(0.4, -0.2, 2.5)  # a turned, moved robot
+    tracks = pipe.tracker.tracks
+    assert len(tracks) >= 2
+    status = pipe.target._status(None, True, False)
+    for tr, out in zip(tracks, pipe._outputs(tracks, status)):
+        assert (out.x, out.y) == tr.robot_position(pipe.pose) and (out.vx, out.vy) == tr.robot_velocity(pipe.pose)
+        assert out.to_json() == pipe._output(tr, status).to_json()
+    assert pipe._outputs([], status) == []

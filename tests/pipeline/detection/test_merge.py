@@ -5,7 +5,7 @@ from dataclasses import replace
 
 import pytest
 
-from pipeline.detection.merge import drop_cut_copies, merge_duplicates, merge_score, points_box, torso_box
+from pipeline.detection.merge import drop_cut_copies, merge_duplicates, merge_score, points_box, torso_box, torso_boxes
 
 from skeletons import skeleton, torso
 
@@ -148,3 +148,18 @@ def test_a_close_person_cut_below_in_both_tiles_still_yields_by_the_side_rule():
     cut = _torso_between(564, 575, 468, 504, "tile1")
     whole, cut = (replace(s, box=(s.box[0], s.box[1], s.box[2], 720.0)) for s in (whole, cut))  # feet below the band
     assert drop_cut_copies([whole, cut], TILE_REGIONS, 1920, 59, height=960, touch_px=2) == [whole]
+
+
+def test_both_merge_steps_share_one_frames_torso_boxes():
+    # a seam-crossing person seen by two tiles and a second person: the cache gives the same
+    # result as computing every torso box where it is needed, and holds each skeleton's box once
+    a, b = torso(1990, source="tile2", width=W), torso(1990 + 3, source="tile0", width=W)
+    c = torso(400, source="tile0", width=W)
+    regions = {"tile0": (-75.0, 0.0, 715.0, 480.0), "tile2": (565.0, 0.0, 1075.0, 480.0)}
+    cache: dict = {}
+    kept = drop_cut_copies([a, b, c], regions, W, strip_px=40.0, torso=cache)
+    assert kept == drop_cut_copies([a, b, c], regions, W, strip_px=40.0)
+    assert set(cache) == {id(a), id(b), id(c)} and cache[id(c)] == torso_box(c, W)
+    merged = merge_duplicates(kept, W, torso=cache)
+    assert merged == merge_duplicates(kept, W) and len(merged) == 2
+    assert torso_boxes([a, c], W, cache=cache) == [torso_box(a, W), torso_box(c, W)] == torso_boxes([a, c], W)

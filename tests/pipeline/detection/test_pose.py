@@ -143,3 +143,87 @@ def test_corrupt_cached_model_asks_for_fetch_again(tmp_path, monkeypatch):
     monkeypatch.delenv("PANOTRACK_MODEL", raising=False)
     with pytest.raises(ModelError, match="corrupt.*panotrack model fetch"):
         PoseEstimator()
+
+
+# -- decoding the raw output (decode_output: array steps, no model needed) ----------------------
+
+
+def _raw(anchors: list[tuple[float, float, float, float, float]]) -> np.ndarray:
+    """[1, 56, A] output: per anchor (cx, cy, w, h, score); joint j at (cx + j, cy), score 0.5."""
+    out = np.zeros((1, 56, len(anchors)), dtype=np.float32)
+    for a, (cx, cy, w, h, s) in enumerate(anchors):
+        out[0, :5, a] = (cx, cy, w, h, s)
+        out[0, 5::3, a] = cx + np.arange(17)
+        out[0, 6::3, a] = cy
+        out[0, 7::3, a] = 0.5
+    return out
+
+
+def test_decode_by_hand_threshold_nms_order_clip():
+    from pipeline.detection.pose import Letterbox, decode_output
+
+    lb = Letterbox(scale=0.5, pad_x=0, pad_y=20, width=200, height=120)  # input = image / 2 + (0, 20)
+    out = _raw([
+        (50, 60, 20, 40, 0.9),  # -> box (80, 40, 120, 120)
+        (51, 60, 20, 40, 0.8),  # the same person shifted 1 px: IoU 0.9, suppressed
+        (95, 30, 20, 20, 0.6),  # right edge past the image: u1 = 210 -> 200
+        (30, 70, 10, 10, 0.1),  # below the threshold 0.25
+        (10, 25, 10, 30, 0.7),  # top edge above the image: v0 = -20 -> 0
+    ])
+    [found] = decode_output(out, [lb], score_threshold=0.25, nms_iou=0.45, source="roi")
+    assert [s.score for s in found] == pytest.approx([0.9, 0.7, 0.6])  # best first
+    assert [s.box for s in found] == [(80.0, 40.0, 120.0, 120.0), (10.0, 0.0, 30.0, 40.0), (170.0, 0.0, 200.0, 40.0)]
+    assert all(type(b) is float for s in found for b in s.box) and all(s.source == "roi" for s in found)
+    kp = found[2].keypoints  # joints are not clipped: joint 16 at input x 95 + 16 -> u 222 > 200
+    assert kp.shape == (17, 3) and kp.dtype == np.float64
+    assert kp[16].tolist() == [222.0, 20.0, 0.5] and kp[0].tolist() == [190.0, 20.0, 0.5]
+
+
+def test_decode_of_nothing_above_the_threshold_is_empty():
+    from pipeline.detection.pose import Letterbox, decode_output
+
+    out = _raw([(50, 60, 20, 40, 0.2)])
+    assert decode_output(np.concatenate([out, out]), [Letterbox(1.0, 0, 0, 640, 320)] * 2, 0.25, 0.45, ["a", "b"]) == [[], []]
+
+
+def _decode_per_box(output, lb, thr, iou):
+    """The decoding formula one box at a time (the reference the array version is held to)."""
+    scores = output[4]
+    keep = np.flatnonzero(scores >= thr)
+    if keep.size == 0:
+        return []
+    cand = output[:, keep]
+    cx, cy, bw, bh = cand[0], cand[1], cand[2], cand[3]
+    xywh = np.stack([cx - bw / 2, cy - bh / 2, bw, bh], axis=1)
+    sel = np.asarray(cv2.dnn.NMSBoxes(xywh.tolist(), cand[4].tolist(), thr, iou), dtype=int).reshape(-1)
+    out = []
+    for j in sel[np.argsort(-cand[4, sel])]:
+        x, y, w, h = (float(v) for v in xywh[j])
+        box = (min(max((x - lb.pad_x) / lb.scale, 0.0), lb.width), min(max((y - lb.pad_y) / lb.scale, 0.0), lb.height),
+               min(max((x + w - lb.pad_x) / lb.scale, 0.0), lb.width), min(max((y + h - lb.pad_y) / lb.scale, 0.0), lb.height))
+        kp = cand[5:, j].reshape(17, 3).astype(np.float64)
+        kp[:, 0] = (kp[:, 0] - lb.pad_x) * (1.0 / lb.scale)
+        kp[:, 1] = (kp[:, 1] - lb.pad_y) * (1.0 / lb.scale)
+        out.append((box, kp, float(cand[4, j])))
+    return out
+
+
+def test_decode_equals_the_per_box_formula_on_random_outputs():
+    from pipeline.detection.pose import Letterbox, decode_output
+
+    rng = np.random.default_rng(7)
+    lbs = [Letterbox(1 / 3, 0, 0, 1920, 960), Letterbox(0.75, 16, 40, 768, 256)]
+    for _ in range(30):
+        out = np.empty((2, 56, 400), dtype=np.float32)
+        out[:, 0] = rng.uniform(-20, 660, (2, 400))
+        out[:, 1] = rng.uniform(-20, 340, (2, 400))
+        out[:, 2:4] = rng.uniform(2, 120, (2, 2, 400))
+        out[:, 4] = rng.uniform(0, 0.4, (2, 400))
+        out[:, 5:] = rng.uniform(-50, 700, (2, 51, 400))
+        got = decode_output(out, lbs, 0.25, 0.45, ["full", "roi"])
+        for i, lb in enumerate(lbs):
+            want = _decode_per_box(out[i], lb, 0.25, 0.45)
+            assert len(got[i]) == len(want)
+            for s, (box, kp, score) in zip(got[i], want):
+                assert s.box == pytest.approx(box, rel=1e-15, abs=1e-12) and s.score == score
+                assert np.array_equal(s.keypoints, kp)

@@ -14,6 +14,7 @@ from pipeline.detection.strategies import (
     make_strategy,
     roi_region,
     shift_skeleton,
+    shift_skeletons,
     tile_regions,
 )
 from pipeline.errors import InputError
@@ -55,6 +56,23 @@ def test_skeletons_from_a_wrapping_crop_come_back_modulo_w():
     assert back.keypoints[5, 0] == pytest.approx((70 - 15 - 75) % W)
     assert 0 <= back.box[0] < W and back.box[2] > W  # the box wraps: u1 > W
     assert back.keypoints[5, 1] == pytest.approx(450 + 240)
+
+
+def test_a_batchs_skeletons_shift_in_one_step_as_one_by_one():
+    # the crops of one batch, each with its own offset and name, shifted in one array step
+    found = [torso(70, width=10_000), torso(500, cv=100, width=10_000), torso(20, cv=900, width=10_000)]
+    before = [s.keypoints.copy() for s in found]
+    du, dv, src = [-75.0, 1700.0, 1900.0], [240.0, -150.0, 200.0], ["roi", "look3", "scan1"]
+    batch = shift_skeletons(found, du, dv, W, H, src)
+    for s, d_u, d_v, name, got in zip(found, du, dv, src, batch):
+        want = shift_skeleton(s, d_u, d_v, W, H, name)
+        assert np.array_equal(got.keypoints, want.keypoints) and got.box == want.box
+        assert (got.score, got.source) == (want.score, name)
+    assert batch[1].keypoints[5, 0] == pytest.approx((500 - 15 + 1700) % W)  # past the seam: mod W
+    assert batch[1].keypoints[:, 1].min() >= 0.0 and batch[2].keypoints[:, 1].max() <= H  # rows clamped
+    assert 0 <= batch[1].box[0] < W and batch[1].box[2] - batch[1].box[0] == pytest.approx(60)  # width kept
+    assert all(np.array_equal(s.keypoints, b) for s, b in zip(found, before))  # the inputs are untouched
+    assert shift_skeletons([], 1.0, 2.0, W, H, "full") == []
 
 
 def test_unknown_strategy_is_an_input_error():

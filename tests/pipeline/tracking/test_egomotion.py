@@ -164,3 +164,29 @@ def test_the_keyframe_spectra_give_the_ncc_of_the_two_bands():
         Bs, ms = np.roll(B, -s, axis=1), np.roll(m2, -s)
         direct = (A * Bs).sum() / np.sqrt((A * A * ms).sum() * (m1 * Bs * Bs).sum())
         assert want[s] == pytest.approx(direct, rel=1e-9)
+
+
+def _mask_by_index(boxes, W, H, cfg):
+    """column_mask's formula one column index at a time (np.arange modulo w)."""
+    w = cfg.band_width_px
+    m = np.ones(w, dtype=np.float32)
+    for u0, v0, u1, v1 in boxes:
+        if v1 < cfg.band[0] * H or v0 > cfg.band[1] * H:
+            continue
+        a, b = int(np.floor(u0 * w / W)) - 1, int(np.ceil(u1 * w / W)) + 1
+        m[np.arange(a, b + 1) % w] = 0.0
+    return m
+
+
+@pytest.mark.parametrize("boxes", [
+    [(100.0, 300.0, 180.0, 700.0)],  # inside
+    [(1890.0, 300.0, 1990.0, 700.0)],  # across the seam (u1 > W)
+    [(-40.0, 300.0, 30.0, 700.0)],  # across the seam (u0 < 0)
+    [(0.0, 300.0, 3.0, 700.0), (1919.0, 300.0, 1925.0, 700.0)],  # both edges
+    [(10.0, 300.0, 1915.0, 700.0)],  # nearly the whole width
+    [(-500.0, 300.0, 2500.0, 700.0)],  # wider than the panorama
+    [(100.0, 10.0, 200.0, 200.0), (700.0, 900.0, 800.0, 950.0)],  # above and below the band: no mask
+])
+def test_column_mask_slices_equal_the_index_formula(boxes):
+    cfg = EgomotionConfig()
+    assert np.array_equal(column_mask(boxes, 1920, 960, cfg), _mask_by_index(boxes, 1920, 960, cfg))

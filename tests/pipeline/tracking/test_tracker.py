@@ -281,3 +281,13 @@ def test_a_person_12_m_away_seen_every_fourth_frame_keeps_one_track():
     ref = dataclasses.replace(TrackerConfig(), delete_ref_range_m=0.0, measurement_ref_extent_px=0.0)
     ids_ref, tr_ref = run(ref)
     assert len(ids_ref) > 1  # the reference code's fixed limit and fixed R: born again and again
+
+
+def test_observations_group_by_the_parts_they_have():
+    from pipeline.tracking.association import Observations
+
+    nan = np.nan
+    obs = Observations(np.array([[10, 20, 12, 80], [nan, nan, 300, 90], [50, 60, nan, nan], [1, 2, 3, 4]], dtype=float))
+    assert obs.has_neck.tolist() == [True, False, True, True] and obs.has_ankle.tolist() == [True, True, False, True]
+    assert obs.patterns == {(0, 1, 2, 3): [0, 3], (2, 3): [1], (0, 1): [2]}
+    assert Observations(np.zeros((0, 4))).patterns == {}
