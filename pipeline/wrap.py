@@ -86,9 +86,9 @@ def circular_mean_u(us, width: float, weights=None) -> float:
     us = np.asarray(us, dtype=float)
     ang = us / width * 2.0 * np.pi
     if weights is None:  # (1 * x is x: no weights to multiply)
-        s, c = np.sum(np.sin(ang)), np.sum(np.cos(ang))
+        s, c = np.sin(ang).sum(), np.cos(ang).sum()
     else:
         w = np.asarray(weights, dtype=float)
-        s, c = np.sum(w * np.sin(ang)), np.sum(w * np.cos(ang))
+        s, c = (w * np.sin(ang)).sum(), (w * np.cos(ang)).sum()
     u = float(np.mod(np.arctan2(s, c) / (2.0 * np.pi) * width, width))
     return 0.0 if u >= width else u  # np.mod of a tiny negative number rounds up to exactly W

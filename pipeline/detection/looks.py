@@ -116,7 +116,7 @@ def looked_at(z: np.ndarray, regions: list[Box], width: int, full_reach_px: floa
         return np.ones(len(z), dtype=bool)
     out = (z[:, 3] - z[:, 1]) >= full_reach_px
     for i, row in enumerate(z):
-        if out[i] or not np.all(np.isfinite(row)):
+        if out[i] or not np.isfinite(row).all():
             continue
         out[i] = any(inside(r, row[0], row[1], width) and inside(r, row[2], row[3], width) for r in regions)
     return out

@@ -67,7 +67,7 @@ def merge_score(b1: Box, b2: Box, width: float) -> float:
 
 
 def skeleton_quality(skeleton: Skeleton) -> tuple[float, float]:
-    return (float(np.sum(skeleton.keypoints[:, 2])), float(skeleton.score))
+    return (float(skeleton.keypoints[:, 2].sum()), float(skeleton.score))
 
 
 def merge_duplicates(

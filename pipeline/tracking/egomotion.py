@@ -100,7 +100,7 @@ def ncc_of_spectra(a: BandSpectra, b: BandSpectra) -> np.ndarray:
     e2 = np.fft.irfft(np.conj(a.Fm) * b.FX2, n=w)
     with np.errstate(invalid="ignore", divide="ignore"):
         ncc = num / np.sqrt(np.maximum(e1 * e2, 1e-12))
-    return np.nan_to_num(ncc, nan=0.0)
+    return np.nan_to_num(ncc, copy=False, nan=0.0)  # (ncc is this function's own array)
 
 
 def masked_circular_ncc(f1: np.ndarray, m1: np.ndarray, f2: np.ndarray, m2: np.ndarray) -> np.ndarray:

@@ -268,7 +268,7 @@ class Tracker:
         keep = []
         for tr in self.tracks:
             limit = delete_limit(cfg, self._range(tr)) * (cfg.protected_delete_factor if tr.id in protected else 1.0)
-            dead = float(np.trace(tr.P)) >= limit or not np.all(np.isfinite(tr.x))
+            dead = float(tr.P.trace()) >= limit or not np.isfinite(tr.x).all()
             if not tr.confirmed and tr.misses >= cfg.tentative_max_misses:
                 dead = True
             if dead:
