@@ -334,17 +334,14 @@ class TrackingPipeline:
         return [self._output(tr, status, pos, vel, rot)
                 for tr, pos, vel in zip(tracks, zip(xr.tolist(), yr.tolist()), zip(vx.tolist(), vy.tolist()))]
 
-    def _output(self, tr: TrackState, status: TargetStatus, position=None, velocity=None, rot=None) -> TrackOutput:
-        """One track's TrackOutput; position, velocity (robot frame) and rot (robot axes ->
-        ground axes) when `_outputs` computed them already."""
-        x, y = tr.robot_position(self.pose) if position is None else position
-        vx, vy = tr.robot_velocity(self.pose) if velocity is None else velocity
+    def _output(self, tr: TrackState, status: TargetStatus, position, velocity, rot: np.ndarray) -> TrackOutput:
+        """One track's TrackOutput from its robot-frame position and velocity and the rotation
+        robot axes -> ground axes (`_outputs` computes them for the whole frame)."""
+        x, y = position
+        vx, vy = velocity
         nu, nv, au, av = self._projection(tr)
         det = tr.detection if tr.misses == 0 else None
         is_target = status.target_id is not None and tr.id == status.target_id
-        if rot is None:
-            c, s_ = np.cos(self.pose.yaw), np.sin(self.pose.yaw)
-            rot = np.array([[c, -s_], [s_, c]])
         cov = rot.T @ tr.P[:2, :2] @ rot
         extra = {
             "world": [round(float(tr.x[0]), 4), round(float(tr.x[1]), 4)],

@@ -42,15 +42,10 @@ from .pose import LetterboxedBatch, PoseEstimator, check_image
 DEFAULT_TILE_INPUT = (800, 480)
 
 
-def shift_skeleton(s: Skeleton, du: float, dv: float, width: float, height: float, source: str) -> Skeleton:
-    """A skeleton found in a crop whose top-left is (du, dv) in the frame -> frame pixels:
-    u mod W, v clamped into [0, H]; the box shifted, its u0 taken into [0, W) (normalize_box)."""
-    return shift_skeletons([s], du, dv, width, height, source)[0]
-
-
 def shift_skeletons(skeletons: list[Skeleton], du, dv, width: float, height: float, source) -> list[Skeleton]:
-    """`shift_skeleton` of each skeleton, in one array computation; du, dv and source either one
-    for all or one per skeleton (the crops of one batch)."""
+    """Skeletons found in a crop whose top-left is (du, dv) in the frame -> frame pixels: u mod W,
+    v clamped into [0, H]; each box shifted, its u0 taken into [0, W) (normalize_box). One array
+    computation; du, dv and source either one for all or one per skeleton (the crops of one batch)."""
     if not skeletons:
         return []
     n = len(skeletons)

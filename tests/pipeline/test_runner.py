@@ -221,13 +221,14 @@ def test_each_track_reports_its_position_covariance_in_the_robots_axes():
     out = next(t for t in r.tracks if t.id == tr.id)
     assert np.ravel(out.extra["cov"]) == pytest.approx(tr.P[:2, :2].ravel(), abs=1e-5)  # no turn: the ground's axes
     pipe.pose = Pose2D(0.0, 0.0, math.pi / 2)  # turned left by 90°: x_robot = y_ground, y_robot = -x_ground
-    turned = pipe._output(tr, pipe.target._status(None, True, False)).extra["cov"]
+    turned = pipe._outputs([tr], pipe.target._status(None, True, False))[0].extra["cov"]
     p = tr.P[:2, :2]
     assert np.ravel(turned) == pytest.approx([p[1, 1], -p[0, 1], -p[1, 0], p[0, 0]], abs=1e-5)
 
 
 def test_the_frames_outputs_in_one_array_step_equal_each_tracks_own():
-    # _outputs transforms every track at once; each must equal what the track itself says
+    # _outputs transforms every track at once; each must equal what the track itself says, and
+    # what the track alone gives
     from pipeline.tracking.ground_frame import Pose2D
 
     sim, images = _crowd(12)
@@ -240,5 +241,5 @@ def test_the_frames_outputs_in_one_array_step_equal_each_tracks_own():
     status = pipe.target._status(None, True, False)
     for tr, out in zip(tracks, pipe._outputs(tracks, status)):
         assert (out.x, out.y) == tr.robot_position(pipe.pose) and (out.vx, out.vy) == tr.robot_velocity(pipe.pose)
-        assert out.to_json() == pipe._output(tr, status).to_json()
+        assert out.to_json() == pipe._outputs([tr], status)[0].to_json()
     assert pipe._outputs([], status) == []

@@ -13,7 +13,6 @@ from pipeline.detection.strategies import (
     TilesStrategy,
     make_strategy,
     roi_region,
-    shift_skeleton,
     shift_skeletons,
     tile_regions,
 )
@@ -51,7 +50,7 @@ def test_roi_wraps_across_the_seam_and_stays_inside_rows():
 
 def test_skeletons_from_a_wrapping_crop_come_back_modulo_w():
     s = torso(70, width=10_000)  # found at column 70 of a crop starting at u = -75
-    back = shift_skeleton(s, -75.0, 240.0, W, H, "tile0")
+    [back] = shift_skeletons([s], -75.0, 240.0, W, H, "tile0")
     assert np.all((back.keypoints[:, 0] >= 0) & (back.keypoints[:, 0] < W))
     assert back.keypoints[5, 0] == pytest.approx((70 - 15 - 75) % W)
     assert 0 <= back.box[0] < W and back.box[2] > W  # the box wraps: u1 > W
@@ -65,7 +64,7 @@ def test_a_batchs_skeletons_shift_in_one_step_as_one_by_one():
     du, dv, src = [-75.0, 1700.0, 1900.0], [240.0, -150.0, 200.0], ["roi", "look3", "scan1"]
     batch = shift_skeletons(found, du, dv, W, H, src)
     for s, d_u, d_v, name, got in zip(found, du, dv, src, batch):
-        want = shift_skeleton(s, d_u, d_v, W, H, name)
+        [want] = shift_skeletons([s], d_u, d_v, W, H, name)  # alone, with scalar offsets
         assert np.array_equal(got.keypoints, want.keypoints) and got.box == want.box
         assert (got.score, got.source) == (want.score, name)
     assert batch[1].keypoints[5, 0] == pytest.approx((500 - 15 + 1700) % W)  # past the seam: mod W
