@@ -128,7 +128,7 @@ class FakeFactory:
         return p
 
 
-def wait_until(pred, timeout: float = 10.0, step: float = 0.02, what: str = "condition"):
+def wait_until(pred, timeout: float = 30.0, step: float = 0.02, what: str = "condition"):
     end = time.monotonic() + timeout
     while time.monotonic() < end:
         v = pred()

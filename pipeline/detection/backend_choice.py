@@ -41,7 +41,7 @@ from ..errors import InputError
 from ..io.atomic import atomic_write_json
 from ..types import Detection
 from . import model_store
-from .backends import BACKEND_NAMES, INT8_MISSING, BackendUnavailable, import_openvino
+from .backends import BACKEND_NAMES, INT8_MISSING, BackendUnavailable, cpu_capabilities, import_openvino
 
 log = logging.getLogger("panotrack.backend")
 REFERENCE = ("onnxruntime", "fp32")
@@ -234,7 +234,7 @@ def candidates(model_path=None) -> list[tuple[str, str]]:
         ov = import_openvino()
     except ImportError:
         return out
-    caps = ov.Core().get_property("CPU", "OPTIMIZATION_CAPABILITIES")
+    caps = cpu_capabilities(ov.Core())
     out.append(("openvino", "fp32"))
     if "BF16" in caps:
         out.append(("openvino", "bf16"))

@@ -128,6 +128,18 @@ def import_openvino():
 OV_PRECISION = {"fp32": "f32", "bf16": "bf16"}
 
 
+def cpu_capabilities(core=None) -> tuple[str, ...]:
+    """What OpenVINO says this CPU can compute in (`OPTIMIZATION_CAPABILITIES`: "FP32", "INT8",
+    "BF16" on AVX-512 BF16 or AMX, ...); the one place the rest of panotrack (and its tests, which
+    fake it) asks. Empty without OpenVINO."""
+    if core is None:
+        try:
+            core = import_openvino().Core()
+        except ImportError:
+            return ()
+    return tuple(core.get_property("CPU", "OPTIMIZATION_CAPABILITIES"))
+
+
 def openvino_config(threads: int, precision: str | None) -> dict:
     """compile_model properties: latency (one request at a time), `threads` threads, and the
     precision hint unless the device default is wanted (None)."""
@@ -154,8 +166,7 @@ class OpenVinoBackend:
             self.model_path = int8_model_for(self.model_path).xml
         self.threads = threads
         self.core = ov.Core()
-        caps = self.core.get_property("CPU", "OPTIMIZATION_CAPABILITIES")
-        if precision == "bf16" and "BF16" not in caps:
+        if precision == "bf16" and "BF16" not in cpu_capabilities(self.core):
             raise BackendUnavailable("precision bf16 is not supported by this CPU (OpenVINO lists no BF16 capability)")
         self._hint = None if precision == "auto" else ("fp32" if self.int8 else precision)
         self._compiled: dict[tuple, object] = {}  # (N, h, w) -> infer request

@@ -1,6 +1,7 @@
 """Fixtures of the browser tests here: one headless Debian chromium per module (the tests fail,
 not skip, without it) and a fresh page per test whose JavaScript errors fail the test. A module
-sets its page size with VIEWPORT."""
+sets its page size with VIEWPORT. Waits are on events (a page condition), never on a fixed time;
+their generous limit is a hang guard, not a speed requirement."""
 from __future__ import annotations
 
 from pathlib import Path
@@ -26,6 +27,8 @@ def browser():
 @pytest.fixture
 def page(browser, request):
     ctx = browser.new_context(viewport=getattr(request.module, "VIEWPORT", {"width": 1280, "height": 800}))
+    # waits end when their condition holds; the long default only matters on a busy machine
+    ctx.set_default_timeout(60_000)
     pg = ctx.new_page()
     errors = []
     pg.on("pageerror", lambda e: errors.append(str(e)))

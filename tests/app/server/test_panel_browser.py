@@ -51,7 +51,7 @@ def server(served):
 
 def open_panel(page, base, video, frame=0):
     page.goto(f"{base}/annotate.html?video={video}&frame={frame}")
-    page.wait_for_function("window.panel && window.panel.ready && window.panel.state.imgFrame === %d" % frame, timeout=15000)
+    page.wait_for_function("window.panel && window.panel.ready && window.panel.state.imgFrame === %d" % frame, timeout=60_000)
     box = page.locator("#canvas").bounding_box()
     view = page.evaluate("({...window.panel.state.view})")
     return box, View(view["scale"], view["ox"], view["oy"])
@@ -255,7 +255,7 @@ def test_a_stale_tab_reloads_and_keeps_the_users_click(server, page):
     assert r.status_code == 200 and r.json()["version"] == 2
     # this tab's next click is based on version 1: 409, reload, re-apply, save
     click(page, box, 590, 520)
-    page.wait_for_function("window.panel.state.baseVersion === 3", timeout=10000)
+    page.wait_for_function("window.panel.state.baseVersion === 3", timeout=60_000)
     doc = saved(settings, "conflict")
     assert doc.version == 3
     kp1 = joints_of(doc, 0, 1)
@@ -336,7 +336,7 @@ def test_review_playback_legend_and_the_zoom_readout(server, page):
     page.locator("#canvas").focus()
     page.keyboard.press(" ")
     page.wait_for_function("window.panel.state.playing")
-    page.wait_for_function("!window.panel.state.playing && window.panel.state.frame === %d" % (FRAMES - 1), timeout=15000)
+    page.wait_for_function("!window.panel.state.playing && window.panel.state.frame === %d" % (FRAMES - 1), timeout=60_000)
     assert page.locator("#frame-input").input_value() == str(FRAMES - 1)
     # a click on the canvas stops a review at once
     page.keyboard.press("Home")
@@ -401,7 +401,7 @@ def test_the_video_being_watched_opens_first_and_3d_view_shows_it(served, page, 
     s = app.state.sessions.create(open_source_spec(str(outside), settings, trusted=True), autoplay=False)
     try:
         page.goto(f"{base}/annotate.html")
-        page.wait_for_function("window.panel && window.panel.ready && window.panel.state.imgFrame === 0", timeout=15000)
+        page.wait_for_function("window.panel && window.panel.ready && window.panel.state.imgFrame === 0", timeout=60_000)
         assert page.evaluate("window.panel.state.video") == "watched.mp4"
         assert "watched.mp4" in page.locator("#video-select").inner_text()
         assert page.locator("#link-3d").get_attribute("href") == "/?video=watched.mp4"

@@ -69,8 +69,8 @@ def test_serve_shows_robot_tracks_skeletons_and_advancing_frames(tmp_path):
                 n1, f1 = page.evaluate("[window.__panotrack.framesSeen, window.__panotrack.lastFrame.frame]")
                 page.click("#btn-play")  # again from the start (from the cache)
                 page.wait_for_function(f"window.__panotrack.framesSeen >= {n1 + 2}"
-                                       f" && window.__panotrack.lastFrame.frame != {f1}", timeout=30_000)
-                page.wait_for_function("window.__panotrack.imagesShown >= 1", timeout=30_000)
+                                       f" && window.__panotrack.lastFrame.frame != {f1}", timeout=60_000)
+                page.wait_for_function("window.__panotrack.imagesShown >= 1", timeout=60_000)
                 deadline = time.monotonic() + 30
                 nodes: list[str] = []
                 while time.monotonic() < deadline:
@@ -95,7 +95,7 @@ def test_serve_shows_robot_tracks_skeletons_and_advancing_frames(tmp_path):
                 player = browser.new_page()
                 player.goto((tmp_path / "demo.html").as_uri())
                 player.wait_for_function("() => window.__viserSceneTree && Object.keys(window.__viserSceneTree.getState())"
-                                         ".some(n => n.startsWith('/tracks/') && n.endsWith('/skeleton'))", timeout=30_000)
+                                         ".some(n => n.startsWith('/tracks/') && n.endsWith('/skeleton'))", timeout=60_000)
                 assert "/robot/camera" in player.evaluate("() => Object.keys(window.__viserSceneTree.getState())")
             finally:
                 browser.close()
@@ -136,7 +136,7 @@ def test_click_a_person_in_the_panorama_and_make_them_the_target(tmp_path):
                 sid = page.evaluate("window.__panotrack.session")
                 page.evaluate(f"fetch('/api/sessions/{sid}/control', {{method: 'POST', headers: {{'Content-Type': 'application/json'}},"
                               " body: JSON.stringify({action: 'seek', value: 10})})")
-                page.wait_for_function("window.__panotrack.imgFrame === 10 && window.__panotrack.lastFrame.frame === 10", timeout=20_000)
+                page.wait_for_function("window.__panotrack.imgFrame === 10 && window.__panotrack.lastFrame.frame === 10", timeout=60_000)
                 shown = page.evaluate("window.__panotrack.results.get(10)")
                 old = shown["target_id"]
                 other = [t for t in shown["tracks"] if t["confirmed"] and not t["is_target"] and t["box"]]
@@ -159,8 +159,8 @@ def test_click_a_person_in_the_panorama_and_make_them_the_target(tmp_path):
                     window.__ws = ws;""")
                 page.wait_for_function("window.__ws.readyState === 1")
                 page.keyboard.press("t")
-                page.wait_for_function("window.__panotrack.handover !== null", timeout=10_000)
-                page.wait_for_function("window.__panotrack.info.cached === 11", timeout=20_000)  # frames after 10 dropped
+                page.wait_for_function("window.__panotrack.handover !== null", timeout=60_000)
+                page.wait_for_function("window.__panotrack.info.cached === 11", timeout=60_000)  # frames after 10 dropped
                 page.keyboard.press(" ")
                 page.wait_for_function("window.__heard.filter(m => m.frame > 10).length >= 5", timeout=60_000)
                 heard = [m for m in page.evaluate("window.__heard") if m["frame"] > 10]

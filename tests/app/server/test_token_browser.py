@@ -23,7 +23,7 @@ def test_the_page_runs_on_the_cookie_and_no_url_after_the_first_carries_the_toke
     page.on("request", lambda r: urls.append(r.url))
     with serve_in_thread(create_app(settings, processor_factory=FakeFactory())) as base:
         page.goto(base + "/?token=s3cret")
-        page.wait_for_function("window.__panotrack.framesSeen >= 2 && window.__panotrack.imagesShown >= 1", timeout=15_000)
+        page.wait_for_function("window.__panotrack.framesSeen >= 2 && window.__panotrack.imagesShown >= 1", timeout=60_000)
         assert "token" not in page.url
         with_token = [u for u in urls if "token=" in u]
         assert with_token == [base + "/?token=s3cret"], with_token

@@ -94,22 +94,22 @@ def test_the_session_waits_for_the_page_then_plays_from_the_start(server, page):
     time.sleep(0.3)
     assert not s.played and not s.playing and s.stats.processed == 1
     page.goto(base + "/")
-    page.wait_for_function("window.__panotrack.info && window.__panotrack.info.played", timeout=10_000)
-    page.wait_for_function(f"window.__panotrack.info.state === 'ended'", timeout=20_000)
+    page.wait_for_function("window.__panotrack.info && window.__panotrack.info.played", timeout=60_000)
+    page.wait_for_function(f"window.__panotrack.info.state === 'ended'", timeout=60_000)
     assert s.results()[0].frame == 0 and len(s.results()) == FRAMES
 
 
 def test_legend_help_readout_words_and_parameters(server, page):
     base, app = server
     page.goto(base + "/")
-    page.wait_for_function("window.__panotrack.framesSeen >= 1 && window.__panotrack.info", timeout=10_000)
+    page.wait_for_function("window.__panotrack.framesSeen >= 1 && window.__panotrack.info", timeout=60_000)
     # the legend is up for a newcomer, L hides it and brings it back, and the choice is remembered
     assert page.locator("#legend").is_visible()
     assert "the target" in page.locator("#legend").inner_text() and "analysed at full resolution" in page.locator("#legend").inner_text()
     page.keyboard.press("l")
     assert not page.locator("#legend").is_visible()
     page.reload()
-    page.wait_for_function("window.__panotrack.info", timeout=10_000)
+    page.wait_for_function("window.__panotrack.info", timeout=60_000)
     assert not page.locator("#legend").is_visible()
     page.keyboard.press("L")
     assert page.locator("#legend").is_visible()
@@ -141,10 +141,10 @@ def test_loop_seek_marks_and_transport(server, page):
     base, app = server
     s = session_of(app)
     page.goto(base + "/")
-    page.wait_for_function("window.__panotrack.info && window.__panotrack.info.state === 'ended'", timeout=20_000)
+    page.wait_for_function("window.__panotrack.info && window.__panotrack.info.state === 'ended'", timeout=60_000)
     # the seek bar's marks: the loss at frame 8 and the ID change at 12
     page.wait_for_function("window.__panotrack.timeline && window.__panotrack.timeline.processed_count === %d" % FRAMES,
-                           timeout=10_000)
+                           timeout=60_000)
     events = page.evaluate("window.__panotrack.timeline.events")
     assert {"frame": 8, "kind": "lost", "from": 1} in events
     assert {"frame": 12, "kind": "id_change", "from": 1, "to": 2} in events
@@ -178,9 +178,9 @@ def test_loop_seek_marks_and_transport(server, page):
 def test_click_a_person_in_the_panorama_to_inspect_them(server, page):
     base, app = server
     page.goto(base + "/")
-    page.wait_for_function("window.__panotrack.info && window.__panotrack.info.cached === %d" % FRAMES, timeout=20_000)
+    page.wait_for_function("window.__panotrack.info && window.__panotrack.info.cached === %d" % FRAMES, timeout=60_000)
     page.keyboard.press("Home")
-    page.wait_for_function("window.__panotrack.imgFrame === 0 && window.__panotrack.lastFrame.frame === 0", timeout=10_000)
+    page.wait_for_function("window.__panotrack.imgFrame === 0 && window.__panotrack.lastFrame.frame === 0", timeout=60_000)
     # person 2's neck, from the camera model, in the image's on-screen pixels
     cam = EquirectCamera(W, H)
     x, y = walker(2, 0)
@@ -220,14 +220,14 @@ def test_the_page_says_which_settings_made_the_frame_shown(server, page):
     page says in a sentence that the frame shown came from the earlier settings."""
     base, app = server
     page.goto(base + "/")
-    page.wait_for_function("window.__panotrack.info && window.__panotrack.info.cached === %d" % FRAMES, timeout=20_000)
+    page.wait_for_function("window.__panotrack.info && window.__panotrack.info.cached === %d" % FRAMES, timeout=60_000)
     sid = page.evaluate("window.__panotrack.session")
     page.evaluate(f"""fetch('/api/sessions/{sid}/control', {{method: 'POST', headers: {{'Content-Type': 'application/json'}},
         body: JSON.stringify({{action: 'seek', value: 5}})}})""")
     page.wait_for_function("window.__panotrack.lastFrame.frame === 5")
     assert not page.locator("#settings-note").is_visible()
     page.select_option("#strategy", "roi")
-    page.wait_for_function("!document.getElementById('settings-note').hidden", timeout=10_000)
+    page.wait_for_function("!document.getElementById('settings-note').hidden", timeout=60_000)
     note = page.locator("#settings-note").inner_text()
     assert note.startswith("Frame 5 was tracked with tiles, defaults. Your settings (roi, defaults) apply"), note
     # the worker logs the event after the page has its answer: give it a moment. The whole log is
@@ -255,7 +255,7 @@ def test_the_api_docs_load_with_the_network_off(server, browser):
     ctx.route("**/*", gate)
     page = ctx.new_page()
     page.goto(base + "/docs")
-    page.wait_for_selector(".swagger-ui .opblock", timeout=15_000)
+    page.wait_for_selector(".swagger-ui .opblock", timeout=60_000)
     assert page.locator(".swagger-ui .opblock").count() > 20
     assert "panotrack server" in page.locator(".swagger-ui .title").inner_text()
     ctx.close()

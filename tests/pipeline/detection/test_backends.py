@@ -68,13 +68,43 @@ def test_openvino_config_by_precision():
     assert backends.openvino_config(4, "fp32")["INFERENCE_PRECISION_HINT"] == "f32"
 
 
+def _faked_capabilities(monkeypatch, caps):
+    """This CPU as OpenVINO would describe another one (the real compile still runs on this one)."""
+    monkeypatch.setattr(backends, "cpu_capabilities", lambda core=None: tuple(caps))
+    monkeypatch.setattr(backend_choice, "cpu_capabilities", lambda core=None: tuple(caps))
+
+
+def test_bf16_on_a_cpu_without_it_is_a_one_line_error(monkeypatch, tmp_path):
+    pytest.importorskip("openvino")
+    _faked_capabilities(monkeypatch, ["FP32", "INT8", "BIN", "EXPORT_IMPORT"])  # an AVX2-only CPU
+    with pytest.raises(BackendUnavailable, match="precision bf16 is not supported by this CPU"):
+        open_backend("openvino", "bf16", tmp_path / "m.onnx", threads=1)
+
+
+@pytest.mark.parametrize("caps, offered", [
+    (["FP32", "INT8", "BIN", "EXPORT_IMPORT"], {("onnxruntime", "fp32"), ("openvino", "fp32")}),  # AVX2 only
+    (["FP32", "BF16", "INT8", "BIN", "EXPORT_IMPORT"], {("onnxruntime", "fp32"), ("openvino", "fp32"), ("openvino", "bf16")}),
+])
+def test_auto_tries_bf16_only_where_the_cpu_lists_it(monkeypatch, caps, offered):
+    pytest.importorskip("openvino")
+    _faked_capabilities(monkeypatch, caps)
+    monkeypatch.setattr(backend_choice, "int8_tag", lambda model_path: None)  # no int8 provisioned
+    assert set(backend_choice.candidates()) == offered and backend_choice.candidates()[0] == backend_choice.REFERENCE
+
+
 # -- the real model -----------------------------------------------------------------------------
+
+
+def _has_bf16() -> bool:
+    return "BF16" in backends.cpu_capabilities()
 
 
 @pytest.fixture
 def auto_is_openvino(monkeypatch):
-    """`auto` resolved to OpenVINO bf16 whatever this machine's cache says."""
-    monkeypatch.setattr(backend_choice, "resolve", lambda backend, precision, *a, **k: ("openvino", "bf16") if backend == "auto" else (backend, precision))
+    """`auto` resolved to OpenVINO whatever this machine's cache says, in the best precision this
+    CPU has (bf16 where OpenVINO lists it, else fp32): the fallbacks below are the same on both."""
+    best = "bf16" if _has_bf16() else "fp32"
+    monkeypatch.setattr(backend_choice, "resolve", lambda backend, precision, *a, **k: ("openvino", best) if backend == "auto" else (backend, precision))
     backend_choice.say_once.cache_clear()
 
 
@@ -147,6 +177,7 @@ def test_openvino_fp32_gives_onnxruntimes_raw_output(reference, photos, size, n)
 
 
 @pytest.mark.model
+@pytest.mark.skipif(not _has_bf16(), reason="this CPU has no bf16 (OpenVINO lists no BF16 capability: no AVX-512 BF16, no AMX)")
 def test_openvino_bf16_finds_the_same_people_within_a_pixel(reference, photos):
     import threading
 

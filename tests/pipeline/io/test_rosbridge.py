@@ -89,7 +89,9 @@ def test_reconnects_after_the_bridge_restarts_and_advertises_again(stub):
         t0 = time.perf_counter()
         for r in frames[1:40]:
             pub.publish(r)
-        assert time.perf_counter() - t0 < 0.1
+        # a publish that waited for the bridge would take a reconnect delay (0.1-0.5 s) each, ~10 s
+        # for these 39; the bound sits far from both that and a busy machine's queue puts
+        assert time.perf_counter() - t0 < 3.0
         wait_for(lambda: pub.counts["dropped_disconnected"] + pub.counts["dropped_queue"] >= 37, what="the drops")
         stub.start(port)
         wait_for(lambda: pub.connected, timeout=15, what="the reconnection")
@@ -139,7 +141,7 @@ def test_no_bridge_at_all_drops_and_counts_without_blocking():
         t0 = time.perf_counter()
         for r in frames[:50]:
             pub.publish(r)
-        assert time.perf_counter() - t0 < 0.1
+        assert time.perf_counter() - t0 < 3.0  # waiting on the refused connection: >= 0.1 s a frame
         wait_for(lambda: pub.counts["dropped_queue"] + pub.counts["dropped_disconnected"] == 50, what="every frame counted")
         assert pub.counts["published"] == 0 and not pub.connected
     finally:
