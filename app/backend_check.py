@@ -13,8 +13,8 @@ CHECK_FRAMES = (("crowd_five", 30), ("seam_crossings", 60), ("far_target", 90), 
 
 def rendered(frames) -> list[np.ndarray]:
     """The panoramas of (scene, frame) pairs (a frame past a scene's end: its last one)."""
-    from pipeline.scenes.render import SceneRenderer
-    from pipeline.scenes.suite import get_scene
+    from panotrack.pipeline.scenes.render import SceneRenderer
+    from panotrack.pipeline.scenes.suite import get_scene
 
     out, renderers = [], {}
     for name, frame in frames:

@@ -22,7 +22,7 @@ import pkgutil  # noqa: E402
 import signal  # noqa: E402
 import sys  # noqa: E402
 
-from pipeline.errors import PanotrackError  # noqa: E402
+from panotrack.pipeline.errors import PanotrackError  # noqa: E402
 
 from . import commands  # noqa: E402
 

@@ -19,9 +19,9 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from pipeline.errors import InputError
-from pipeline.io.sources import FrameSource
-from pipeline.types import FrameResult
+from panotrack.pipeline.errors import InputError
+from panotrack.pipeline.io.sources import FrameSource
+from panotrack.pipeline.types import FrameResult
 
 DEFAULT_BAG_IMAGE_WIDTH = 960  # half a 1920x960 panorama: ~4-5 ms a frame to draw and encode, ~110 MB a minute at 30 fps
 
@@ -52,7 +52,7 @@ def add_robot_output_flags(p: argparse.ArgumentParser, bag: bool = True) -> None
 def open_input(args, path, decode_threads: int | None = None) -> FrameSource:
     """The input source with the --image-topic of args (an error for a non-bag input);
     decode_threads: a video's FFmpeg threads (sources.VideoSource)."""
-    from pipeline.io.sources import open_source
+    from panotrack.pipeline.io.sources import open_source
 
     return open_source(path, image_topic=getattr(args, "image_topic", None), decode_threads=decode_threads)
 
@@ -80,7 +80,7 @@ def csv_odometry(args) -> InputOdometry | None:
     csv = getattr(args, "odometry", None)
     if not csv:
         return None
-    from pipeline.tracking.odometry import CsvOdometry
+    from panotrack.pipeline.tracking.odometry import CsvOdometry
 
     return InputOdometry(CsvOdometry(csv), f"csv {csv}")
 
@@ -92,7 +92,7 @@ def input_odometry(args, source: FrameSource, csv: InputOdometry | None = None) 
         return csv
     if source.kind != "bag":
         return InputOdometry(None, None)
-    from pipeline.io.bag_odometry import read_bag_odometry
+    from panotrack.pipeline.io.bag_odometry import read_bag_odometry
 
     odo = read_bag_odometry(source.path, source.clock, odom_topic=getattr(args, "odom_topic", None),
                             odom_frame=getattr(args, "odom_frame", "odom"), base_frame=getattr(args, "base_frame", "base_link"))
@@ -151,7 +151,7 @@ class RobotOutputs:
 
 def overlay_jpeg(width: int | None, quality: int):
     """(image, result) -> JPEG of the frame with the server's overlays, `width` px wide (None: full)."""
-    from app.server.panorama_jpeg import render_overlay
+    from panotrack.app.server.panorama_jpeg import render_overlay
 
     def encode(image: np.ndarray, result: FrameResult) -> bytes:
         return render_overlay(image, result, width or image.shape[1], quality=quality)
@@ -162,7 +162,7 @@ def overlay_jpeg(width: int | None, quality: int):
 def robot_outputs(args, source: FrameSource | None, tf: bool = True) -> RobotOutputs:
     """The outputs named by args (none: an empty RobotOutputs); the bag target is checked first.
     tf: publish odom -> base_link (only when the run has odometry or ego-motion)."""
-    from pipeline.io.ros_messages import JPEG_QUALITY, RosOutputOptions
+    from panotrack.pipeline.io.ros_messages import JPEG_QUALITY, RosOutputOptions
 
     out_bag = getattr(args, "out_bag", None)
     if getattr(args, "bag_images", False) and not out_bag:
@@ -173,7 +173,7 @@ def robot_outputs(args, source: FrameSource | None, tf: bool = True) -> RobotOut
     origin = time_origin_ns(source)
     outputs = RobotOutputs()
     if out_bag:
-        from pipeline.io.bag_recorder import BagRecorder
+        from panotrack.pipeline.io.bag_recorder import BagRecorder
 
         images = bool(getattr(args, "bag_images", False))
         options = RosOutputOptions(time_origin_ns=origin, images=images, image_width=width or None, tf=tf)
@@ -181,7 +181,7 @@ def robot_outputs(args, source: FrameSource | None, tf: bool = True) -> RobotOut
         outputs.wants_images = images
     url = getattr(args, "rosbridge", None)
     if url:
-        from pipeline.io.rosbridge import RosbridgePublisher
+        from panotrack.pipeline.io.rosbridge import RosbridgePublisher
 
         try:
             outputs.rosbridge = RosbridgePublisher(url, RosOutputOptions(time_origin_ns=origin, tf=tf))

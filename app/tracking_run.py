@@ -14,9 +14,9 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Callable
 
-from pipeline.errors import InputError
-from pipeline.io.tracks_jsonl import PREFETCH_FRAMES, LoopClock, RunTally, TracksWriter, run_video
-from pipeline.types import FrameResult
+from panotrack.pipeline.errors import InputError
+from panotrack.pipeline.io.tracks_jsonl import PREFETCH_FRAMES, LoopClock, RunTally, TracksWriter, run_video
+from panotrack.pipeline.types import FrameResult
 
 from .robot_io import ImageKeeper, RobotOutputs
 

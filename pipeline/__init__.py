@@ -1,22 +1,8 @@
-"""panotrack's tracker as a library: people in 360° equirectangular video, tracked on the ground
-around a robot, after *People Tracking in Panoramic Video for Guiding Robots* (Bacchin, Berno,
-Menegatti, Pretto). No web, no global state; `app/` composes it.
+"""panotrack's tracker as a library (`panotrack.pipeline`): people in 360° equirectangular video,
+tracked on the ground around a robot, after *People Tracking in Panoramic Video for Guiding
+Robots* (Bacchin, Berno, Menegatti, Pretto). No web, no global state; `panotrack.app` composes
+it. The package `panotrack` is the front door (its docstring runs the example).
 
-Open a video, run the pipeline, read the tracks:
-
-    >>> from pipeline.io.sources import open_source
-    >>> from pipeline.io.tracks_jsonl import TracksWriter, read_tracks, run_video
-    >>> from pipeline.runner import TrackingPipeline
-    >>> pipeline = TrackingPipeline(strategy_name="roi")  # detection: "full", "tiles" or "roi"
-    >>> with open_source(video) as source, TracksWriter("tracks.jsonl") as out:
-    ...     frames = run_video(pipeline, source, out.write, max_frames=30)
-    >>> log = read_tracks("tracks.jsonl")  # one FrameResult per frame (DESIGN.md contract)
-    >>> last = log.frames[frames - 1]
-    >>> target = next(t for t in last.tracks if t.id == last.target_id)
-    >>> target.is_target and 0.0 < (target.x ** 2 + target.y ** 2) ** 0.5 < 15.0  # metres, robot frame
-    True
-
-`pipeline.process(image, index, t)` is the same step for one frame (a live camera, a bag).
 The parts, in the order a frame meets them:
 
     io/          frame sources (files, cameras, streams); the tracks JSONL and annotation contracts

@@ -11,12 +11,12 @@ Arguments: scenes of the suite, frames per scene, {label: params by pipeline.con
 import json, sys, time
 from pathlib import Path
 import numpy as np
-from pipeline.config import PanotrackConfig, apply_params
-from pipeline.scenes.cache import ensure_scene
-from app.bench.paper_comparison import BenchVideo, run_bench, summarise
-from pipeline.detection.pose import PoseEstimator
-from pipeline.runner import TrackingPipeline
-from pipeline.tracking.odometry import CsvOdometry
+from panotrack.pipeline.config import PanotrackConfig, apply_params
+from panotrack.pipeline.scenes.cache import ensure_scene
+from panotrack.app.bench.paper_comparison import BenchVideo, run_bench, summarise
+from panotrack.pipeline.detection.pose import PoseEstimator
+from panotrack.pipeline.runner import TrackingPipeline
+from panotrack.pipeline.tracking.odometry import CsvOdometry
 
 scenes = sys.argv[1].split(",")
 frames = int(sys.argv[2])

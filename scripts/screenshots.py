@@ -18,11 +18,11 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
-from app.bench.local_server import serve_in_thread  # noqa: E402
-from app.bench.viewer import CHROMIUM, CHROMIUM_ARGS  # noqa: E402
-from app.server.main import create_app  # noqa: E402
-from app.server.settings import Settings  # noqa: E402
-from pipeline.scenes.cache import ensure_scene  # noqa: E402
+from panotrack.app.bench.local_server import serve_in_thread  # noqa: E402
+from panotrack.app.bench.viewer import CHROMIUM, CHROMIUM_ARGS  # noqa: E402
+from panotrack.app.server.main import create_app  # noqa: E402
+from panotrack.app.server.settings import Settings  # noqa: E402
+from panotrack.pipeline.scenes.cache import ensure_scene  # noqa: E402
 
 OUT = ROOT / "docs" / "img"
 VIEWPORT = {"width": 1400, "height": 860}

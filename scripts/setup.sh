@@ -36,7 +36,7 @@ echo "[setup] installing panotrack into .venv"
 # trackeval (HOTA) without its dependencies: its metadata pulls opencv-python, which would shadow
 # the headless OpenCV wheel (FACTS.md); everything it needs at run time is already installed.
 .venv/bin/python -m pip install --quiet --disable-pip-version-check --no-deps trackeval==1.3.0 2>&1 | grep -v "is ignored" || true
-.venv/bin/python -c "import pipeline, app, cv2, onnxruntime, viser, filterpy, trackeval" >/dev/null \
+.venv/bin/python -c "import panotrack.pipeline, panotrack.app, cv2, onnxruntime, viser, filterpy, trackeval" >/dev/null \
   || { echo "[setup] install failed" >&2; exit 1; }
 
 echo "[setup] provisioning the pose model"

@@ -7,7 +7,7 @@ import time
 from dataclasses import dataclass
 from pathlib import Path
 
-from app.batch.task import TaskResult, worker_id
+from panotrack.app.batch.task import TaskResult, worker_id
 
 
 @dataclass(frozen=True)

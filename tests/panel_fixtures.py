@@ -12,7 +12,7 @@ from pathlib import Path
 import cv2
 import numpy as np
 
-from pipeline.camera import EquirectCamera
+from panotrack.pipeline.camera import EquirectCamera
 
 W, H, FRAMES, FPS = 640, 320, 30, 10.0
 NECK_HEIGHT = 1.4
@@ -70,7 +70,7 @@ def write_tracks(path: Path, frames, lost=()) -> Path:
 
 
 def settings_for(tmp: Path, **kw):
-    from app.server.settings import Settings
+    from panotrack.app.server.settings import Settings
 
     data = tmp / "data"
     data.mkdir(parents=True, exist_ok=True)

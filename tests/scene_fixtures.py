@@ -1,7 +1,7 @@
 """Helpers for the scene tests: a synthetic cut-out with marked neck and ankles."""
 import numpy as np
 
-from pipeline.scenes.people import CutOut
+from panotrack.pipeline.scenes.people import CutOut
 
 
 def marker_cutout(neck=(20.5, 40.5), ankle=(20.5, 180.5), lean=0.0) -> CutOut:

@@ -6,8 +6,8 @@ from pathlib import Path
 
 import numpy as np
 
-from pipeline.camera import EquirectCamera
-from pipeline.io.annotations import AnnotationSet, ImageInfo, PersonAnnotation, save_annotations
+from panotrack.pipeline.camera import EquirectCamera
+from panotrack.pipeline.io.annotations import AnnotationSet, ImageInfo, PersonAnnotation, save_annotations
 
 CAM = EquirectCamera(1920, 960)
 NECK_H = 1.45

@@ -16,9 +16,9 @@ from pathlib import Path
 import cv2
 import numpy as np
 
-from app.bench.local_server import serve_in_thread  # noqa: F401  (re-exported for the tests)
-from pipeline.camera import EquirectCamera
-from pipeline.types import FrameResult, TrackOutput
+from panotrack.app.bench.local_server import serve_in_thread  # noqa: F401  (re-exported for the tests)
+from panotrack.pipeline.camera import EquirectCamera
+from panotrack.pipeline.types import FrameResult, TrackOutput
 
 
 def write_video(path: Path, n: int = 12, size=(256, 128), fps: float = 10.0) -> Path:
@@ -89,7 +89,7 @@ class HandOverFake(FakeProcessor):
         self._handover = None
 
     def hand_over(self, track_id):
-        from pipeline.errors import InputError
+        from panotrack.pipeline.errors import InputError
 
         if track_id not in (None, 1, 2):
             raise InputError(f"track_id: {track_id} is not tracked (any more)")
@@ -152,7 +152,7 @@ def extra_threads(before: set) -> list[str]:
 
 
 def start_serve(args: list[str], cwd: Path) -> tuple[subprocess.Popen, dict]:
-    cmd = [sys.executable, "-m", "app.cli", "serve", *args, "--port", "0", "--json"]
+    cmd = [sys.executable, "-m", "panotrack", "serve", *args, "--port", "0", "--json"]
     env = dict(os.environ, PYTHONUNBUFFERED="1")
     proc = subprocess.Popen(cmd, cwd=cwd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=env)
     buf = ""

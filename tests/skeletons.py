@@ -3,7 +3,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from pipeline.types import KP, Skeleton
+from panotrack.pipeline.types import KP, Skeleton
 
 
 def skeleton(joints: dict[str, tuple[float, float]], source: str = "tile0", score: float = 0.9, box=None, width: float = 1920) -> Skeleton:

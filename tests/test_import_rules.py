@@ -15,13 +15,13 @@ from dataclasses import dataclass
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
-PACKAGES = ("pipeline", "app")
+PACKAGES = ("pipeline", "app")  # folders of the repository, installed as panotrack.pipeline and panotrack.app
 
 
 @dataclass(frozen=True)
 class Import:
-    module: str  # the importing module, e.g. "pipeline.runner"
-    target: str  # the imported module, absolute, e.g. "pipeline.tracking.tracker"
+    module: str  # the importing module, e.g. "panotrack.pipeline.runner"
+    target: str  # the imported module, absolute, e.g. "panotrack.pipeline.tracking.tracker"
     names: tuple[str, ...]  # names taken from it (`from target import a, b`); () for `import target`
     line: int
 
@@ -31,11 +31,14 @@ class Import:
 
 def module_name(path: Path) -> str:
     parts = list(path.relative_to(ROOT).with_suffix("").parts)
-    return ".".join(parts[:-1] if parts[-1] == "__init__" else parts)
+    return ".".join(["panotrack"] + (parts[:-1] if parts[-1] == "__init__" else parts))
 
 
 def is_module(name: str) -> bool:
-    rel = Path(*name.split("."))
+    parts = name.split(".")
+    if parts[0] != "panotrack" or len(parts) < 2:
+        return False
+    rel = Path(*parts[1:])
     return (ROOT / rel).with_suffix(".py").is_file() or (ROOT / rel / "__init__.py").is_file()
 
 
@@ -69,29 +72,29 @@ def within(name: str, package: str) -> bool:
 
 def test_the_reader_sees_relative_lazy_and_submodule_imports():
     found = {(i.module, i.target) for i in all_imports()}
-    assert ("pipeline.runner", "pipeline.tracking.tracker") in found  # from .tracking.tracker import ...
-    assert ("pipeline.scenes.cache", "pipeline.detection.model_store") in found  # from ..detection import model_store
-    assert ("app.commands.track", "pipeline.runner") in found  # inside a function
+    assert ("panotrack.pipeline.runner", "panotrack.pipeline.tracking.tracker") in found  # from .tracking.tracker import ...
+    assert ("panotrack.pipeline.scenes.cache", "panotrack.pipeline.detection.model_store") in found  # from ..detection import model_store
+    assert ("panotrack.app.commands.track", "panotrack.pipeline.runner") in found  # inside a function
 
 
 def test_pipeline_never_imports_app():
-    bad = [str(i) for i in all_imports() if within(i.module, "pipeline") and within(i.target, "app")]
+    bad = [str(i) for i in all_imports() if within(i.module, "panotrack.pipeline") and within(i.target, "panotrack.app")]
     assert bad == []
 
 
 def test_only_the_scenes_import_the_scenes():
     bad = [str(i) for i in all_imports()
-           if within(i.module, "pipeline") and not within(i.module, "pipeline.scenes") and within(i.target, "pipeline.scenes")]
+           if within(i.module, "panotrack.pipeline") and not within(i.module, "panotrack.pipeline.scenes") and within(i.target, "panotrack.pipeline.scenes")]
     assert bad == []
 
 
 def test_the_server_never_imports_the_benchmarks():
-    bad = [str(i) for i in all_imports() if within(i.module, "app.server") and within(i.target, "app.bench")]
+    bad = [str(i) for i in all_imports() if within(i.module, "panotrack.app.server") and within(i.target, "panotrack.app.bench")]
     assert bad == []
 
 
 def test_no_module_imports_private_names_of_another():
     bad = [str(i) for i in all_imports()
-           if within(i.target, "pipeline") or within(i.target, "app")
+           if within(i.target, "panotrack.pipeline") or within(i.target, "panotrack.app")
            for n in i.names if n.startswith("_") and not n.startswith("__")]
     assert bad == []

@@ -13,9 +13,9 @@ import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from pipeline.config import PanotrackConfig, apply_params, check_config, tunable_params
-from pipeline.errors import InputError
-from pipeline.io.annotations import parse_annotations
+from panotrack.pipeline.config import PanotrackConfig, apply_params, check_config, tunable_params
+from panotrack.pipeline.errors import InputError
+from panotrack.pipeline.io.annotations import parse_annotations
 
 PROPERTY_EXAMPLES = 200
 
@@ -99,7 +99,7 @@ def test_params_give_a_config_within_every_range_or_an_input_error(params):
 @given(st.fixed_dictionaries({"action": st.sampled_from(["play", "pause", "step", "seek", "speed", "loop", "activate"])
                               | json_values}, optional={"value": numbers | json_values}) | json_values)
 def test_the_control_model_takes_only_finite_bounded_values(body):
-    from app.server.sessions_api import SessionConfig, SessionControl, SessionCreate
+    from panotrack.app.server.sessions_api import SessionConfig, SessionControl, SessionCreate
 
     try:
         ctl = SessionControl.model_validate(body)
@@ -119,7 +119,7 @@ def test_the_control_model_takes_only_finite_bounded_values(body):
 def live_client(tmp_path_factory):
     from fastapi.testclient import TestClient
 
-    from app.server.main import create_app
+    from panotrack.app.server.main import create_app
 
     from panel_fixtures import settings_for
     from server_support import FakeFactory, write_video

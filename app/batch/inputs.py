@@ -20,9 +20,9 @@ from __future__ import annotations
 from dataclasses import dataclass
 from pathlib import Path
 
-from pipeline.errors import InputError
-from pipeline.io.bag_source import BAG_SUFFIXES, is_bag
-from pipeline.io.sources import IMAGE_SUFFIXES
+from panotrack.pipeline.errors import InputError
+from panotrack.pipeline.io.bag_source import BAG_SUFFIXES, is_bag
+from panotrack.pipeline.io.sources import IMAGE_SUFFIXES
 
 VIDEO_SUFFIXES = (".mp4", ".avi", ".mkv", ".mov", ".webm", ".m4v", ".mpg", ".mpeg")
 LIST_SUFFIXES = (".txt", ".list")

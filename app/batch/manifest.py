@@ -26,7 +26,7 @@ import time
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
 
-from pipeline.io.atomic import atomic_write_json
+from panotrack.pipeline.io.atomic import atomic_write_json
 
 RECORD_SUFFIX = ".batch.json"
 

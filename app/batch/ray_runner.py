@@ -27,7 +27,7 @@ from __future__ import annotations
 
 from typing import Callable, Iterator
 
-from pipeline.errors import InputError
+from panotrack.pipeline.errors import InputError
 
 from .pool import WorkerPlan
 from .task import TaskResult, WorkerContext, one_line, worker_id

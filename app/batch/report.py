@@ -18,12 +18,12 @@ import time
 from dataclasses import dataclass
 from pathlib import Path
 
-from pipeline.config import ScorerConfig
-from pipeline.errors import PanotrackError
-from pipeline.io.atomic import atomic_write_json, atomic_write_text
-from pipeline.scoring.evaluate import Evaluation, evaluate_files
-from pipeline.scoring.paper_metrics import average_scores, distance_bins
-from pipeline.scoring.report import mot_markdown, table1_markdown
+from panotrack.pipeline.config import ScorerConfig
+from panotrack.pipeline.errors import PanotrackError
+from panotrack.pipeline.io.atomic import atomic_write_json, atomic_write_text
+from panotrack.pipeline.scoring.evaluate import Evaluation, evaluate_files
+from panotrack.pipeline.scoring.paper_metrics import average_scores, distance_bins
+from panotrack.pipeline.scoring.report import mot_markdown, table1_markdown
 
 from . import manifest
 from .inputs import BatchInput

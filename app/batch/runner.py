@@ -14,9 +14,9 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Callable
 
-from pipeline.detection import model_store
-from pipeline.detection.pose import available_cores
-from pipeline.errors import InputError
+from panotrack.pipeline.detection import model_store
+from panotrack.pipeline.detection.pose import available_cores
+from panotrack.pipeline.errors import InputError
 
 from . import manifest
 from .inputs import BatchInput
@@ -61,7 +61,7 @@ class BatchOutcome:
 def frames_expected(inp: BatchInput, max_frames: int | None) -> int | None:
     """The input's frame count as its source declares it (capped by max_frames), None if unknown;
     0 for an input that does not open (its job fails at once and says why)."""
-    from pipeline.io.sources import open_source
+    from panotrack.pipeline.io.sources import open_source
 
     try:
         with open_source(inp.path) as src:

@@ -14,7 +14,7 @@ from dataclasses import dataclass, replace
 from importlib import metadata
 from pathlib import Path
 
-from pipeline.config import PanotrackConfig
+from panotrack.pipeline.config import PanotrackConfig
 
 
 def panotrack_version() -> str:

@@ -25,8 +25,8 @@ from types import SimpleNamespace
 from typing import Callable
 
 
-from pipeline.errors import PanotrackError, first_line
-from pipeline.io.atomic import atomic_write_json
+from panotrack.pipeline.errors import PanotrackError, first_line
+from panotrack.pipeline.io.atomic import atomic_write_json
 
 from . import manifest
 from .inputs import BatchInput
@@ -59,7 +59,7 @@ class WorkerContext:
         """The pose model session for this detector config (threads set to the worker's share)."""
         from dataclasses import replace
 
-        from pipeline.detection.pose import PoseEstimator
+        from panotrack.pipeline.detection.pose import PoseEstimator
 
         detector = replace(detector, threads=self.threads)
         k = (key, detector)
@@ -141,7 +141,7 @@ class TrackJob:
                           ctx.inference_threads(), {"tracking_fps": summary["fps"]})
 
     def _track(self, ctx: WorkerContext) -> tuple[int, dict]:
-        from pipeline.runner import TrackingPipeline
+        from panotrack.pipeline.runner import TrackingPipeline
 
         from ..tracking_run import track_to_files
         from ..robot_io import csv_odometry, input_odometry, input_summary, open_input, robot_outputs
@@ -162,7 +162,7 @@ class TrackJob:
             flags.odometry = str(beside)
         csv = csv_odometry(flags)
         config = s.config(ctx.threads)
-        from pipeline.io.tracks_jsonl import READER_DECODE_THREADS
+        from panotrack.pipeline.io.tracks_jsonl import READER_DECODE_THREADS
 
         src = open_input(flags, self.input.path, decode_threads=READER_DECODE_THREADS)  # the paced reader decodes
         with src:

@@ -25,7 +25,7 @@ from dataclasses import asdict, dataclass, field
 
 import numpy as np
 
-from pipeline.io.annotations import AnnotationSet
+from panotrack.pipeline.io.annotations import AnnotationSet
 
 WORKFLOWS = ("manual", "prefill", "assisted")
 KLM_S = {"key": 0.28, "click": 1.1 + 0.2, "drag": 2 * (1.1 + 0.2), "decide": 1.35}
@@ -255,8 +255,8 @@ def bench_annotate(video, truth_path, tracks_path, every: int, out_dir, frames: 
     from ..server.settings import Settings
     from .local_server import serve_in_thread
     from .viewer import CHROMIUM, CHROMIUM_ARGS
-    from pipeline.io.annotations import load_annotations
-    from pipeline.io.sources import open_source
+    from panotrack.pipeline.io.annotations import load_annotations
+    from panotrack.pipeline.io.sources import open_source
 
     video, out_dir = Path(video), Path(out_dir)
     ann_dir = out_dir / "annotations"

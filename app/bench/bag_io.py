@@ -30,7 +30,7 @@ import time
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from pipeline.io.sources import open_source
+from panotrack.pipeline.io.sources import open_source
 
 CONFIGS = ("mp4", "bag", "bag+out", "bag+out+img", "bag+foxglove")
 
@@ -44,9 +44,9 @@ class BagBenchInputs:
 
 
 def make_inputs(scene_name: str, folder: Path, frames: int, quality: int = 90) -> BagBenchInputs:
-    from pipeline.io.camera_bag import bag_target, video_to_bag
-    from pipeline.scenes.cache import ensure_scene
-    from pipeline.scenes.suite import get_scene
+    from panotrack.pipeline.io.camera_bag import bag_target, video_to_bag
+    from panotrack.pipeline.scenes.cache import ensure_scene
+    from panotrack.pipeline.scenes.suite import get_scene
 
     video, _ = ensure_scene(scene_name)
     scene = get_scene(scene_name)
@@ -124,12 +124,12 @@ class Run:
 def track_run(config: str, inputs: BagBenchInputs, strategy: str, frames: int, model, out_dir: Path,
               image_width: int) -> Run:
     """One timed pass of the pipeline over the first `frames` frames in `config`."""
-    from pipeline.config import PanotrackConfig
-    from pipeline.detection.pose import PoseEstimator
-    from pipeline.io.bag_odometry import read_bag_odometry
-    from pipeline.io.tracks_jsonl import run_video
-    from pipeline.runner import TrackingPipeline
-    from pipeline.tracking.odometry import CsvOdometry
+    from panotrack.pipeline.config import PanotrackConfig
+    from panotrack.pipeline.detection.pose import PoseEstimator
+    from panotrack.pipeline.io.bag_odometry import read_bag_odometry
+    from panotrack.pipeline.io.tracks_jsonl import run_video
+    from panotrack.pipeline.runner import TrackingPipeline
+    from panotrack.pipeline.tracking.odometry import CsvOdometry
 
     from ..robot_io import ImageKeeper, RobotOutputs, overlay_jpeg
 
@@ -141,15 +141,15 @@ def track_run(config: str, inputs: BagBenchInputs, strategy: str, frames: int, m
     outputs, fox, client = RobotOutputs(), None, None
     out_path = out_dir / f"out_{config.replace('+', '_')}_{time.monotonic_ns()}"
     if config.startswith("bag+out"):
-        from pipeline.io.bag_recorder import BagRecorder
-        from pipeline.io.ros_messages import JPEG_QUALITY, RosOutputOptions
+        from panotrack.pipeline.io.bag_recorder import BagRecorder
+        from panotrack.pipeline.io.ros_messages import JPEG_QUALITY, RosOutputOptions
 
         images = config == "bag+out+img"
         options = RosOutputOptions(time_origin_ns=src.clock.origin_ns, images=images, image_width=image_width)
         outputs.recorder = BagRecorder(out_path, options, encode_image=overlay_jpeg(image_width, JPEG_QUALITY))
         outputs.wants_images = images
     if config == "bag+foxglove":
-        from pipeline.io.foxglove_live import FoxglovePublisher
+        from panotrack.pipeline.io.foxglove_live import FoxglovePublisher
 
         fox = FoxglovePublisher("127.0.0.1", 0, image_width=image_width)
         client = FoxgloveClient(fox.port)

@@ -28,8 +28,8 @@ DEFAULT_SCENES = ("indoor_demo", "seam_crossings", "occlusion_pass", "target_ahe
 
 
 def render_set(out: Path, scenes, size: tuple[int, int], duration_s: float, fps: float) -> list[Path]:
-    from pipeline.scenes.suite import get_scene
-    from pipeline.scenes.video import render_scene
+    from panotrack.pipeline.scenes.suite import get_scene
+    from panotrack.pipeline.scenes.video import render_scene
 
     out.mkdir(parents=True, exist_ok=True)
     vids = []
@@ -43,7 +43,7 @@ def render_set(out: Path, scenes, size: tuple[int, int], duration_s: float, fps:
 
 
 def _cli(*args: str) -> list[str]:
-    return [sys.executable, "-m", "app.cli", *args]
+    return [sys.executable, "-m", "panotrack", *args]
 
 
 def _timed(cmd: list[str]) -> tuple[float, str]:

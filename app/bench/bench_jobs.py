@@ -13,9 +13,9 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Callable
 
-from pipeline.config import DetectorConfig, ScorerConfig
-from pipeline.detection.pose import available_cores
-from pipeline.errors import InputError
+from panotrack.pipeline.config import DetectorConfig, ScorerConfig
+from panotrack.pipeline.detection.pose import available_cores
+from panotrack.pipeline.errors import InputError
 
 from .paper_comparison import BenchVideo, RunResult, compare_on_video, processor_factory
 
@@ -48,7 +48,7 @@ def run_bench_jobs(videos: list[BenchVideo], strategies: list[str], model: str |
                    progress: Callable[[int], None]) -> tuple[list[RunResult], dict]:
     """-> (every run, in the order of `videos` and `strategies`; the plan). A video that fails
     fails the bench (its one-line error), as in the serial bench."""
-    from app.batch.pool import plan_workers, run_pool
+    from panotrack.app.batch.pool import plan_workers, run_pool
 
     jobs = [BenchVideoJob(v, tuple(strategies), out, max_frames, gt_source, stride) for v in videos]
     # --ray alone: one worker per core, as `batch --ray`
@@ -59,7 +59,7 @@ def run_bench_jobs(videos: list[BenchVideo], strategies: list[str], model: str |
             progress(value)
 
     if ray_address:
-        from app.batch import ray_runner
+        from panotrack.app.batch import ray_runner
 
         started = ray_runner.start_ray(None if ray_address == "local" else ray_address, plan)
         try:

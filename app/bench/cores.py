@@ -21,7 +21,7 @@ import shutil
 from dataclasses import dataclass
 from pathlib import Path
 
-from pipeline.errors import PanotrackError
+from panotrack.pipeline.errors import PanotrackError
 
 
 @dataclass(frozen=True)

@@ -14,13 +14,13 @@ from dataclasses import dataclass, field, replace
 import cv2
 import numpy as np
 
-from pipeline.camera import EquirectCamera
-from pipeline.config import DetectorConfig
-from pipeline.detection.pose import PoseEstimator
-from pipeline.detection.strategies import make_strategy
-from pipeline.errors import InputError
-from pipeline.io.sources import open_source
-from pipeline.scenes.photo_panoramas import default_sample
+from panotrack.pipeline.camera import EquirectCamera
+from panotrack.pipeline.config import DetectorConfig
+from panotrack.pipeline.detection.pose import PoseEstimator
+from panotrack.pipeline.detection.strategies import make_strategy
+from panotrack.pipeline.errors import InputError
+from panotrack.pipeline.io.sources import open_source
+from panotrack.pipeline.scenes.photo_panoramas import default_sample
 
 from .photo_recall import recall_panoramas, recalled, reference_people
 
@@ -242,7 +242,7 @@ def machine() -> dict:
         load = [round(x, 2) for x in os.getloadavg()]
     except OSError:
         load = None
-    from pipeline.detection.pose import available_cores
+    from panotrack.pipeline.detection.pose import available_cores
 
     return {"cores": available_cores(), "load_avg_1_5_15": load}
 
@@ -258,8 +258,8 @@ def scene_recall_study(
     """Recall of TILES per tile input size (and FULL) on rendered frames with exact ground truth
     (app.bench.scene_recall: 4 people per frame in each distance band), matched
     with that module's rule. Unmatched detections are counted too (duplicates, false positives)."""
-    from pipeline.scenes.people import scene_people
-    from pipeline.scenes.render import PreparedCutOut
+    from panotrack.pipeline.scenes.people import scene_people
+    from panotrack.pipeline.scenes.render import PreparedCutOut
 
     from .scene_recall import BANDS, match, render_band_frame
 

@@ -42,8 +42,8 @@ def bench_panel(width: int, height: int, frames: int, repeat: int) -> dict:
     """Median ms of each panel request on a synthetic width x height video of `frames` frames."""
     from fastapi.testclient import TestClient
 
-    from app.server.main import create_app
-    from app.server.settings import Settings
+    from panotrack.app.server.main import create_app
+    from panotrack.app.server.settings import Settings
 
     W, H, N = width, height, frames
     rng = random.Random(1)

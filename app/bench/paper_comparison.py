@@ -20,17 +20,17 @@ from typing import Callable, Iterator
 
 import numpy as np
 
-from pipeline.config import ScorerConfig
-from pipeline.detection import model_store
-from pipeline.errors import InputError
-from pipeline.io.atomic import atomic_write_json, atomic_write_text
-from pipeline.io.sources import open_source
-from pipeline.io.tracks_jsonl import TracksWriter, read_tracks
-from pipeline.scoring import plots
-from pipeline.scoring.evaluate import Evaluation, evaluate_files
-from pipeline.scoring.paper_metrics import average_scores
-from pipeline.scoring.report import mot_markdown, ordering_markdown, paper_ordering, table1_markdown
-from pipeline.types import ProcessFrame
+from panotrack.pipeline.config import ScorerConfig
+from panotrack.pipeline.detection import model_store
+from panotrack.pipeline.errors import InputError
+from panotrack.pipeline.io.atomic import atomic_write_json, atomic_write_text
+from panotrack.pipeline.io.sources import open_source
+from panotrack.pipeline.io.tracks_jsonl import TracksWriter, read_tracks
+from panotrack.pipeline.scoring import plots
+from panotrack.pipeline.scoring.evaluate import Evaluation, evaluate_files
+from panotrack.pipeline.scoring.paper_metrics import average_scores
+from panotrack.pipeline.scoring.report import mot_markdown, ordering_markdown, paper_ordering, table1_markdown
+from panotrack.pipeline.types import ProcessFrame
 
 
 @dataclass(frozen=True)
@@ -73,13 +73,13 @@ def processor_factory(estimator_for: Callable[[str], object], config=None) -> Ca
     the main pipeline's PanotrackConfig (None: the defaults)."""
 
     def make(strategy: str, video: BenchVideo):
-        from pipeline.baselines.mplt import MPLTBaseline
+        from panotrack.pipeline.baselines.mplt import MPLTBaseline
 
         estimator = estimator_for(strategy)
         if strategy == "mplt":
             return MPLTBaseline(estimator=estimator).process
-        from pipeline.runner import TrackingPipeline
-        from pipeline.tracking.odometry import CsvOdometry
+        from panotrack.pipeline.runner import TrackingPipeline
+        from panotrack.pipeline.tracking.odometry import CsvOdometry
 
         odo = video.video.with_name(video.video.stem + ".odometry.csv")
         odometry = CsvOdometry(odo) if odo.is_file() else _bag_odometry(video)
@@ -90,8 +90,8 @@ def processor_factory(estimator_for: Callable[[str], object], config=None) -> Ca
 
 def _bag_odometry(video: BenchVideo):
     """A bag's own odometry, or None for anything else (or a bag without)."""
-    from pipeline.io.bag_odometry import read_bag_odometry
-    from pipeline.io.bag_source import BagSource, is_bag
+    from panotrack.pipeline.io.bag_odometry import read_bag_odometry
+    from panotrack.pipeline.io.bag_source import BagSource, is_bag
 
     if not is_bag(video.video):
         return None

@@ -14,10 +14,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from pipeline.detection.pose import PoseEstimator
-from pipeline.scenes.photo_panoramas import Panorama, PhotoPlacement, load_asset, place_photos
-from pipeline.types import DetectionResult
-from pipeline.wrap import pixel_distance
+from panotrack.pipeline.detection.pose import PoseEstimator
+from panotrack.pipeline.scenes.photo_panoramas import Panorama, PhotoPlacement, load_asset, place_photos
+from panotrack.pipeline.types import DetectionResult
+from panotrack.pipeline.wrap import pixel_distance
 
 REFERENCE_MIN_SCORE = 0.8
 REFERENCE_INPUT = (640, 640)

@@ -26,12 +26,12 @@ from dataclasses import dataclass, field, replace
 
 import numpy as np
 
-from pipeline.config import STRATEGY_NAMES, DetectorConfig
-from pipeline.scenes.people import Looks
-from pipeline.scenes.render import PeopleRenderer, PreparedCutOut
-from pipeline.scenes.script import PersonScript, PersonTruth, RobotPath, Scene, Stand
-from pipeline.types import Detection
-from pipeline.wrap import pixel_distance
+from panotrack.pipeline.config import STRATEGY_NAMES, DetectorConfig
+from panotrack.pipeline.scenes.people import Looks
+from panotrack.pipeline.scenes.render import PeopleRenderer, PreparedCutOut
+from panotrack.pipeline.scenes.script import PersonScript, PersonTruth, RobotPath, Scene, Stand
+from panotrack.pipeline.types import Detection
+from panotrack.pipeline.wrap import pixel_distance
 
 BANDS = ((1.0, 2.0), (2.0, 4.0), (4.0, 6.0), (6.0, 8.0), (8.0, 10.0), (10.0, 12.0), (12.0, 15.0))
 VIEW_BANDS = ((2.0, 4.0), (4.0, 6.0), (6.0, 8.0))  # the per-view study's default bands
@@ -72,7 +72,7 @@ def render_band_frame(band: tuple[float, float], index: int, seed: int, prepared
                       view: str = "front"):
     """Render frame `index` of a band -> (image BGR, camera, truth of its people). `prepared`:
     the front cut-outs (appearance i -> prepared[i % n]) or every look (Looks.pick)."""
-    from pipeline.scenes.background import BackgroundRenderer, build_environment
+    from panotrack.pipeline.scenes.background import BackgroundRenderer, build_environment
 
     scene = band_scene(band, index, seed, view=view)
     cam = scene.camera()
@@ -234,9 +234,9 @@ def run_recall(
     (backend_choice.agreement: paired detections, median box corner and keypoint differences).
     With `views` (VIEW_STYLES keys), every band is measured once per view, all people of a frame
     drawn in that view (band_scene), and the report's rows are (view, band)."""
-    from pipeline.detection.pose import PoseEstimator
-    from pipeline.detection.strategies import make_strategy
-    from pipeline.scenes.people import scene_looks
+    from panotrack.pipeline.detection.pose import PoseEstimator
+    from panotrack.pipeline.detection.strategies import make_strategy
+    from panotrack.pipeline.scenes.people import scene_looks
 
 
     detector = detector or DetectorConfig()
@@ -305,7 +305,7 @@ def run_recall(
                           by_view=by_view)
     report.backend = estimator.describe()
     if reference is not None:
-        from pipeline.detection.backend_choice import agreement
+        from panotrack.pipeline.detection.backend_choice import agreement
 
         report.agreement = agreement(ref_outputs, outputs, cam.width).to_json()
     return report

@@ -37,7 +37,7 @@ from pathlib import Path
 
 import numpy as np
 
-from pipeline.errors import PanotrackError
+from panotrack.pipeline.errors import PanotrackError
 
 from . import cores as bench_cores
 from .cores import CorePlan
@@ -85,8 +85,8 @@ def make_video(out: Path, frames: int, size: tuple[int, int]) -> Path:
     """The default demo scene (pipeline.scenes), cut to `frames` frames at BENCH_FPS."""
     import dataclasses
 
-    from pipeline.scenes.suite import DEFAULT_SCENE, get_scene
-    from pipeline.scenes.video import render_scene
+    from panotrack.pipeline.scenes.suite import DEFAULT_SCENE, get_scene
+    from panotrack.pipeline.scenes.video import render_scene
 
     scene = dataclasses.replace(get_scene(DEFAULT_SCENE), duration_s=frames / BENCH_FPS, fps=BENCH_FPS,
                                 width=size[0], height=size[1], name="bench")

@@ -28,14 +28,14 @@ from dataclasses import dataclass, field, replace
 import numpy as np
 from scipy.optimize import linear_sum_assignment
 
-from pipeline.config import TargetConfig, TrackerConfig
-from pipeline.scenes.observation_sim import SimFrame, simulate
-from pipeline.scenes.suite import SUITE, get_scene
-from pipeline.scoring.matching import Gate
-from pipeline.tracking.ground_frame import IDENTITY, Pose2D
-from pipeline.tracking.target import TargetManager
-from pipeline.tracking.tracker import Tracker
-from pipeline.types import DetectionResult
+from panotrack.pipeline.config import TargetConfig, TrackerConfig
+from panotrack.pipeline.scenes.observation_sim import SimFrame, simulate
+from panotrack.pipeline.scenes.suite import SUITE, get_scene
+from panotrack.pipeline.scoring.matching import Gate
+from panotrack.pipeline.tracking.ground_frame import IDENTITY, Pose2D
+from panotrack.pipeline.tracking.target import TargetManager
+from panotrack.pipeline.tracking.tracker import Tracker
+from panotrack.pipeline.types import DetectionResult
 
 SEAM_WINDOW = 30  # frames either side of a seam crossing
 SEAM_CLEAR = 10  # a crossing is the seam's alone when the person is visible this many frames either side
@@ -228,7 +228,7 @@ def percentile_ms(values: list[float]) -> dict:
 def step_timing(n_people: int = 5, frames: int = 300, backend: str = "batched", seed: int = 0,
                 image: np.ndarray | None = None) -> dict:
     """Median ms per frame of tracker.step (predict, associate, update) and re-id, n_people in view."""
-    from pipeline.scenes.script import Circle, PersonScript, Scene
+    from panotrack.pipeline.scenes.script import Circle, PersonScript, Scene
 
     people = tuple(
         PersonScript(id=k + 1, is_target=k == 0, height_m=1.6 + 0.05 * k, appearance=k % 5,

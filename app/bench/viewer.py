@@ -22,7 +22,7 @@ import sys
 import time
 from pathlib import Path
 
-from pipeline.errors import PanotrackError
+from panotrack.pipeline.errors import PanotrackError
 
 from . import cores as bench_cores
 from .cores import CorePlan

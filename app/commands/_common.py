@@ -48,7 +48,7 @@ def roi_config(args, config):
     """`config` with the --looks / --budget-ms of `args`; InputError for bad values."""
     from dataclasses import replace
 
-    from pipeline.errors import InputError
+    from panotrack.pipeline.errors import InputError
 
     det = config.detector
     if args.looks is not None:
@@ -66,7 +66,7 @@ def roi_config(args, config):
 
 
 def add_backend_flags(parser: argparse.ArgumentParser) -> None:
-    from pipeline.detection.backends import BACKEND_NAMES, PRECISION_NAMES
+    from panotrack.pipeline.detection.backends import BACKEND_NAMES, PRECISION_NAMES
 
     # plain strings checked in backend_config: a bad value is one `panotrack: error:` line
     parser.add_argument("--backend", default=None, metavar="{" + ",".join(BACKEND_NAMES) + "}",
@@ -83,10 +83,10 @@ def backend_config(args, detector=None):
     check frames are rendered scenes), so every estimator the command builds finds it."""
     from dataclasses import replace
 
-    from pipeline.config import DetectorConfig
-    from pipeline.detection import backend_choice
-    from pipeline.detection.backends import BACKEND_NAMES, PRECISION_NAMES
-    from pipeline.errors import InputError
+    from panotrack.pipeline.config import DetectorConfig
+    from panotrack.pipeline.detection import backend_choice
+    from panotrack.pipeline.detection.backends import BACKEND_NAMES, PRECISION_NAMES
+    from panotrack.pipeline.errors import InputError
 
     from ..backend_check import check_frames
 

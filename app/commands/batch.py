@@ -7,9 +7,9 @@ import sys
 import typing
 from pathlib import Path
 
-from pipeline.config import STRATEGY_NAMES, AssociationName, EgomotionMode, TargetRuleName
-from pipeline.errors import InputError
-from pipeline.scoring.ground_truth import GT_SOURCES
+from panotrack.pipeline.config import STRATEGY_NAMES, AssociationName, EgomotionMode, TargetRuleName
+from panotrack.pipeline.errors import InputError
+from panotrack.pipeline.scoring.ground_truth import GT_SOURCES
 
 from ..robot_io import add_bag_input_flags
 from ._common import add_json_flag, add_model_flag, print_json
@@ -56,9 +56,9 @@ def register(sub) -> None:
 
 
 def run(args) -> int:
-    from app.batch.inputs import expand_inputs
-    from app.batch.runner import run_batch
-    from app.batch.settings import BatchSettings
+    from panotrack.app.batch.inputs import expand_inputs
+    from panotrack.app.batch.runner import run_batch
+    from panotrack.app.batch.settings import BatchSettings
 
     from ._common import progress_bar
 

@@ -6,11 +6,11 @@ import argparse
 import time
 from pathlib import Path
 
-from pipeline.config import STRATEGY_NAMES, PanotrackConfig, ScorerConfig
-from pipeline.io.sources import open_source
-from pipeline.errors import InputError
-from pipeline.scoring.ground_truth import GT_SOURCES
-from pipeline.scoring.report import ordering_markdown, table1_markdown
+from panotrack.pipeline.config import STRATEGY_NAMES, PanotrackConfig, ScorerConfig
+from panotrack.pipeline.io.sources import open_source
+from panotrack.pipeline.errors import InputError
+from panotrack.pipeline.scoring.ground_truth import GT_SOURCES
+from panotrack.pipeline.scoring.report import ordering_markdown, table1_markdown
 
 from ..bench.paper_comparison import BenchVideo, machine, processor_factory, rescore, run_bench, write_report
 from ..robot_io import add_bag_input_flags
@@ -76,8 +76,8 @@ def _videos(args, log) -> list[BenchVideo]:
         vids.append(BenchVideo(Path(video).stem, Path(video), Path(ann), args.image_topic, args.odom_topic,
                                args.odom_frame, args.base_frame))
     if args.scenes is not None or not vids:
-        from pipeline.scenes.cache import ensure_scene
-        from pipeline.scenes.suite import SUITE
+        from panotrack.pipeline.scenes.cache import ensure_scene
+        from panotrack.pipeline.scenes.suite import SUITE
 
         names = [n.strip() for n in args.scenes.split(",") if n.strip()] if args.scenes else list(SUITE)
         unknown = [n for n in names if n not in SUITE]
@@ -95,7 +95,7 @@ def _videos(args, log) -> list[BenchVideo]:
 
 def _processor_factory(model, args=None, config=None):
     """strategy -> a fresh per-video processor; one pose model session per strategy (same model)."""
-    from pipeline.detection.pose import PoseEstimator
+    from panotrack.pipeline.detection.pose import PoseEstimator
 
     sessions: dict[str, PoseEstimator] = {}
     detector = []  # --backend / --precision, resolved when the first model is needed

@@ -5,7 +5,7 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-from pipeline.errors import InputError
+from panotrack.pipeline.errors import InputError
 
 from ._common import add_json_flag, add_model_flag, print_json, progress_bar
 
@@ -36,9 +36,9 @@ def register(sub) -> None:
 
 def _tracks(video: Path, out: Path, model: str | None, quiet: bool) -> Path:
     """The tracker's output for `video` in `out` (tracked once, then reused)."""
-    from pipeline.io.sources import open_source
-    from pipeline.io.tracks_jsonl import TracksWriter, run_video
-    from pipeline.runner import TrackingPipeline
+    from panotrack.pipeline.io.sources import open_source
+    from panotrack.pipeline.io.tracks_jsonl import TracksWriter, run_video
+    from panotrack.pipeline.runner import TrackingPipeline
 
     path = out / f"{video.stem}.tracker.jsonl"
     if path.is_file() and path.stat().st_mtime >= video.stat().st_mtime:
@@ -50,7 +50,7 @@ def _tracks(video: Path, out: Path, model: str | None, quiet: bool) -> Path:
 
 
 def run(args) -> int:
-    from app.bench.annotation_throughput import bench_annotate
+    from panotrack.app.bench.annotation_throughput import bench_annotate
 
     if args.every < 2:
         raise InputError("--every must be >= 2 frames")
@@ -64,7 +64,7 @@ def run(args) -> int:
             if not path.is_file():
                 raise InputError(f"--{'video' if what == 'video' else 'truth'}: {what} {path} not found")
     else:
-        from pipeline.scenes.cache import ensure_scene
+        from panotrack.pipeline.scenes.cache import ensure_scene
 
         video, truth = (Path(p) for p in ensure_scene(args.scene))
     tracks = Path(args.tracks) if args.tracks else _tracks(video, out, args.model, args.json)

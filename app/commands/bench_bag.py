@@ -3,9 +3,9 @@ the overhead of --out-bag (with and without images) and of the live Foxglove ser
 (app/bench/bag_io.py; docs/robot.md, "Measured")."""
 from __future__ import annotations
 
-from pipeline.config import STRATEGY_NAMES
-from pipeline.errors import InputError
-from pipeline.io.atomic import atomic_write_json
+from panotrack.pipeline.config import STRATEGY_NAMES
+from panotrack.pipeline.errors import InputError
+from panotrack.pipeline.io.atomic import atomic_write_json
 
 from ._common import add_json_flag, add_model_flag, print_json
 
@@ -25,8 +25,8 @@ def register(sub) -> None:
 
 
 def run(args) -> int:
-    from app.bench.bag_io import CONFIGS, run_bench
-    from pipeline.scenes.suite import SUITE
+    from panotrack.app.bench.bag_io import CONFIGS, run_bench
+    from panotrack.pipeline.scenes.suite import SUITE
 
     if args.scene not in SUITE:
         raise InputError(f"--scene: unknown scene {args.scene}; valid: {', '.join(SUITE)}")

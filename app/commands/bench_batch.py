@@ -5,9 +5,9 @@ from __future__ import annotations
 import tempfile
 from pathlib import Path
 
-from pipeline.config import STRATEGY_NAMES
-from pipeline.errors import InputError
-from pipeline.io.atomic import atomic_write_json
+from panotrack.pipeline.config import STRATEGY_NAMES
+from panotrack.pipeline.errors import InputError
+from panotrack.pipeline.io.atomic import atomic_write_json
 
 from ._common import add_json_flag, print_json
 
@@ -38,7 +38,7 @@ def register(sub) -> None:
 
 
 def run(args) -> int:
-    from app.bench.batch_throughput import DEFAULT_SCENES, bench_batch
+    from panotrack.app.bench.batch_throughput import DEFAULT_SCENES, bench_batch
 
     if not 1 <= args.scenes <= len(DEFAULT_SCENES):
         raise InputError(f"--scenes must be 1..{len(DEFAULT_SCENES)}")

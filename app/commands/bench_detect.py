@@ -5,13 +5,13 @@ from __future__ import annotations
 import time
 from dataclasses import replace
 
-from app.bench.detection_timing import (BENCH_SIZE, backend_rows, bench_frames, machine, markdown, recall_study,
+from panotrack.app.bench.detection_timing import (BENCH_SIZE, backend_rows, bench_frames, machine, markdown, recall_study,
                                         scene_recall_study, time_interleaved, time_strategy)
-from pipeline.config import STRATEGY_NAMES, DetectorConfig
-from pipeline.detection.pose import PoseEstimator
-from pipeline.detection.strategies import DEFAULT_TILE_INPUT
-from pipeline.errors import InputError
-from pipeline.io.atomic import atomic_write_text
+from panotrack.pipeline.config import STRATEGY_NAMES, DetectorConfig
+from panotrack.pipeline.detection.pose import PoseEstimator
+from panotrack.pipeline.detection.strategies import DEFAULT_TILE_INPUT
+from panotrack.pipeline.errors import InputError
+from panotrack.pipeline.io.atomic import atomic_write_text
 
 from ._common import add_backend_flags, add_json_flag, add_model_flag, backend_config, print_json
 from .detect import parse_size
@@ -108,7 +108,7 @@ def run(args) -> int:
 
 def compare_backends(args, config: DetectorConfig, names: list[str], frames, log) -> tuple[list[str], list[dict]]:
     """Every available backend x precision, all strategies, interleaved frame by frame."""
-    from pipeline.detection import backend_choice
+    from panotrack.pipeline.detection import backend_choice
 
     runners = []
     for be, prec in backend_choice.candidates(args.model):

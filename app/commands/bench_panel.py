@@ -16,8 +16,8 @@ def register(sub) -> None:
 
 
 def run(args) -> int:
-    from app.bench.panel_api import bench_panel
-    from pipeline.errors import InputError
+    from panotrack.app.bench.panel_api import bench_panel
+    from panotrack.pipeline.errors import InputError
 
     if args.frames < 20 or args.width < 64 or args.height < 32:
         raise InputError("--frames must be >= 20 and the size at least 64x32")

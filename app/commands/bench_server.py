@@ -1,8 +1,8 @@
 """`panotrack bench-server`: what the server adds to the pipeline's per-frame time (docs/server.md)."""
 from __future__ import annotations
 
-from pipeline.config import STRATEGY_NAMES
-from pipeline.errors import InputError
+from panotrack.pipeline.config import STRATEGY_NAMES
+from panotrack.pipeline.errors import InputError
 
 from ._common import add_json_flag, add_model_flag, print_json
 
@@ -24,9 +24,9 @@ def register(sub) -> None:
 
 
 def _run(args) -> int:
-    from app.bench import server_overhead as bench
-    from app.bench.cores import format_cpus
-    from pipeline.detection import model_store
+    from panotrack.app.bench import server_overhead as bench
+    from panotrack.app.bench.cores import format_cpus
+    from panotrack.pipeline.detection import model_store
 
     try:
         w, h = (int(v) for v in args.size.lower().split("x"))

@@ -6,8 +6,8 @@
 """
 from __future__ import annotations
 
-from pipeline.errors import InputError
-from pipeline.io.atomic import atomic_write_json
+from panotrack.pipeline.errors import InputError
+from panotrack.pipeline.io.atomic import atomic_write_json
 
 from ._common import add_json_flag, print_json
 
@@ -24,8 +24,8 @@ def register(sub) -> None:
 
 
 def run(args) -> int:
-    from app.bench.tracker_sim import bench_track
-    from pipeline.scenes.suite import SUITE
+    from panotrack.app.bench.tracker_sim import bench_track
+    from panotrack.pipeline.scenes.suite import SUITE
 
     log = (lambda s: None) if args.json else (lambda s: print(s, flush=True))
     if args.seeds < 0 or args.compare_seeds < 0:

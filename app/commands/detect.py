@@ -8,15 +8,15 @@ from pathlib import Path
 
 import cv2
 
-from pipeline.camera import EquirectCamera
-from pipeline.config import STRATEGY_NAMES, CameraConfig, DetectorConfig, check_section
-from pipeline.detection.draw import draw_detections
-from pipeline.detection.pose import PoseEstimator
-from pipeline.detection.strategies import make_strategy
-from pipeline.errors import InputError
-from pipeline.io.atomic import atomic_write_bytes, atomic_write_json, writable_target
-from pipeline.io.sources import Frame
-from pipeline.types import DetectionResult
+from panotrack.pipeline.camera import EquirectCamera
+from panotrack.pipeline.config import STRATEGY_NAMES, CameraConfig, DetectorConfig, check_section
+from panotrack.pipeline.detection.draw import draw_detections
+from panotrack.pipeline.detection.pose import PoseEstimator
+from panotrack.pipeline.detection.strategies import make_strategy
+from panotrack.pipeline.errors import InputError
+from panotrack.pipeline.io.atomic import atomic_write_bytes, atomic_write_json, writable_target
+from panotrack.pipeline.io.sources import Frame
+from panotrack.pipeline.types import DetectionResult
 
 from ..robot_io import add_bag_input_flags, open_input
 from ._common import add_backend_flags, add_json_flag, add_model_flag, backend_config, print_json
@@ -59,7 +59,7 @@ def parse_size(text: str, what: str) -> tuple[int, int]:
 def frames_of(args):
     """-> (frame iterator, description, source or None)."""
     if args.input is None:
-        from pipeline.scenes.photo_panoramas import default_sample
+        from panotrack.pipeline.scenes.photo_panoramas import default_sample
 
         if args.image_topic is not None:
             raise InputError("--image-topic needs a ROS bag as input")

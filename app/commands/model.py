@@ -4,8 +4,8 @@ from __future__ import annotations
 import os
 from pathlib import Path
 
-from pipeline.detection import model_store
-from pipeline.errors import ModelError, PanotrackError
+from panotrack.pipeline.detection import model_store
+from panotrack.pipeline.errors import ModelError, PanotrackError
 
 from ._common import add_json_flag, add_model_flag, print_json
 
@@ -34,7 +34,7 @@ def register(sub) -> None:
 def _fetch(args) -> int:
     log = (lambda s: None) if args.json else print
     cache = Path(args.cache) if args.cache else None
-    from pipeline.scenes import sample_video
+    from panotrack.pipeline.scenes import sample_video
 
     vtest = args.vtest if args.vtest is not None else os.environ.get(sample_video.VIDEO_ENV) or None
     if vtest is not None:
@@ -58,7 +58,7 @@ def _video_people(cache, vtest, model, log):
     Only the suite scenes with side/back views need them, so where the video cannot be had (not
     Debian, no network) and the user named no copy, fetch says so in one line and goes on: the
     model, tracking and the other scenes work without it, and those scenes name the fix."""
-    from pipeline.scenes import sample_video, video_people
+    from panotrack.pipeline.scenes import sample_video, video_people
 
     try:
         video = sample_video.provision(cache, vtest, log=log)
@@ -74,7 +74,7 @@ def _video_people(cache, vtest, model, log):
 
 def _int8(model, force: bool, skip: bool, log, cache=None) -> dict:
     """Quantise the model to int8 unless it is already (or `skip`); NNCF missing is said, not an error."""
-    from pipeline.detection import quantise
+    from panotrack.pipeline.detection import quantise
 
     from ..backend_check import calibration_frames
 
@@ -94,7 +94,7 @@ def _int8(model, force: bool, skip: bool, log, cache=None) -> dict:
 
 
 def _backend_choice(model, force: bool, log, cache=None) -> dict:
-    from pipeline.detection import backend_choice
+    from panotrack.pipeline.detection import backend_choice
 
     from ..backend_check import check_frames
 

@@ -4,7 +4,7 @@ from __future__ import annotations
 import sys
 from dataclasses import replace
 
-from pipeline.errors import InputError
+from panotrack.pipeline.errors import InputError
 
 from ._common import add_json_flag, print_json
 
@@ -41,7 +41,7 @@ def _number(text, what: str, kind):
 
 
 def _run(args) -> int:
-    from pipeline.scenes.suite import SUITE, get_scene
+    from panotrack.pipeline.scenes.suite import SUITE, get_scene
 
     if args.list:
         if args.json:
@@ -78,12 +78,12 @@ def _run(args) -> int:
     if not args.out:
         raise InputError("--out DIR is required to render a scene")
 
-    from pipeline.scenes.video import check_output_dir, render_scene
+    from panotrack.pipeline.scenes.video import check_output_dir, render_scene
 
     check_output_dir(args.out)
     bag_path = None
     if args.bag:
-        from pipeline.io.camera_bag import bag_target
+        from panotrack.pipeline.io.camera_bag import bag_target
 
         bag_path = bag_target(args.out, scene.name, args.bag)
         if bag_path.exists():
@@ -94,7 +94,7 @@ def _run(args) -> int:
     result = render_scene(scene, args.out, progress=progress)
     bag = None
     if bag_path is not None:
-        from pipeline.io.camera_bag import video_to_bag
+        from panotrack.pipeline.io.camera_bag import video_to_bag
 
         # the bag's frames are the MP4's (decoded), so both inputs give the tracker the same pixels
         bag = video_to_bag(result.video, bag_path, args.bag, poses=scene.robot.pose, image_format=args.bag_image_format,

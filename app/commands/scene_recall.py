@@ -3,7 +3,7 @@ from __future__ import annotations
 
 import sys
 
-from pipeline.errors import InputError
+from panotrack.pipeline.errors import InputError
 
 from ._common import add_backend_flags, add_json_flag, add_model_flag, backend_config, print_json
 
@@ -53,7 +53,7 @@ def _bands(text: str) -> tuple[tuple[float, float], ...]:
 
 
 def _run(args) -> int:
-    from app.bench.scene_recall import run_recall
+    from panotrack.app.bench.scene_recall import run_recall
 
     frames = _int(args.frames, "--frames", 1)
     seed = _int(args.seed, "--seed", 0)
@@ -69,7 +69,7 @@ def _run(args) -> int:
         detector = replace(detector, tile_input_size=parse_size(args.tile_input, "--tile-input"))
     kwargs = {"bands": _bands(args.bands)} if args.bands else {}
     if args.views is not None:
-        from app.bench.scene_recall import VIEW_BANDS, VIEW_STYLES
+        from panotrack.app.bench.scene_recall import VIEW_BANDS, VIEW_STYLES
 
         views = tuple(v.strip() for v in args.views.split(",") if v.strip())
         bad = [v for v in views if v not in VIEW_STYLES]

@@ -8,12 +8,12 @@ from __future__ import annotations
 import dataclasses
 import sys
 
-from pipeline.config import ScorerConfig
-from pipeline.errors import InputError
-from pipeline.scoring.evaluate import evaluate_files
-from pipeline.scoring.ground_truth import GT_SOURCES
-from pipeline.scoring.paper_metrics import average_scores
-from pipeline.scoring.report import score_text
+from panotrack.pipeline.config import ScorerConfig
+from panotrack.pipeline.errors import InputError
+from panotrack.pipeline.scoring.evaluate import evaluate_files
+from panotrack.pipeline.scoring.ground_truth import GT_SOURCES
+from panotrack.pipeline.scoring.paper_metrics import average_scores
+from panotrack.pipeline.scoring.report import score_text
 
 from ._common import add_json_flag, print_json
 

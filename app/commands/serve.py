@@ -12,8 +12,8 @@ import sys
 import threading
 import time
 
-from pipeline.config import STRATEGY_NAMES
-from pipeline.errors import InputError
+from panotrack.pipeline.config import STRATEGY_NAMES
+from panotrack.pipeline.errors import InputError
 
 from ..robot_io import add_bag_input_flags, add_robot_output_flags
 from ._common import add_backend_flags, add_json_flag, add_model_flag, backend_config, print_json
@@ -79,7 +79,7 @@ def bind_socket(host: str, port: int) -> socket.socket:
 def _check_first_frame(opened) -> None:
     """A recorded SOURCE whose first frame cannot be tracked (1x1 px, not a panorama) is refused
     now, in one line, not after the page has opened."""
-    from pipeline.camera import check_frame_size
+    from panotrack.pipeline.camera import check_frame_size
 
     first = opened.frames.read_next()
     if first is None:
@@ -104,10 +104,10 @@ def _threads_left(grace_s: float) -> list[str]:
 def _serve(args) -> int:
     import uvicorn
 
-    from app.server.main import create_app, uvicorn_config
-    from app.server.settings import Settings, is_loopback
-    from app.server.source_open import open_source_spec
-    from pipeline.detection import model_store
+    from panotrack.app.server.main import create_app, uvicorn_config
+    from panotrack.app.server.settings import Settings, is_loopback
+    from panotrack.app.server.source_open import open_source_spec
+    from panotrack.pipeline.detection import model_store
 
     settings = Settings.from_env(
         host=args.host, port=args.port, token=args.token,
@@ -122,7 +122,7 @@ def _serve(args) -> int:
     say = (lambda s: None) if args.json else (lambda s: print(s, flush=True))
     # cheap checks first, each a one-line error: the robot outputs, the SOURCE, the port, the model; then the scene
     if settings.foxglove_port is not None:
-        from app.server.robot_outputs import foxglove_host
+        from panotrack.app.server.robot_outputs import foxglove_host
 
         try:  # free now, or a one-line error before anything starts
             bind_socket(foxglove_host(settings), settings.foxglove_port).close()

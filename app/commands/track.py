@@ -8,10 +8,10 @@ from dataclasses import replace
 from pathlib import Path
 
 
-from pipeline.config import STRATEGY_NAMES, AssociationName, EgomotionMode, PanotrackConfig, TargetRuleName
-from pipeline.errors import InputError
-from pipeline.io.atomic import writable_target
-from pipeline.io.tracks_jsonl import READER_DECODE_THREADS
+from panotrack.pipeline.config import STRATEGY_NAMES, AssociationName, EgomotionMode, PanotrackConfig, TargetRuleName
+from panotrack.pipeline.errors import InputError
+from panotrack.pipeline.io.atomic import writable_target
+from panotrack.pipeline.io.tracks_jsonl import READER_DECODE_THREADS
 
 from ..robot_io import (add_bag_input_flags, add_robot_output_flags, csv_odometry, input_odometry,
                         input_summary, open_input, robot_outputs)
@@ -51,8 +51,8 @@ def register(sub) -> None:
 
 
 def run(args) -> int:
-    from pipeline.detection.pose import PoseEstimator
-    from pipeline.runner import TrackingPipeline
+    from panotrack.pipeline.detection.pose import PoseEstimator
+    from panotrack.pipeline.runner import TrackingPipeline
 
     if args.max_frames is not None and args.max_frames <= 0:
         raise InputError("--max-frames must be a positive number of frames")

@@ -15,9 +15,9 @@ from contextlib import contextmanager
 from dataclasses import dataclass
 from pathlib import Path
 
-from pipeline.config import CameraConfig
-from pipeline.io.annotations import AnnotationSet, load_annotations
-from pipeline.io.atomic import atomic_write_text
+from panotrack.pipeline.config import CameraConfig
+from panotrack.pipeline.io.annotations import AnnotationSet, load_annotations
+from panotrack.pipeline.io.atomic import atomic_write_text
 
 
 class VersionConflict(Exception):

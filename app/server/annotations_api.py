@@ -36,12 +36,12 @@ from fastapi.responses import JSONResponse, Response
 from starlette.concurrency import run_in_threadpool
 from starlette.requests import HTTPConnection
 
-from pipeline.config import STRATEGY_NAMES
-from pipeline.errors import InputError
-from pipeline.io.annotation_tools import interpolate_annotations, prefill_from_frame_result, to_coco, to_csv
-from pipeline.io.annotations import AnnotationSet, parse_annotations
-from pipeline.io.bag_source import BAG_SUFFIXES, is_bag
-from pipeline.io.tracks_jsonl import TrackLog, read_tracks
+from panotrack.pipeline.config import STRATEGY_NAMES
+from panotrack.pipeline.errors import InputError
+from panotrack.pipeline.io.annotation_tools import interpolate_annotations, prefill_from_frame_result, to_coco, to_csv
+from panotrack.pipeline.io.annotations import AnnotationSet, parse_annotations
+from panotrack.pipeline.io.bag_source import BAG_SUFFIXES, is_bag
+from panotrack.pipeline.io.tracks_jsonl import TrackLog, read_tracks
 
 from .annotation_store import AnnotationStore, VersionConflict
 from .deps import get_panel, get_settings
@@ -397,7 +397,7 @@ def export_csv(
 
 @router.post("/annotations/{name}/score")
 def score(name: str, settings: Settings = Depends(get_settings), panel: PanelState = Depends(get_panel)):
-    from pipeline.scoring.evaluate import evaluate_files
+    from panotrack.pipeline.scoring.evaluate import evaluate_files
 
     v = _video(name, settings, panel)
     tracks = _tracks_path(v, settings)

@@ -15,7 +15,7 @@ from pathlib import Path
 import cv2
 import numpy as np
 
-from pipeline.errors import InputError
+from panotrack.pipeline.errors import InputError
 
 
 @dataclass(frozen=True)
@@ -61,7 +61,7 @@ class _BagCapture:
     image topic; a message that does not decode has no frame."""
 
     def __init__(self, path: Path):
-        from pipeline.io.bag_source import BagSource
+        from panotrack.pipeline.io.bag_source import BagSource
 
         self.path = path
         self.lock = threading.Lock()
@@ -84,7 +84,7 @@ class _BagCapture:
 
 
 def _open_capture(path: Path):
-    from pipeline.io.bag_source import is_bag
+    from panotrack.pipeline.io.bag_source import is_bag
 
     return _BagCapture(path) if is_bag(path) else _Capture(path)
 

@@ -16,7 +16,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from pipeline.camera import EquirectCamera
+from panotrack.pipeline.camera import EquirectCamera
 
 
 def lift_keypoints(keypoints: np.ndarray, camera: EquirectCamera, x: float, y: float, kp_threshold: float = 0.3) -> np.ndarray:

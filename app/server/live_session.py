@@ -7,7 +7,7 @@ from collections import deque
 
 import numpy as np
 
-from pipeline.types import FrameResult
+from panotrack.pipeline.types import FrameResult
 
 from .session import ProcessorFactory, Session, Shown
 

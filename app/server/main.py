@@ -14,6 +14,7 @@ Composition only (FastAPI "bigger applications"): routers per resource, shared s
 from __future__ import annotations
 
 import json
+import importlib.resources
 import logging
 from contextlib import asynccontextmanager
 from pathlib import Path
@@ -24,7 +25,7 @@ from fastapi.responses import JSONResponse
 from fastapi.staticfiles import StaticFiles
 from fastapi_offline import FastAPIOffline
 
-from pipeline.errors import PanotrackError
+from panotrack.pipeline.errors import PanotrackError
 
 from .auth import TokenMiddleware, redact_token_in_access_log
 from .guard import RequestGuard
@@ -34,7 +35,8 @@ from .settings import Settings
 
 log = logging.getLogger("panotrack.server")
 
-WEB_STATIC = Path(__file__).resolve().parents[2] / "web_static"
+# the pages as package data: the same folder from a checkout (editable install) or a wheel
+WEB_STATIC = Path(str(importlib.resources.files("panotrack.web_static")))
 
 
 def create_app(settings: Settings | None = None, processor_factory=None) -> FastAPI:

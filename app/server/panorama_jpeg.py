@@ -9,8 +9,8 @@ from __future__ import annotations
 import cv2
 import numpy as np
 
-from pipeline.config import DetectorConfig, TrackerConfig, pixel_scale
-from pipeline.types import COCO_SKELETON, FrameResult
+from panotrack.pipeline.config import DetectorConfig, TrackerConfig, pixel_scale
+from panotrack.pipeline.types import COCO_SKELETON, FrameResult
 
 BGR = {"target": (30, 90, 235), "track": (230, 120, 40), "tentative": (170, 150, 150),
        "region": (0, 220, 255), "detection": (200, 200, 200), "gate": (120, 200, 120)}
@@ -21,7 +21,7 @@ def analysed_regions(result: FrameResult, config: DetectorConfig = DetectorConfi
     regions = result.regions or result.extra.get("regions")  # the pipeline's, or a line of tracks JSONL's
     if regions:
         return [tuple(map(float, r)) for r in regions]
-    from pipeline.detection.strategies import roi_region, tile_regions
+    from panotrack.pipeline.detection.strategies import roi_region, tile_regions
 
     w, h = result.image_size
     if result.strategy == "tiles":

@@ -13,10 +13,10 @@ import io
 import tokenize
 from functools import lru_cache
 
-from pipeline.config import PanotrackConfig
+from panotrack.pipeline.config import PanotrackConfig
 
-from pipeline.config import literal_names, tunable_params
-from pipeline.param_ranges import ranges_of
+from panotrack.pipeline.config import literal_names, tunable_params
+from panotrack.pipeline.param_ranges import ranges_of
 
 
 def field_comments(cls) -> dict[str, str]:

@@ -9,7 +9,7 @@ from __future__ import annotations
 import os
 from pathlib import Path, PurePosixPath, PureWindowsPath
 
-from pipeline.errors import InputError
+from panotrack.pipeline.errors import InputError
 
 from .settings import Settings
 

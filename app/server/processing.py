@@ -7,9 +7,9 @@ Run-time parameters are names of fields in pipeline/config.py (`score_threshold`
 """
 from __future__ import annotations
 
-from pipeline.config import PanotrackConfig, apply_params
-from pipeline.errors import PanotrackError
-from pipeline.types import FrameResult
+from panotrack.pipeline.config import PanotrackConfig, apply_params
+from panotrack.pipeline.errors import PanotrackError
+from panotrack.pipeline.types import FrameResult
 
 from .settings import Settings
 
@@ -20,7 +20,7 @@ class SessionPipeline:
     them; tracks JSONL carries them as `regions`)."""
 
     def __init__(self, strategy: str, params: dict, model_path: str | None = None, odometry=None):
-        from pipeline.runner import TrackingPipeline
+        from panotrack.pipeline.runner import TrackingPipeline
 
         self.pipeline = TrackingPipeline(config=apply_params(PanotrackConfig(), params), strategy_name=strategy,
                                          model_path=model_path, odometry=odometry)

@@ -12,8 +12,8 @@ from pathlib import Path
 
 import numpy as np
 
-from pipeline.errors import InputError
-from pipeline.io.sources import FOLDER_DEFAULT_FPS, IMAGE_SUFFIXES, ImageSource, open_source
+from panotrack.pipeline.errors import InputError
+from panotrack.pipeline.io.sources import FOLDER_DEFAULT_FPS, IMAGE_SUFFIXES, ImageSource, open_source
 
 IMAGE_EXT = IMAGE_SUFFIXES
 VIDEO_EXT = {".mp4", ".avi", ".mkv", ".mov", ".webm", ".m4v", ".mjpeg", ".mjpg", ".mpg", ".mpeg", ".ts"}

@@ -25,9 +25,9 @@ from collections import deque
 
 import numpy as np
 
-from pipeline.errors import InputError
-from pipeline.io.bag_source import is_bag
-from pipeline.types import FrameResult
+from panotrack.pipeline.errors import InputError
+from panotrack.pipeline.io.bag_source import is_bag
+from panotrack.pipeline.types import FrameResult
 
 from .recorded_frames import VIDEO_EXT
 from .session import ProcessorFactory, Session, Shown

@@ -10,8 +10,8 @@ import base64
 import html as html_lib
 from pathlib import Path
 
-from pipeline.io.atomic import atomic_write_bytes, atomic_write_text
-from pipeline.io.tracks_jsonl import tracks_text
+from panotrack.pipeline.io.atomic import atomic_write_bytes, atomic_write_text
+from panotrack.pipeline.io.tracks_jsonl import tracks_text
 
 from .scene_view import export_recording
 from .sessions import Session

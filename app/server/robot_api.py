@@ -57,8 +57,8 @@ def session_origin_ns(s: Session) -> int:
 
 
 def session_bag_zip(s: Session, name: str, images: bool, image_width: int) -> bytes:
-    from pipeline.io.bag_writer import BagWriter
-    from pipeline.io.ros_messages import JPEG_QUALITY, RosOutputOptions
+    from panotrack.pipeline.io.bag_writer import BagWriter
+    from panotrack.pipeline.io.ros_messages import JPEG_QUALITY, RosOutputOptions
 
     from .panorama_jpeg import render_overlay
 

@@ -18,7 +18,7 @@ import threading
 import time
 from dataclasses import replace
 
-from pipeline.errors import InputError
+from panotrack.pipeline.errors import InputError
 
 from .settings import Settings, is_loopback
 
@@ -47,7 +47,7 @@ class SessionClock:
 
 class FoxgloveSink:
     def __init__(self, settings: Settings):
-        from pipeline.io.foxglove_live import FoxglovePublisher
+        from panotrack.pipeline.io.foxglove_live import FoxglovePublisher
 
         host = foxglove_host(settings)
         self.publisher = FoxglovePublisher(host, int(settings.foxglove_port))
@@ -67,8 +67,8 @@ class FoxgloveSink:
 
 class RosbridgeSink:
     def __init__(self, settings: Settings):
-        from pipeline.io.ros_messages import RosOutputOptions
-        from pipeline.io.rosbridge import RosbridgePublisher
+        from panotrack.pipeline.io.ros_messages import RosOutputOptions
+        from panotrack.pipeline.io.rosbridge import RosbridgePublisher
 
         self.options = RosOutputOptions()
         self.publisher = RosbridgePublisher(settings.rosbridge, self.options)

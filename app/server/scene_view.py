@@ -27,10 +27,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from pipeline.camera import EquirectCamera
-from pipeline.config import CameraConfig
-from pipeline.io.annotations import AnnotationSet, ground_truth_person
-from pipeline.types import COCO_SKELETON, FrameResult
+from panotrack.pipeline.camera import EquirectCamera
+from panotrack.pipeline.config import CameraConfig
+from panotrack.pipeline.io.annotations import AnnotationSet, ground_truth_person
+from panotrack.pipeline.types import COCO_SKELETON, FrameResult
 
 from .lift import lift_keypoints, limb_segments
 

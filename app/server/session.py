@@ -23,9 +23,9 @@ from typing import Callable
 
 import numpy as np
 
-from pipeline.config import STRATEGY_NAMES
-from pipeline.errors import InputError, PanotrackError
-from pipeline.types import FrameResult, Processor
+from panotrack.pipeline.config import STRATEGY_NAMES
+from panotrack.pipeline.errors import InputError, PanotrackError
+from panotrack.pipeline.types import FrameResult, Processor
 
 from .broadcast import Broadcaster
 from .heap import trim_heap

@@ -13,8 +13,8 @@ from __future__ import annotations
 
 import math
 
-from pipeline.io.annotations import AnnotationSet
-from pipeline.types import FrameResult
+from panotrack.pipeline.io.annotations import AnnotationSet
+from panotrack.pipeline.types import FrameResult
 
 
 def target_events(results: list[FrameResult]) -> tuple[list[list], list[dict]]:

@@ -8,7 +8,7 @@ from __future__ import annotations
 import logging
 import threading
 
-from pipeline.errors import InputError, PanotrackError
+from panotrack.pipeline.errors import InputError, PanotrackError
 
 from .live_session import LiveSession
 from .recorded_session import RecordedSession

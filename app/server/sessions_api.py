@@ -14,9 +14,9 @@ from fastapi import APIRouter, Depends, HTTPException, Query, Response
 from fastapi.responses import JSONResponse
 from pydantic import BaseModel, ConfigDict, Field
 
-from pipeline.config import STRATEGY_NAMES, PanotrackConfig, StrategyName, apply_params
-from pipeline.errors import InputError
-from pipeline.io.tracks_jsonl import tracks_text
+from panotrack.pipeline.config import STRATEGY_NAMES, PanotrackConfig, StrategyName, apply_params
+from panotrack.pipeline.errors import InputError
+from panotrack.pipeline.io.tracks_jsonl import tracks_text
 
 from . import recording
 from .deps import get_sessions, get_settings
@@ -117,7 +117,7 @@ def server_info(settings: Settings = Depends(get_settings), sessions: SessionMan
 def list_files(settings: Settings = Depends(get_settings)) -> dict:
     """Videos, frame folders and ROS bags under the data dirs (names usable as `source`); at most
     MAX_LISTED entries, FILES_DEPTH folders deep, hidden folders skipped."""
-    from pipeline.io.bag_source import BAG_SUFFIXES, is_bag
+    from panotrack.pipeline.io.bag_source import BAG_SUFFIXES, is_bag
 
     out: list[dict] = []
     for root in settings.data_dirs:

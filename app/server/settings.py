@@ -10,8 +10,8 @@ import os
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from pipeline.config import STRATEGY_NAMES
-from pipeline.errors import InputError
+from panotrack.pipeline.config import STRATEGY_NAMES
+from panotrack.pipeline.errors import InputError
 
 LOOPBACK_NAMES = ("localhost",)
 
@@ -81,7 +81,7 @@ class Settings:
             raise InputError(
                 f"--host {self.host} is not loopback: a --token is required (or set PANOTRACK_TOKEN)"
             )
-        from pipeline.detection.backends import BACKEND_NAMES, PRECISION_NAMES
+        from panotrack.pipeline.detection.backends import BACKEND_NAMES, PRECISION_NAMES
 
         if self.backend not in BACKEND_NAMES:
             raise InputError(f"--backend must be one of {', '.join(BACKEND_NAMES)}, not {self.backend!r}")
@@ -171,7 +171,7 @@ def _port(name: str, value, allow_none: bool = False) -> None:
 
 def _check_ranges(s: "Settings") -> None:
     """Every number of the settings in its range: one line at start-up, never a hang later."""
-    from pipeline.param_ranges import Range
+    from panotrack.pipeline.param_ranges import Range
 
     _port("--port", s.port)
     _port("--viser-port", s.viser_port)

@@ -14,9 +14,9 @@ import logging
 from dataclasses import dataclass
 from pathlib import Path
 
-from pipeline.errors import InputError, PanotrackError
-from pipeline.io.annotations import AnnotationSet, load_annotations
-from pipeline.io.live_sources import LiveSource, describe, is_live_spec
+from panotrack.pipeline.errors import InputError, PanotrackError
+from panotrack.pipeline.io.annotations import AnnotationSet, load_annotations
+from panotrack.pipeline.io.live_sources import LiveSource, describe, is_live_spec
 
 from .paths import PathNotAllowed, resolve_data_path
 from .recorded_frames import RecordedFrames
@@ -39,8 +39,8 @@ class OpenedSource:
 def default_scene(cache: Path | None = None) -> tuple[Path, Path | None]:
     """(video, annotation) of the default rendered scene, rendering it on first use."""
     try:
-        from pipeline.scenes.cache import ensure_scene
-        from pipeline.scenes.suite import DEFAULT_SCENE
+        from panotrack.pipeline.scenes.cache import ensure_scene
+        from panotrack.pipeline.scenes.suite import DEFAULT_SCENE
     except ImportError as exc:
         raise PanotrackError(f"the default scene is not available ({exc}); give a SOURCE") from exc
     video, ann = ensure_scene(DEFAULT_SCENE, cache=cache)
@@ -101,7 +101,7 @@ def _bag_odometry(frames: RecordedFrames, settings: Settings, odom_topic: str | 
         if odom_topic is not None:
             raise InputError(f"odom_topic {odom_topic}: source {frames.path.name} is not a ROS bag")
         return None
-    from pipeline.io.bag_odometry import read_bag_odometry
+    from panotrack.pipeline.io.bag_odometry import read_bag_odometry
 
     return read_bag_odometry(src.path, src.clock, odom_topic=odom_topic, odom_frame=settings.odom_frame,
                              base_frame=settings.base_frame)

@@ -12,9 +12,9 @@ import time
 from pathlib import Path
 from typing import Callable
 
-from pipeline.errors import PanotrackError
-from pipeline.io.sources import open_source
-from pipeline.io.tracks_jsonl import READER_DECODE_THREADS, TracksWriter, run_video
+from panotrack.pipeline.errors import PanotrackError
+from panotrack.pipeline.io.sources import open_source
+from panotrack.pipeline.io.tracks_jsonl import READER_DECODE_THREADS, TracksWriter, run_video
 
 
 class TrackJob:
@@ -55,7 +55,7 @@ class TrackJob:
             self._set(total=src.frame_count)
             odometry = None
             if src.kind == "bag":  # its own odometry keeps the tracks in the ground frame, as `track BAG`
-                from pipeline.io.bag_odometry import read_bag_odometry
+                from panotrack.pipeline.io.bag_odometry import read_bag_odometry
 
                 odometry = read_bag_odometry(src.path, src.clock)
             pipe = self._make(self.strategy) if odometry is None else self._make(self.strategy, odometry)

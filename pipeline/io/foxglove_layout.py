@@ -10,7 +10,7 @@ have are simply empty.
 The committed file docs/foxglove/panotrack_layout.json is this module's output (a test keeps
 them equal); write it again with
 
-    python -m pipeline.io.foxglove_layout > docs/foxglove/panotrack_layout.json
+    python -m panotrack.pipeline.io.foxglove_layout > docs/foxglove/panotrack_layout.json
 """
 from __future__ import annotations
 

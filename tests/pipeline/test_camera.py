@@ -4,9 +4,9 @@ import math
 import numpy as np
 import pytest
 
-from pipeline.camera import EquirectCamera, check_frame_size, wrap_deg
-from pipeline.config import CameraConfig
-from pipeline.errors import FrameSizeError
+from panotrack.pipeline.camera import EquirectCamera, check_frame_size, wrap_deg
+from panotrack.pipeline.config import CameraConfig
+from panotrack.pipeline.errors import FrameSizeError
 
 CAM = EquirectCamera(1920, 960)
 

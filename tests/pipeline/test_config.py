@@ -1,9 +1,9 @@
 """pipeline/config.py: values by name, the names each choice allows, the pixel-scale reference."""
 import pytest
 
-from pipeline.config import STRATEGY_NAMES, PanotrackConfig, TrackerConfig, apply_params, by_name, pixel_scale
-from pipeline.errors import InputError
-from pipeline.tracking.association import ASSIGNERS, DISTANCES
+from panotrack.pipeline.config import STRATEGY_NAMES, PanotrackConfig, TrackerConfig, apply_params, by_name, pixel_scale
+from panotrack.pipeline.errors import InputError
+from panotrack.pipeline.tracking.association import ASSIGNERS, DISTANCES
 
 
 def test_a_choice_by_name_must_be_one_of_its_names():

@@ -7,10 +7,10 @@ import dataclasses
 
 import pytest
 
-from pipeline.config import (CameraConfig, DetectorConfig, MPLTConfig, PanotrackConfig, ScorerConfig, literal_names,
+from panotrack.pipeline.config import (CameraConfig, DetectorConfig, MPLTConfig, PanotrackConfig, ScorerConfig, literal_names,
                              apply_params, check_config, check_section, tunable_params)
-from pipeline.errors import InputError
-from pipeline.param_ranges import Flag, Pair, Range, ranges_of, usable_cores
+from panotrack.pipeline.errors import InputError
+from panotrack.pipeline.param_ranges import Flag, Pair, Range, ranges_of, usable_cores
 
 
 def test_every_tunable_parameter_declares_its_range_or_is_an_enum():

@@ -6,12 +6,12 @@ import cv2
 import numpy as np
 import pytest
 
-from app.bench.tracker_sim import SimStrategy, paint_people, run_sim, textured_background
-from app.cli import main
-from pipeline.config import PanotrackConfig
-from pipeline.runner import TrackingPipeline
-from pipeline.scenes.observation_sim import simulate
-from pipeline.scenes.suite import get_scene
+from panotrack.app.bench.tracker_sim import SimStrategy, paint_people, run_sim, textured_background
+from panotrack.app.cli import main
+from panotrack.pipeline.config import PanotrackConfig
+from panotrack.pipeline.runner import TrackingPipeline
+from panotrack.pipeline.scenes.observation_sim import simulate
+from panotrack.pipeline.scenes.suite import get_scene
 
 
 def test_pipeline_on_the_simulator_fills_the_contract():
@@ -69,7 +69,7 @@ def test_seam_crossing_people_keep_their_ids_on_a_few_seeds():
 
 
 def test_pipeline_with_odometry_keeps_a_standing_person_still_while_the_robot_turns():
-    from pipeline.tracking.odometry import LiveOdometry
+    from panotrack.pipeline.tracking.odometry import LiveOdometry
 
     scene = get_scene("robot_turning")
     frames = simulate(scene, seed=0, frames=range(0, 300), p_false=0.0)
@@ -92,7 +92,7 @@ def test_pipeline_with_odometry_keeps_a_standing_person_still_while_the_robot_tu
 @pytest.fixture(scope="module")
 def turning_video(tmp_path_factory):
     """A real panorama (package photos reprojected), the robot turning 6 px per frame."""
-    from pipeline.scenes.photo_panoramas import default_sample
+    from panotrack.pipeline.scenes.photo_panoramas import default_sample
 
     img = default_sample().image
     path = tmp_path_factory.mktemp("vid") / "turn.mp4"
@@ -146,7 +146,7 @@ def test_bench_track_command_small(capsys):
 
 @pytest.mark.model
 def test_roi_boots_with_tiles_until_the_target_is_chosen(turning_video):
-    from pipeline.io.sources import open_source
+    from panotrack.pipeline.io.sources import open_source
 
     pipe = TrackingPipeline(PanotrackConfig(), strategy_name="roi")
     with open_source(turning_video) as src:
@@ -211,7 +211,7 @@ def test_a_snapshot_restores_the_whole_state_and_shares_the_model():
 
 
 def test_each_track_reports_its_position_covariance_in_the_robots_axes():
-    from pipeline.tracking.ground_frame import Pose2D
+    from panotrack.pipeline.tracking.ground_frame import Pose2D
 
     sim, images = _crowd(12)
     pipe = TrackingPipeline(PanotrackConfig(), strategy=SimStrategy(sim), egomotion="none")
@@ -229,7 +229,7 @@ def test_each_track_reports_its_position_covariance_in_the_robots_axes():
 def test_the_frames_outputs_in_one_array_step_equal_each_tracks_own():
     # _outputs transforms every track at once; each must equal what the track itself says, and
     # what the track alone gives
-    from pipeline.tracking.ground_frame import Pose2D
+    from panotrack.pipeline.tracking.ground_frame import Pose2D
 
     sim, images = _crowd(12)
     pipe = TrackingPipeline(PanotrackConfig(), strategy=SimStrategy(sim), egomotion="none")

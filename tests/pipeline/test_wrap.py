@@ -2,7 +2,7 @@
 import numpy as np
 import pytest
 
-from pipeline.wrap import box_intersection_area, circular_mean_u, crop_wrap, du_wrap, pixel_distance
+from panotrack.pipeline.wrap import box_intersection_area, circular_mean_u, crop_wrap, du_wrap, pixel_distance
 
 W = 1920
 

@@ -18,13 +18,13 @@ from pathlib import Path
 
 import pytest
 
-from app.batch.inputs import expand_inputs
-from app.batch.runner import run_batch
-from app.batch.settings import BatchSettings
-from app.cli import main
-from pipeline.io.tracks_jsonl import read_tracks
-from pipeline.scenes.suite import get_scene
-from pipeline.scenes.video import render_scene
+from panotrack.app.batch.inputs import expand_inputs
+from panotrack.app.batch.runner import run_batch
+from panotrack.app.batch.settings import BatchSettings
+from panotrack.app.cli import main
+from panotrack.pipeline.io.tracks_jsonl import read_tracks
+from panotrack.pipeline.scenes.suite import get_scene
+from panotrack.pipeline.scenes.video import render_scene
 
 pytestmark = pytest.mark.model
 
@@ -138,7 +138,7 @@ def test_a_second_run_skips_what_is_done_and_force_redoes_it(pool_run, dataset, 
 
 def test_a_killed_run_leaves_no_half_written_file_and_the_next_run_finishes_the_rest(dataset, tmp_path):
     out = tmp_path / "out"
-    argv = [sys.executable, "-m", "app.cli", "batch", *[str(dataset / f"{s}.mp4") for s in SCENES], "--out", str(out),
+    argv = [sys.executable, "-m", "panotrack", "batch", *[str(dataset / f"{s}.mp4") for s in SCENES], "--out", str(out),
             "--workers", "1"]
     proc = subprocess.Popen(argv, cwd=REPO, stdout=subprocess.PIPE, stderr=subprocess.PIPE, start_new_session=True)
     try:
@@ -170,7 +170,7 @@ def test_a_killed_run_leaves_no_half_written_file_and_the_next_run_finishes_the_
 
 def test_the_progress_bar_shows_inputs_frames_per_second_and_eta(dataset, tmp_path):
     env = dict(os.environ, PANOTRACK_PROGRESS="1")
-    res = subprocess.run([sys.executable, "-m", "app.cli", "batch", str(dataset / "indoor_demo.mp4"), str(dataset / "broken.mp4"),
+    res = subprocess.run([sys.executable, "-m", "panotrack", "batch", str(dataset / "indoor_demo.mp4"), str(dataset / "broken.mp4"),
                           "--out", str(tmp_path), "--workers", "2"], cwd=REPO, capture_output=True, text=True, env=env, timeout=300)
     assert res.returncode == 1
     assert "batch: broken: failed: " in res.stderr
@@ -179,7 +179,7 @@ def test_the_progress_bar_shows_inputs_frames_per_second_and_eta(dataset, tmp_pa
 
 
 def test_a_ros_bag_is_an_input_like_a_video(dataset, tmp_path, capsys):
-    from pipeline.io.camera_bag import video_to_bag
+    from panotrack.pipeline.io.camera_bag import video_to_bag
 
     bag = tmp_path / "bags" / "indoor_bag"  # the turning robot's frames and its odometry on /odom
     video_to_bag(dataset / "robot_turning.mp4", bag, "mcap", poses=get_scene("robot_turning").robot.pose)
@@ -216,8 +216,8 @@ def test_ray_runs_the_same_jobs_with_the_same_tracks(dataset, pool_run, tmp_path
 def test_the_panel_prefills_every_video_of_the_dataset_from_the_batch_output(pool_run, dataset, tmp_path):
     from fastapi.testclient import TestClient
 
-    from app.server.main import create_app
-    from app.server.settings import Settings
+    from panotrack.app.server.main import create_app
+    from panotrack.app.server.settings import Settings
 
     out, _ = pool_run
     settings = Settings(data_dirs=(dataset,), annotations_dir=tmp_path / "annotations", tracks_dirs=(out,),

@@ -9,13 +9,13 @@ import numpy as np
 import pytest
 from batch_jobs import AlwaysKillJob, KillOnceJob, RaiseJob, SleepJob
 
-from app.batch import manifest
-from app.batch.inputs import expand_inputs
-from app.batch.pool import WorkerPlan, plan_workers, run_pool
-from app.batch.settings import BatchSettings
-from app.batch.task import one_line
-from app.cli import main
-from pipeline.errors import InputError
+from panotrack.app.batch import manifest
+from panotrack.app.batch.inputs import expand_inputs
+from panotrack.app.batch.pool import WorkerPlan, plan_workers, run_pool
+from panotrack.app.batch.settings import BatchSettings
+from panotrack.app.batch.task import one_line
+from panotrack.app.cli import main
+from panotrack.pipeline.errors import InputError
 
 
 def touch(p: Path, data: bytes = b"x") -> Path:
@@ -147,7 +147,7 @@ def test_the_fingerprint_follows_what_decides_the_tracks_not_how_fast_they_come(
 def _associations():
     import typing
 
-    from pipeline.config import AssociationName
+    from panotrack.pipeline.config import AssociationName
     return typing.get_args(AssociationName)
 
 
@@ -190,7 +190,7 @@ def test_an_input_that_kills_its_worker_every_time_fails_alone(tmp_path):
 
 
 def test_serve_refuses_a_tracks_dir_that_is_not_a_folder(tmp_path):
-    from app.server.settings import Settings
+    from panotrack.app.server.settings import Settings
 
     with pytest.raises(InputError, match="--tracks-dir .* is not a folder"):
         Settings(data_dirs=(tmp_path,), tracks_dirs=(tmp_path / "none",), enable_viser=False, open_default_session=False)
@@ -200,7 +200,7 @@ def test_serve_refuses_a_tracks_dir_that_is_not_a_folder(tmp_path):
 def test_a_ray_address_where_nothing_listens_is_one_line_at_once(tmp_path, capsys):
     import socket
 
-    from app.batch.ray_runner import probe_address
+    from panotrack.app.batch.ray_runner import probe_address
 
     with socket.socket() as s:  # a port that was free a moment ago, and nobody listens on
         s.bind(("127.0.0.1", 0))
@@ -215,7 +215,7 @@ def test_ray_is_imported_only_with_ray():
     import subprocess
     import sys
 
-    code = ("import sys; from app.cli import build_parser; build_parser(); import app.batch.runner, app.batch.pool, "
-            "app.bench.bench_jobs; assert 'ray' not in sys.modules, 'ray imported'")
+    code = ("import sys; from panotrack.app.cli import build_parser; build_parser(); import panotrack.app.batch.runner, panotrack.app.batch.pool, "
+            "panotrack.app.bench.bench_jobs; assert 'ray' not in sys.modules, 'ray imported'")
     res = subprocess.run([sys.executable, "-c", code], cwd=Path(__file__).resolve().parents[3], capture_output=True, text=True)
     assert res.returncode == 0, res.stderr

@@ -7,8 +7,8 @@ import json
 
 import pytest
 
-from app.bench.annotation_throughput import bench_annotate
-from pipeline.io.annotations import parse_annotations, save_annotations
+from panotrack.app.bench.annotation_throughput import bench_annotate
+from panotrack.pipeline.io.annotations import parse_annotations, save_annotations
 
 from panel_fixtures import FRAMES, H, W, make_video, target_pixels, write_tracks
 

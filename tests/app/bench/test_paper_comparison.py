@@ -6,12 +6,12 @@ import cv2
 import numpy as np
 import pytest
 
-from app.bench.paper_comparison import BenchVideo, run_bench, summarise
-from app.cli import main
-from app.commands import bench as bench_cmd
-from pipeline.camera import EquirectCamera
-from pipeline.scoring.report import paper_ordering, table1_markdown
-from pipeline.types import FrameResult, TrackOutput
+from panotrack.app.bench.paper_comparison import BenchVideo, run_bench, summarise
+from panotrack.app.cli import main
+from panotrack.app.commands import bench as bench_cmd
+from panotrack.pipeline.camera import EquirectCamera
+from panotrack.pipeline.scoring.report import paper_ordering, table1_markdown
+from panotrack.pipeline.types import FrameResult, TrackOutput
 
 from scoring_cases import person, write_annotations
 

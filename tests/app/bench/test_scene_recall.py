@@ -4,7 +4,7 @@ import pytest
 
 @pytest.mark.model
 def test_near_people_are_recalled_by_every_strategy():
-    from app.bench.scene_recall import run_recall
+    from panotrack.app.bench.scene_recall import run_recall
 
     report = run_recall(frames_per_band=1, bands=((2.0, 3.0),))
     (band,) = report.bands
@@ -28,7 +28,7 @@ def test_the_zoomed_crop_finds_a_far_target_the_papers_fixed_crop_misses():
     """10-12 m: the target is ~35-40 px from neck to ankle; the crop zoomed by that length
     (x2.5-3, about 210x70 magnified to 576x192) finds it in most frames, the paper's 576x192
     crop at native resolution in few (measured: 4 of 4 against 1 of 4; docs/detection.md)."""
-    from app.bench.scene_recall import run_recall
+    from panotrack.app.bench.scene_recall import run_recall
 
     report = run_recall(frames_per_band=4, bands=((10.0, 12.0),))
     (band,) = report.bands
@@ -41,8 +41,8 @@ def test_the_zoomed_crop_finds_a_far_target_the_papers_fixed_crop_misses():
 def test_against_fp32_reports_the_agreement_with_onnxruntime():
     """OpenVINO fp32 computes what onnxruntime fp32 computes (0.00 px measured): every detection
     pairs and the medians are far below a pixel; the reference's own agreement would be exact."""
-    from app.bench.scene_recall import run_recall
-    from pipeline.config import DetectorConfig
+    from panotrack.app.bench.scene_recall import run_recall
+    from panotrack.pipeline.config import DetectorConfig
 
     report = run_recall(frames_per_band=1, bands=((2.0, 3.0),), detector=DetectorConfig(backend="openvino", precision="fp32"),
                         against_reference=True)
@@ -56,7 +56,7 @@ def test_against_fp32_reports_the_agreement_with_onnxruntime():
 def test_the_per_view_study_has_a_row_per_view_and_band():
     """2-3 m, one frame per view: side, back and seated people are found by TILES as the front
     ones are (the same four places in every view's frame)."""
-    from app.bench.scene_recall import run_recall
+    from panotrack.app.bench.scene_recall import run_recall
 
     report = run_recall(frames_per_band=1, bands=((2.0, 3.0),), views=("side", "back", "sitting"))
     assert [(b.view, b.band) for b in report.bands] == [("side", (2.0, 3.0)), ("back", (2.0, 3.0)), ("sitting", (2.0, 3.0))]
@@ -68,7 +68,7 @@ def test_the_per_view_study_has_a_row_per_view_and_band():
 
 
 def test_unknown_views_are_one_line(capsys):
-    from app.cli import main
+    from panotrack.app.cli import main
 
     assert main(["scene-recall", "--views", "front,upside-down"]) == 2
     err = capsys.readouterr().err.strip().splitlines()

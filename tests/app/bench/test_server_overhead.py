@@ -10,11 +10,11 @@ import threading
 
 import pytest
 
-from app.bench import cores as bench_cores
-from app.bench import server_overhead as bench
-from app.bench.cores import CorePlan, plan_cores
-from app.cli import main
-from pipeline.errors import PanotrackError
+from panotrack.app.bench import cores as bench_cores
+from panotrack.app.bench import server_overhead as bench
+from panotrack.app.bench.cores import CorePlan, plan_cores
+from panotrack.app.cli import main
+from panotrack.pipeline.errors import PanotrackError
 
 ALLOWED = sorted(os.sched_getaffinity(0))
 two_cores = pytest.mark.skipif(len(ALLOWED) < 2, reason="needs a process allowed on two cores")
@@ -135,7 +135,7 @@ FAKE_RESULT = {
 @pytest.mark.parametrize("flags, shared", [([], False), (["--shared-cores"], True)])
 def test_bench_server_pins_by_default_and_shares_cores_on_request(monkeypatch, capsys, flags, shared):
     calls = []
-    monkeypatch.setattr("pipeline.detection.model_store.check_model", lambda path: None)
+    monkeypatch.setattr("panotrack.pipeline.detection.model_store.check_model", lambda path: None)
     monkeypatch.setattr(bench, "run", lambda *a, **kw: calls.append(kw) or FAKE_RESULT)
     assert main(["bench-server", "--frames", "10", *flags]) == 0
     assert calls[0]["shared_cores"] is shared and calls[0]["browser"] is True and calls[0]["repeats"] == 3
@@ -181,7 +181,7 @@ def test_thread_roles_include_both_event_loops_executors():
 
 
 def test_a_stat_line_splits_at_the_last_parenthesis_of_the_command_name(tmp_path):
-    from app.bench import cores as bench_cores
+    from panotrack.app.bench import cores as bench_cores
 
     f = tmp_path / "stat"
     f.write_text("4242 (Web Content) x) S 17 4242 4242 0 -1 4194560 100 0 0 0 250 30 0 0 20 0 1 0\n")
@@ -254,7 +254,7 @@ def test_bench_server_prints_what_the_server_adds_beside_what_the_browser_alone_
         "viewer_alone_3d_box": [700, 732], "viewer_3d_box": [700, 732],
         "viewer_alone_3d": [{"updates": 70, "images": 30}, {"updates": 71, "images": 31}, {"updates": 72, "images": 29}],
     }
-    monkeypatch.setattr("pipeline.detection.model_store.check_model", lambda path: None)
+    monkeypatch.setattr("panotrack.pipeline.detection.model_store.check_model", lambda path: None)
     monkeypatch.setattr(bench, "run", lambda *a, **kw: {**FAKE_RESULT, **viewer_keys})
     assert main(["bench-server", "--frames", "10"]) == 0
     out = capsys.readouterr().out

@@ -11,9 +11,9 @@ from pathlib import Path
 
 import pytest
 
-from app.bench import viewer as bench_viewer
-from app.bench.cores import CorePlan
-from pipeline.types import FrameResult, TrackOutput
+from panotrack.app.bench import viewer as bench_viewer
+from panotrack.app.bench.cores import CorePlan
+from panotrack.pipeline.types import FrameResult, TrackOutput
 
 UNPINNED = CorePlan(pipeline=(0,), browser=(0,), threads=0)
 

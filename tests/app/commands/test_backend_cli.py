@@ -7,9 +7,9 @@ import json
 
 import pytest
 
-from app.cli import main
-from app.server.settings import Settings
-from pipeline.errors import InputError
+from panotrack.app.cli import main
+from panotrack.app.server.settings import Settings
+from panotrack.pipeline.errors import InputError
 
 from media import write_mjpg_avi
 
@@ -56,7 +56,7 @@ def test_the_server_setting_is_checked():
 
 
 def test_the_server_passes_its_backend_to_every_session_unless_the_session_asks(monkeypatch):
-    from app.server import processing
+    from panotrack.app.server import processing
 
     made = []
     monkeypatch.setattr(processing, "SessionPipeline", lambda strategy, params, model, odo: made.append(params))
@@ -71,7 +71,7 @@ def test_the_server_passes_its_backend_to_every_session_unless_the_session_asks(
 def test_track_json_reports_end_to_end_fps_and_the_backend(capsys, tmp_path):
     import cv2
 
-    from pipeline.scenes.photo_panoramas import default_sample
+    from panotrack.pipeline.scenes.photo_panoramas import default_sample
 
     img = cv2.resize(default_sample().image, (960, 480), interpolation=cv2.INTER_AREA)
     write_mjpg_avi(tmp_path / "v.avi", [img] * 4)
@@ -88,7 +88,7 @@ def test_track_json_reports_end_to_end_fps_and_the_backend(capsys, tmp_path):
 
 @pytest.mark.model
 def test_compare_backends_has_a_row_per_backend_precision_strategy(capsys):
-    from pipeline.detection import backend_choice
+    from panotrack.pipeline.detection import backend_choice
 
     assert main(["bench-detect", "--frames", "2", "--warmup", "2", "--strategies", "full,roi", "--compare-backends",
                  "--rounds", "2", "--json"]) == 0

@@ -14,7 +14,7 @@ import cv2
 import numpy as np
 import pytest
 
-from app.cli import main
+from panotrack.app.cli import main
 
 from panel_fixtures import doc_with, make_video, person, write_tracks
 
@@ -127,13 +127,13 @@ def _cli(args, **kw):
     env = dict(os.environ, PYTHONPATH=str(REPO))
     env.pop("PANOTRACK_TOKEN", None)
     kw.setdefault("stdout", subprocess.PIPE)
-    return subprocess.run([sys.executable, "-m", "app.cli", *args], env=env, stderr=subprocess.PIPE, text=True,
+    return subprocess.run([sys.executable, "-m", "panotrack", *args], env=env, stderr=subprocess.PIPE, text=True,
                           timeout=60, **kw)
 
 
 def test_score_into_a_closed_pipe_stops_quietly(work):
     env = dict(os.environ, PYTHONPATH=str(REPO))
-    proc = subprocess.Popen([sys.executable, "-m", "app.cli", "score", "t.jsonl", "a.json", "--json", "--sequence"],
+    proc = subprocess.Popen([sys.executable, "-m", "panotrack", "score", "t.jsonl", "a.json", "--json", "--sequence"],
                             cwd=work, env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE)
     proc.stdout.close()  # `| head -0`: the reader is gone before the first line is written
     err = proc.stderr.read().decode()

@@ -7,8 +7,8 @@ import cv2
 import numpy as np
 import pytest
 
-from app.cli import main
-from pipeline.scenes.photo_panoramas import default_sample
+from panotrack.app.cli import main
+from panotrack.pipeline.scenes.photo_panoramas import default_sample
 
 from fake_models import write_wrong_output_model
 from media import numbered_frame, truncate, write_mjpg_avi

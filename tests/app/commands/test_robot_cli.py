@@ -16,12 +16,12 @@ from rosbags.highlevel import AnyReader
 from rosbags.typesys import Stores, get_typestore
 from rosbridge_stub import RosbridgeStub
 
-from app.cli import main
-from pipeline.io.bag_source import BagSource
-from pipeline.io.camera_bag import video_to_bag
-from pipeline.io.people_msgs import ros2_typestore
-from pipeline.scenes.suite import get_scene
-from pipeline.tracking.odometry import CsvOdometry
+from panotrack.app.cli import main
+from panotrack.pipeline.io.bag_source import BagSource
+from panotrack.pipeline.io.camera_bag import video_to_bag
+from panotrack.pipeline.io.people_msgs import ros2_typestore
+from panotrack.pipeline.scenes.suite import get_scene
+from panotrack.pipeline.tracking.odometry import CsvOdometry
 
 pytestmark = pytest.mark.model
 
@@ -238,7 +238,7 @@ def test_bench_scores_a_bag_with_its_annotations(scenes, tmp_path, capsys):
 def test_odometry_csv_of_the_scene_is_what_the_bag_carries(scenes):
     """The fixture's premise: the bag's /odom and the scene's CSV describe the same motion."""
     p = scenes["robot_driving"]
-    from pipeline.io.bag_odometry import read_bag_odometry
+    from panotrack.pipeline.io.bag_odometry import read_bag_odometry
 
     with BagSource(p["mcap"]) as src:
         odo = read_bag_odometry(p["mcap"], src.clock)

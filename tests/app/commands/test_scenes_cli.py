@@ -10,11 +10,11 @@ import cv2
 import numpy as np
 import pytest
 
-from app.cli import main
-from pipeline.detection import model_store
-from pipeline.io.annotations import load_annotations
-from pipeline.scenes.suite import SUITE
-from pipeline.wrap import pixel_distance
+from panotrack.app.cli import main
+from panotrack.pipeline.detection import model_store
+from panotrack.pipeline.io.annotations import load_annotations
+from panotrack.pipeline.scenes.suite import SUITE
+from panotrack.pipeline.wrap import pixel_distance
 
 
 def error_line(capsys) -> str:
@@ -77,9 +77,9 @@ def fresh_cache(tmp_path, monkeypatch) -> Path:
 
 @pytest.mark.model
 def test_rendered_people_are_found_by_the_pose_model_at_their_ground_truth(fresh_cache, tmp_path, capsys):
-    from pipeline.camera import EquirectCamera
-    from pipeline.detection.describe import describe
-    from pipeline.detection.pose import PoseEstimator
+    from panotrack.pipeline.camera import EquirectCamera
+    from panotrack.pipeline.detection.describe import describe
+    from panotrack.pipeline.detection.pose import PoseEstimator
 
     assert main(["scene", "indoor_demo", "--out", str(tmp_path / "out"), "--duration", "0.4", "--json"]) == 0
     doc = json.loads(capsys.readouterr().out)

@@ -11,7 +11,7 @@ import cv2
 import numpy as np
 import pytest
 
-from app.cli import main as cli_main
+from panotrack.app.cli import main as cli_main
 
 from server_support import start_serve, stop_serve
 

@@ -9,7 +9,7 @@ import json
 import numpy as np
 import pytest
 
-from app.cli import main
+from panotrack.app.cli import main
 
 from media import write_mjpg_avi
 
@@ -37,7 +37,7 @@ def test_a_bad_tile_input_or_rounds_is_one_line(capsys, tmp_path, monkeypatch, a
 @pytest.fixture(scope="module")
 def turning_clip(tmp_path_factory):
     """8 frames of the sample panorama (people in it), turning 12 px per frame, 1920x960."""
-    from pipeline.scenes.photo_panoramas import default_sample
+    from panotrack.pipeline.scenes.photo_panoramas import default_sample
 
     base = default_sample().image
     return write_mjpg_avi(tmp_path_factory.mktemp("clip") / "turn.avi", [np.roll(base, 12 * k, axis=1) for k in range(8)])
@@ -88,8 +88,8 @@ def test_bench_detect_rows_name_their_tile_input(capsys):
 def test_the_inference_threads_follow_the_machines_cores(monkeypatch, backend):
     import os
 
-    from pipeline.config import DetectorConfig
-    from pipeline.detection.pose import PoseEstimator, available_cores
+    from panotrack.pipeline.config import DetectorConfig
+    from panotrack.pipeline.detection.pose import PoseEstimator, available_cores
 
     monkeypatch.setattr(os, "sched_getaffinity", lambda pid: {0, 1, 2, 3, 4, 5})  # a 6-core machine
     assert available_cores() == 6
@@ -98,7 +98,7 @@ def test_the_inference_threads_follow_the_machines_cores(monkeypatch, backend):
     if backend == "onnxruntime":
         assert est.backend.session.get_session_options().intra_op_num_threads == 6
     else:
-        from pipeline.detection.backends import openvino_config
+        from panotrack.pipeline.detection.backends import openvino_config
 
         # asked for 6; OpenVINO itself caps the threads at the cores it finds (2 on this machine)
         assert est.backend.threads == 6 and openvino_config(est.backend.threads, None)["INFERENCE_NUM_THREADS"] == 6

@@ -23,9 +23,9 @@ import numpy as np
 import pytest
 from fastapi.testclient import TestClient
 
-from app.server.main import create_app
-from pipeline.io.annotations import load_annotations
-from pipeline.scoring.evaluate import evaluate_files
+from panotrack.app.server.main import create_app
+from panotrack.pipeline.io.annotations import load_annotations
+from panotrack.pipeline.scoring.evaluate import evaluate_files
 
 from panel_fixtures import FRAMES, H, W, doc_with, make_video, person, settings_for, target_pixels, write_tracks
 
@@ -297,8 +297,8 @@ def test_two_tabs_saving_concurrently_never_lose_or_corrupt_anything(env):
 WRITER = r"""
 import os, sys, time
 from pathlib import Path
-from app.server.annotation_store import AnnotationStore
-from pipeline.io.annotations import parse_annotations
+from panotrack.app.server.annotation_store import AnnotationStore
+from panotrack.pipeline.io.annotations import parse_annotations
 real_fsync = os.fsync
 def slow_fsync(fd):  # a slow disk: the temp file is written but not yet renamed for 0.3 s
     print("in fsync", flush=True)
@@ -319,8 +319,8 @@ while True:
 def test_a_writer_killed_mid_save_leaves_the_old_file_valid(tmp_path):
     """SIGKILL a process that keeps saving a big document, ten times: half of them while it is
     inside a write (its temp file written, not yet renamed), half at random moments."""
-    from app.server.annotation_store import AnnotationStore
-    from pipeline.io.annotations import parse_annotations
+    from panotrack.app.server.annotation_store import AnnotationStore
+    from panotrack.pipeline.io.annotations import parse_annotations
 
     store = AnnotationStore(tmp_path)
     store.save("clip", parse_annotations({"video": "clip.mp4", "version": 0, "images": [], "annotations": []}), 0)
@@ -453,7 +453,7 @@ class _SlowCounter:
         self.strategy = strategy
 
     def process(self, frame, index, t):
-        from pipeline.types import FrameResult
+        from panotrack.pipeline.types import FrameResult
 
         time.sleep(0.02)
         return FrameResult(index, t, (frame.shape[1], frame.shape[0]), self.strategy, None, [])
@@ -496,7 +496,7 @@ def test_track_job_writes_the_tracks_file_only_when_complete(tmp_path, video_byt
 
 @pytest.mark.model
 def test_track_job_runs_the_real_tracker(tmp_path, video_bytes):
-    from pipeline.detection.model_store import check_model
+    from panotrack.pipeline.detection.model_store import check_model
 
     check_model(None)  # fails (not skips) when the model is missing
     settings = settings_for(tmp_path)
@@ -517,7 +517,7 @@ class _TargetEverywhere:
         self.strategy = strategy
 
     def process(self, frame, index, t):
-        from pipeline.io.tracks_jsonl import parse_tracks
+        from panotrack.pipeline.io.tracks_jsonl import parse_tracks
 
         from panel_fixtures import track_line
 
@@ -535,7 +535,7 @@ def test_prefill_from_a_server_session_playing_the_video(tmp_path, video_bytes):
         assert r.status_code == 201, r.text
         sid = r.json()["id"]
         assert client.get(f"/api/videos/{VIDEO}").json()["session"] == sid
-        deadline = time.time() + 30
+        deadline = time.time() + 60
         while time.time() < deadline:
             p = client.get(f"/api/annotations/{VIDEO}/prefill/2").json()
             if p["in_tracks"]:

@@ -15,8 +15,8 @@ from fastapi.testclient import TestClient
 from hypothesis import HealthCheck, settings
 from schemathesis.checks import content_type_conformance, not_a_server_error, response_schema_conformance
 
-import app.server.source_open as source_open
-from app.server.main import create_app
+import panotrack.app.server.source_open as source_open
+from panotrack.app.server.main import create_app
 
 from panel_fixtures import settings_for
 from server_support import FakeFactory, write_video

@@ -6,7 +6,7 @@ import platform
 
 import pytest
 
-from app.server.heap import tune_heap, trim_heap
+from panotrack.app.server.heap import tune_heap, trim_heap
 
 
 def test_an_option_the_user_chose_is_left_alone(monkeypatch):

@@ -17,8 +17,8 @@ import time
 
 import pytest
 
-from pipeline.io.annotations import load_annotations
-from pipeline.scoring.evaluate import evaluate_files
+from panotrack.pipeline.io.annotations import load_annotations
+from panotrack.pipeline.scoring.evaluate import evaluate_files
 
 from panel_fixtures import FRAMES, H, W, make_video, settings_for, target_pixels, track_line, write_tracks
 from server_support import FakeFactory, serve_in_thread
@@ -30,7 +30,7 @@ pytestmark = pytest.mark.browser
 @pytest.fixture(scope="module")
 def served(tmp_path_factory):
     """(base URL, settings, app): the panel's server, sessions run by a stand-in processor."""
-    from app.server.main import create_app
+    from panotrack.app.server.main import create_app
 
     tmp = tmp_path_factory.mktemp("panel")
     settings = settings_for(tmp)
@@ -394,7 +394,7 @@ def test_proposal_labels_never_overlap_at_the_seam(server, page):
 
 
 def test_the_video_being_watched_opens_first_and_3d_view_shows_it(served, page, tmp_path):
-    from app.server.source_open import open_source_spec
+    from panotrack.app.server.source_open import open_source_spec
 
     base, settings, app = served
     outside = make_video(tmp_path / "elsewhere" / "watched.mp4")  # not in a data folder, like the demo scene
@@ -415,7 +415,7 @@ def test_the_video_being_watched_opens_first_and_3d_view_shows_it(served, page, 
 
 
 def test_no_video_says_how_to_give_one_in_the_page(browser, tmp_path):
-    from app.server.main import create_app
+    from panotrack.app.server.main import create_app
 
     settings = settings_for(tmp_path)
     with serve_in_thread(create_app(settings, processor_factory=FakeFactory())) as base:

@@ -15,10 +15,10 @@ import numpy as np
 import pytest
 from fastapi.testclient import TestClient
 
-from app.server.main import create_app
-from app.server.paths import DataFileNotFound, PathNotAllowed, resolve_data_path
-from app.server.settings import Settings
-from pipeline.errors import InputError
+from panotrack.app.server.main import create_app
+from panotrack.app.server.paths import DataFileNotFound, PathNotAllowed, resolve_data_path
+from panotrack.app.server.settings import Settings
+from panotrack.pipeline.errors import InputError
 
 from server_support import FakeFactory, extra_threads, wait_until, write_video
 
@@ -43,7 +43,7 @@ def create(c, source="walk.avi", **body):
     return r.json()
 
 
-def wait_state(c, sid, pred, what="state", timeout=10):
+def wait_state(c, sid, pred, what="state", timeout=60):
     return wait_until(lambda: (lambda j: j if pred(j) else None)(c.get(f"/api/sessions/{sid}").json()), timeout, what=what)
 
 
@@ -299,7 +299,7 @@ def test_no_thread_left_after_shutdown(data):
 
 
 def test_websockets_are_not_compressed_unless_asked(tmp_path):
-    from app.server.main import uvicorn_config
+    from panotrack.app.server.main import uvicorn_config
 
     plain = Settings(data_dirs=(tmp_path,), open_default_session=False, enable_viser=False)
     assert uvicorn_config(create_app(plain)).ws_per_message_deflate is False

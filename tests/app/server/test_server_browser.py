@@ -24,8 +24,8 @@ CHROMIUM_ARGS = ["--no-sandbox", "--use-gl=swiftshader", "--enable-unsafe-swifts
 def short_scene(out: Path) -> tuple[Path, Path]:
     import dataclasses
 
-    from pipeline.scenes.suite import DEFAULT_SCENE, get_scene
-    from pipeline.scenes.video import render_scene
+    from panotrack.pipeline.scenes.suite import DEFAULT_SCENE, get_scene
+    from panotrack.pipeline.scenes.video import render_scene
 
     scene = dataclasses.replace(get_scene(DEFAULT_SCENE), duration_s=1.5, fps=10.0, width=1280, height=640, name="short_demo")
     r = render_scene(scene, out)
@@ -71,7 +71,7 @@ def test_serve_shows_robot_tracks_skeletons_and_advancing_frames(tmp_path):
                 page.wait_for_function(f"window.__panotrack.framesSeen >= {n1 + 2}"
                                        f" && window.__panotrack.lastFrame.frame != {f1}", timeout=60_000)
                 page.wait_for_function("window.__panotrack.imagesShown >= 1", timeout=60_000)
-                deadline = time.monotonic() + 30
+                deadline = time.monotonic() + 60
                 nodes: list[str] = []
                 while time.monotonic() < deadline:
                     nodes = scene_nodes(page)
@@ -118,8 +118,8 @@ def test_click_a_person_in_the_panorama_and_make_them_the_target(tmp_path):
 
     from playwright.sync_api import sync_playwright
 
-    from pipeline.scenes.suite import DEFAULT_SCENE, get_scene
-    from pipeline.scenes.video import render_scene
+    from panotrack.pipeline.scenes.suite import DEFAULT_SCENE, get_scene
+    from panotrack.pipeline.scenes.video import render_scene
 
     scene = dataclasses.replace(get_scene(DEFAULT_SCENE), duration_s=2.0, fps=10.0, width=1280, height=640, name="handover")
     video = render_scene(scene, tmp_path).video

@@ -7,13 +7,13 @@ import math
 import numpy as np
 import pytest
 
-from app.server.auth import _token_of
-from app.server.lift import lift_keypoints, limb_segments
-from app.server.panorama_jpeg import _box_parts, downscale, render_overlay
-from pipeline.camera import EquirectCamera
-from pipeline.config import PanotrackConfig, apply_params, tunable_params
-from pipeline.errors import InputError
-from pipeline.types import FrameResult
+from panotrack.app.server.auth import _token_of
+from panotrack.app.server.lift import lift_keypoints, limb_segments
+from panotrack.app.server.panorama_jpeg import _box_parts, downscale, render_overlay
+from panotrack.pipeline.camera import EquirectCamera
+from panotrack.pipeline.config import PanotrackConfig, apply_params, tunable_params
+from panotrack.pipeline.errors import InputError
+from panotrack.pipeline.types import FrameResult
 
 CAM = EquirectCamera(1920, 960)  # h = 1.2 m
 

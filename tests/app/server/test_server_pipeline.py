@@ -5,12 +5,12 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from app.server.processing import SessionPipeline
+from panotrack.app.server.processing import SessionPipeline
 
 
 @pytest.mark.model
 def test_strategy_switch_keeps_tracker_state_and_reports_regions():
-    from pipeline.scenes.photo_panoramas import default_sample
+    from panotrack.pipeline.scenes.photo_panoramas import default_sample
 
     pano = default_sample(1280, 640).image
     p = SessionPipeline("tiles", {})
@@ -31,7 +31,7 @@ def test_strategy_switch_keeps_tracker_state_and_reports_regions():
 
 @pytest.mark.model
 def test_switching_to_roi_at_run_time_starts_with_the_bootstrap():
-    from pipeline.scenes.photo_panoramas import default_sample
+    from panotrack.pipeline.scenes.photo_panoramas import default_sample
 
     pano = default_sample(1280, 640).image
     p = SessionPipeline("full", {})

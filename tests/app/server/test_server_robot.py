@@ -20,12 +20,12 @@ from rosbags.highlevel import AnyReader
 from rosbridge_stub import RosbridgeStub
 from websockets.asyncio.client import connect
 
-from app.cli import main
-from app.server.main import create_app
-from app.server.robot_outputs import start_sinks
-from app.server.settings import Settings
-from pipeline.errors import InputError
-from pipeline.io.people_msgs import ros2_typestore
+from panotrack.app.cli import main
+from panotrack.app.server.main import create_app
+from panotrack.app.server.robot_outputs import start_sinks
+from panotrack.app.server.settings import Settings
+from panotrack.pipeline.errors import InputError
+from panotrack.pipeline.io.people_msgs import ros2_typestore
 
 from server_support import FakeProcessor, wait_until
 

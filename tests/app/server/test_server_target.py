@@ -13,9 +13,9 @@ import json
 import pytest
 from fastapi.testclient import TestClient
 
-from app.server.main import create_app
-from app.server.recorded_session import CHECKPOINT_EVERY
-from app.server.settings import Settings
+from panotrack.app.server.main import create_app
+from panotrack.app.server.recorded_session import CHECKPOINT_EVERY
+from panotrack.app.server.settings import Settings
 
 from server_support import FakeFactory, HandOverFake, wait_until, write_video
 

@@ -11,7 +11,7 @@ import threading
 import pytest
 from fastapi.testclient import TestClient
 
-from app.server.main import create_app
+from panotrack.app.server.main import create_app
 
 from panel_fixtures import settings_for
 from server_support import FakeProcessor, extra_threads, wait_until, write_video

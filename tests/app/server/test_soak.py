@@ -14,8 +14,8 @@ import os
 import pytest
 from fastapi.testclient import TestClient
 
-from app.bench.soak import run_soak
-from app.server.main import create_app
+from panotrack.app.bench.soak import run_soak
+from panotrack.app.server.main import create_app
 
 from panel_fixtures import make_video, settings_for
 
@@ -30,7 +30,7 @@ def test_200_sessions_leave_memory_and_threads_flat(tmp_path):
     s = dataclasses.replace(settings_for(tmp_path), enable_viser=os.environ.get("PANOTRACK_SOAK_VISER", "1") != "0")
     scene = os.environ.get("PANOTRACK_SOAK_SCENE")
     if scene:
-        from app.cli import main
+        from panotrack.app.cli import main
 
         assert main(["scene", scene, "--out", str(s.data_dirs[0]), "--size", "640x320", "--duration", "0.6",
                      "--fps", "10"]) == 0

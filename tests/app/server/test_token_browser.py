@@ -11,8 +11,8 @@ pytestmark = pytest.mark.browser
 
 
 def test_the_page_runs_on_the_cookie_and_no_url_after_the_first_carries_the_token(tmp_path, page):
-    from app.server.main import create_app
-    from app.server.settings import Settings
+    from panotrack.app.server.main import create_app
+    from panotrack.app.server.settings import Settings
 
     data = tmp_path / "data"
     data.mkdir()

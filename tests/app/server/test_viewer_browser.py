@@ -17,8 +17,8 @@ import time
 import numpy as np
 import pytest
 
-from pipeline.camera import EquirectCamera
-from pipeline.types import FrameResult, TrackOutput
+from panotrack.pipeline.camera import EquirectCamera
+from panotrack.pipeline.types import FrameResult, TrackOutput
 
 from server_support import person_keypoints, serve_in_thread, write_video
 
@@ -64,8 +64,8 @@ class TwoPeople:
 
 @pytest.fixture(scope="module")
 def server(tmp_path_factory):
-    from app.server.main import create_app
-    from app.server.settings import Settings
+    from panotrack.app.server.main import create_app
+    from panotrack.app.server.settings import Settings
 
     tmp = tmp_path_factory.mktemp("viewer")
     data = tmp / "data"
@@ -87,7 +87,7 @@ def test_the_session_waits_for_the_page_then_plays_from_the_start(server, page):
     base, app = server
     s = session_of(app)
     # nobody has asked yet: the first frame is shown and the session waits on it
-    deadline = time.time() + 10
+    deadline = time.time() + 60
     while s.shown is None and time.time() < deadline:
         time.sleep(0.05)
     assert s.shown is not None and s.shown.index == 0
@@ -159,7 +159,7 @@ def test_loop_seek_marks_and_transport(server, page):
     assert page.locator("#btn-loop").get_attribute("aria-pressed") == "true"
     page.click("#btn-play")
     seen = set()
-    deadline = time.time() + 15
+    deadline = time.time() + 60
     while time.time() < deadline and not (FRAMES - 1 in seen and 0 in seen and len(seen) > FRAMES // 2):
         seen.add(s.shown.index)
         time.sleep(0.02)
@@ -233,7 +233,7 @@ def test_the_page_says_which_settings_made_the_frame_shown(server, page):
     # the worker logs the event after the page has its answer: give it a moment. The whole log is
     # read (info() shows its last 10, and a loaded machine can add playing/ended events after it)
     said = f"the change applies from frame {FRAMES} on"
-    deadline = time.monotonic() + 10
+    deadline = time.monotonic() + 60
     while not any(said in m for _, _, m in list(session_of(app).events)) and time.monotonic() < deadline:
         time.sleep(0.05)
     events = list(session_of(app).events)

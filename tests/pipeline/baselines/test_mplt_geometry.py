@@ -4,10 +4,10 @@ import math
 import numpy as np
 import pytest
 
-from pipeline.baselines.kalman_tracker import GroundDetection, KalmanTracker
-from pipeline.baselines.perspective import PanoramaSplitter, PerspectiveView, person_from_box
-from pipeline.camera import EquirectCamera
-from pipeline.config import MPLTConfig
+from panotrack.pipeline.baselines.kalman_tracker import GroundDetection, KalmanTracker
+from panotrack.pipeline.baselines.perspective import PanoramaSplitter, PerspectiveView, person_from_box
+from panotrack.pipeline.camera import EquirectCamera
+from panotrack.pipeline.config import MPLTConfig
 
 CAM = EquirectCamera(1920, 960)
 

@@ -4,8 +4,8 @@ import math
 
 import pytest
 
-from pipeline.baselines.mplt import MPLTBaseline
-from pipeline.scenes.photo_panoramas import default_sample
+from panotrack.pipeline.baselines.mplt import MPLTBaseline
+from panotrack.pipeline.scenes.photo_panoramas import default_sample
 
 
 @pytest.mark.model

@@ -8,10 +8,10 @@ import logging
 import numpy as np
 import pytest
 
-from pipeline.detection import backend_choice as bc
-from pipeline.detection.backends import BackendUnavailable
-from pipeline.errors import InputError
-from pipeline.types import Detection, Skeleton
+from panotrack.pipeline.detection import backend_choice as bc
+from panotrack.pipeline.detection.backends import BackendUnavailable
+from panotrack.pipeline.errors import InputError
+from panotrack.pipeline.types import Detection, Skeleton
 
 W = 1920
 

@@ -10,10 +10,10 @@ import cv2
 import numpy as np
 import pytest
 
-from pipeline.config import DetectorConfig
-from pipeline.detection import backend_choice, backends, model_store
-from pipeline.detection.backends import BackendUnavailable, open_backend, ort_providers
-from pipeline.detection.pose import PoseEstimator
+from panotrack.pipeline.config import DetectorConfig
+from panotrack.pipeline.detection import backend_choice, backends, model_store
+from panotrack.pipeline.detection.backends import BackendUnavailable, open_backend, ort_providers
+from panotrack.pipeline.detection.pose import PoseEstimator
 
 
 def test_cuda_goes_first_when_onnxruntime_gpu_offers_it():
@@ -187,7 +187,7 @@ def test_openvino_bf16_finds_the_same_people_within_a_pixel(reference, photos):
     assert "openvino_telemetry_sender" not in [t.name for t in threading.enumerate()]
     ref = reference.infer(photos, (640, 640))
     got = ov.infer(photos, (640, 640))
-    from pipeline.types import Detection
+    from panotrack.pipeline.types import Detection
 
     as_det = lambda frames: [[Detection(s, None, None, 0.0) for s in f] for f in frames]  # noqa: E731
     ag = backend_choice.agreement(as_det(ref), as_det(got), width=0)
@@ -197,7 +197,7 @@ def test_openvino_bf16_finds_the_same_people_within_a_pixel(reference, photos):
 
 @pytest.mark.model
 def test_measure_runs_every_candidate_against_the_reference():
-    from pipeline.scenes.photo_panoramas import default_sample
+    from panotrack.pipeline.scenes.photo_panoramas import default_sample
 
     frame = default_sample().image  # 1920x960, people around the seam
     results = backend_choice.measure(None, [frame], threads=2, passes=1, say=lambda s: None)

@@ -3,8 +3,8 @@ from __future__ import annotations
 
 import pytest
 
-from pipeline.camera import EquirectCamera
-from pipeline.detection.describe import describe
+from panotrack.pipeline.camera import EquirectCamera
+from panotrack.pipeline.detection.describe import describe
 
 from skeletons import skeleton
 
@@ -56,7 +56,7 @@ def test_missing_joints_give_none_not_nan():
 
 
 def test_a_frame_at_once_equals_one_by_one():
-    from pipeline.detection.describe import describe_all
+    from panotrack.pipeline.detection.describe import describe_all
 
     people = [
         skeleton({"left_shoulder": (950, 440), "right_shoulder": (970, 440), "left_ankle": (955, 633), "right_ankle": (965, 633)}),

@@ -4,8 +4,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from pipeline.config import DetectorConfig
-from pipeline.detection.looks import (
+from panotrack.pipeline.config import DetectorConfig
+from panotrack.pipeline.detection.looks import (
     LookBudget,
     LookHint,
     LookScheduler,

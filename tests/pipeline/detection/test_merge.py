@@ -5,7 +5,7 @@ from dataclasses import replace
 
 import pytest
 
-from pipeline.detection.merge import drop_cut_copies, merge_duplicates, merge_score, points_box, torso_box, torso_boxes
+from panotrack.pipeline.detection.merge import drop_cut_copies, merge_duplicates, merge_score, points_box, torso_box, torso_boxes
 
 from skeletons import skeleton, torso
 

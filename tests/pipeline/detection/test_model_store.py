@@ -6,12 +6,12 @@ import sys
 
 import pytest
 
-from pipeline.detection import model_store
-from pipeline.errors import ModelError
+from panotrack.pipeline.detection import model_store
+from panotrack.pipeline.errors import ModelError
 
 
 def _cli(*args, env=None):
-    return subprocess.run([sys.executable, "-m", "app.cli", *args], capture_output=True, text=True, env=env)
+    return subprocess.run([sys.executable, "-m", "panotrack", *args], capture_output=True, text=True, env=env)
 
 
 def test_missing_model_names_the_fixing_command(tmp_path, monkeypatch):

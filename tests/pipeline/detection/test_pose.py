@@ -5,10 +5,10 @@ import cv2
 import numpy as np
 import pytest
 
-from pipeline.detection import model_store
-from pipeline.detection.pose import PoseEstimator, check_input_size, letterbox_geometry
-from pipeline.errors import InputError, ModelError
-from pipeline.types import KP
+from panotrack.pipeline.detection import model_store
+from panotrack.pipeline.detection.pose import PoseEstimator, check_input_size, letterbox_geometry
+from panotrack.pipeline.errors import InputError, ModelError
+from panotrack.pipeline.types import KP
 
 from fake_models import write_wrong_output_model
 
@@ -160,7 +160,7 @@ def _raw(anchors: list[tuple[float, float, float, float, float]]) -> np.ndarray:
 
 
 def test_decode_by_hand_threshold_nms_order_clip():
-    from pipeline.detection.pose import Letterbox, decode_output
+    from panotrack.pipeline.detection.pose import Letterbox, decode_output
 
     lb = Letterbox(scale=0.5, pad_x=0, pad_y=20, width=200, height=120)  # input = image / 2 + (0, 20)
     out = _raw([
@@ -180,7 +180,7 @@ def test_decode_by_hand_threshold_nms_order_clip():
 
 
 def test_decode_of_nothing_above_the_threshold_is_empty():
-    from pipeline.detection.pose import Letterbox, decode_output
+    from panotrack.pipeline.detection.pose import Letterbox, decode_output
 
     out = _raw([(50, 60, 20, 40, 0.2)])
     assert decode_output(np.concatenate([out, out]), [Letterbox(1.0, 0, 0, 640, 320)] * 2, 0.25, 0.45, ["a", "b"]) == [[], []]
@@ -209,7 +209,7 @@ def _decode_per_box(output, lb, thr, iou):
 
 
 def test_decode_equals_the_per_box_formula_on_random_outputs():
-    from pipeline.detection.pose import Letterbox, decode_output
+    from panotrack.pipeline.detection.pose import Letterbox, decode_output
 
     rng = np.random.default_rng(7)
     lbs = [Letterbox(1 / 3, 0, 0, 1920, 960), Letterbox(0.75, 16, 40, 768, 256)]

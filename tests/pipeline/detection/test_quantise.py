@@ -10,8 +10,8 @@ import sys
 import numpy as np
 import pytest
 
-from pipeline.detection import model_store, quantise
-from pipeline.errors import InputError, ModelError
+from panotrack.pipeline.detection import model_store, quantise
+from panotrack.pipeline.errors import InputError, ModelError
 
 SHA = "ab" * 32
 
@@ -67,8 +67,8 @@ def test_a_manifest_of_another_version_is_stale(tmp_path):
 
 @pytest.fixture(scope="module")
 def one_frame():
-    from pipeline.scenes.render import SceneRenderer
-    from pipeline.scenes.suite import get_scene
+    from panotrack.pipeline.scenes.render import SceneRenderer
+    from panotrack.pipeline.scenes.suite import get_scene
 
     return [SceneRenderer(get_scene("indoor_demo")).render(40)[0]]
 
@@ -77,8 +77,8 @@ def one_frame():
 def test_quantise_stores_atomically_and_int8_runs(tmp_path, monkeypatch, one_frame, capsys):
     import openvino as ov
 
-    from pipeline.detection import backend_choice
-    from pipeline.detection.backends import open_backend
+    from panotrack.pipeline.detection import backend_choice
+    from panotrack.pipeline.detection.backends import open_backend
 
     model = model_store.check_model(None).path
     monkeypatch.setenv("PANOTRACK_MODEL", str(model))
@@ -88,7 +88,7 @@ def test_quantise_stores_atomically_and_int8_runs(tmp_path, monkeypatch, one_fra
     assert made.xml.is_file() and made.xml.with_suffix(".bin").is_file()
     doc = json.loads(quantise.manifest_path(sha, tmp_path).read_text())
     assert doc["onnx_sha256"] == sha and doc["calibration"]["frames"] == 1
-    from pipeline.detection.strategies import DEFAULT_TILE_INPUT
+    from panotrack.pipeline.detection.strategies import DEFAULT_TILE_INPUT
 
     assert {"640x320", "x".join(map(str, DEFAULT_TILE_INPUT))} <= set(doc["calibration"]["shapes"])  # FULL and TILES inputs
     assert quantise.find_int8(sha, tmp_path).xml == made.xml
@@ -99,7 +99,7 @@ def test_quantise_stores_atomically_and_int8_runs(tmp_path, monkeypatch, one_fra
     assert out.shape[:2] == (1, 56)
     assert ("openvino", "int8") in backend_choice.candidates(model)
 
-    from app.cli import main
+    from panotrack.app.cli import main
 
     import cv2
 
@@ -121,7 +121,7 @@ def test_quantise_stores_atomically_and_int8_runs(tmp_path, monkeypatch, one_fra
 
 @pytest.mark.model
 def test_precision_int8_is_a_clear_error_when_not_provisioned(tmp_path, monkeypatch, capsys):
-    from app.cli import main
+    from panotrack.app.cli import main
 
     monkeypatch.setenv("PANOTRACK_MODEL", str(model_store.check_model(None).path))
     monkeypatch.setenv("PANOTRACK_CACHE", str(tmp_path))  # an empty cache: no int8 model

@@ -4,10 +4,10 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from app.bench.photo_recall import recall_panoramas, recalled, reference_people
-from pipeline.config import DetectorConfig
-from pipeline.detection.pose import PoseEstimator
-from pipeline.detection.strategies import (
+from panotrack.app.bench.photo_recall import recall_panoramas, recalled, reference_people
+from panotrack.pipeline.config import DetectorConfig
+from panotrack.pipeline.detection.pose import PoseEstimator
+from panotrack.pipeline.detection.strategies import (
     FullStrategy,
     RoiStrategy,
     TilesStrategy,
@@ -16,9 +16,9 @@ from pipeline.detection.strategies import (
     shift_skeletons,
     tile_regions,
 )
-from pipeline.errors import InputError
-from pipeline.scenes.photo_panoramas import BUS_SEAM_PERSON_X, PhotoPlacement, default_sample, load_asset, place_photos
-from pipeline.wrap import pixel_distance
+from panotrack.pipeline.errors import InputError
+from panotrack.pipeline.scenes.photo_panoramas import BUS_SEAM_PERSON_X, PhotoPlacement, default_sample, load_asset, place_photos
+from panotrack.pipeline.wrap import pixel_distance
 
 from skeletons import torso
 
@@ -169,7 +169,7 @@ def test_a_person_alone_on_the_seam_is_one_detection_in_every_strategy(estimator
 
 @pytest.mark.model
 def test_frame_and_camera_must_agree(estimator, sample):
-    from pipeline.camera import EquirectCamera
+    from panotrack.pipeline.camera import EquirectCamera
 
     with pytest.raises(InputError, match="camera model is for"):
         FullStrategy(estimator).detect(sample.image, EquirectCamera(1280, 640))
@@ -200,10 +200,10 @@ def test_roi_looks_at_a_far_bystander_the_papers_roi_cannot_see(estimator):
     """Rendered people 6-8 m away: ROI's crop on person 1 (the target) and one look on person 2,
     told where the tracker predicts them, finds person 2; the paper's ROI (FULL at 640x320 beside
     the target's crop) does not. The look is one more crop in the same batch, listed in regions."""
-    from app.bench.scene_recall import match, render_band_frame
-    from pipeline.detection.looks import LookHint
-    from pipeline.scenes.people import scene_people
-    from pipeline.scenes.render import PreparedCutOut
+    from panotrack.app.bench.scene_recall import match, render_band_frame
+    from panotrack.pipeline.detection.looks import LookHint
+    from panotrack.pipeline.scenes.people import scene_people
+    from panotrack.pipeline.scenes.render import PreparedCutOut
 
     prepared = [PreparedCutOut.of(c) for c in scene_people()]
     img, cam, truth = render_band_frame((6.0, 8.0), 0, 0, prepared)
@@ -227,8 +227,8 @@ def test_roi_looks_at_a_far_bystander_the_papers_roi_cannot_see(estimator):
 def test_each_strategy_names_the_model_inputs_it_uses():
     """What PoseEstimator.prepare compiles before the first frame: FULL the 640x320 frame, TILES
     one batch of its tiles, ROI the frame and 1 .. 1 + roi_looks crops at the ROI size."""
-    from pipeline.config import DetectorConfig
-    from pipeline.detection.strategies import DEFAULT_TILE_INPUT, make_strategy
+    from panotrack.pipeline.config import DetectorConfig
+    from panotrack.pipeline.detection.strategies import DEFAULT_TILE_INPUT, make_strategy
 
     cfg = DetectorConfig(roi_looks=1)
     assert make_strategy("full", None, cfg).model_inputs() == [(1, (640, 320))]

@@ -5,13 +5,13 @@ from functools import lru_cache
 
 import numpy as np
 
-from pipeline.config import PanotrackConfig
-from pipeline.runner import TrackingPipeline
-from pipeline.scenes.observation_sim import simulate
-from pipeline.scenes.suite import get_scene
-from pipeline.tracking.odometry import LiveOdometry
-from app.bench.tracker_sim import SimStrategy
-from pipeline.types import FrameResult
+from panotrack.pipeline.config import PanotrackConfig
+from panotrack.pipeline.runner import TrackingPipeline
+from panotrack.pipeline.scenes.observation_sim import simulate
+from panotrack.pipeline.scenes.suite import get_scene
+from panotrack.pipeline.tracking.odometry import LiveOdometry
+from panotrack.app.bench.tracker_sim import SimStrategy
+from panotrack.pipeline.types import FrameResult
 
 
 @lru_cache(maxsize=4)

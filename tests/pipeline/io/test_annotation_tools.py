@@ -4,8 +4,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from pipeline.io.annotation_tools import interpolate_annotations, interpolate_pair, prefill_from_frame_result, to_csv
-from pipeline.io.annotations import AnnotationSet, ImageInfo, PersonAnnotation
+from panotrack.pipeline.io.annotation_tools import interpolate_annotations, interpolate_pair, prefill_from_frame_result, to_csv
+from panotrack.pipeline.io.annotations import AnnotationSet, ImageInfo, PersonAnnotation
 
 W, H = 1000, 500
 

@@ -1,8 +1,8 @@
 """Reading annotation files: every unreadable file is one clear error naming it."""
 import pytest
 
-from pipeline.errors import InputError
-from pipeline.io.annotations import load_annotations
+from panotrack.pipeline.errors import InputError
+from panotrack.pipeline.io.annotations import load_annotations
 
 
 @pytest.mark.parametrize(

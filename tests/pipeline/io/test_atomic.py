@@ -11,10 +11,10 @@ import threading
 
 import pytest
 
-from pipeline.errors import InputError
-from pipeline.io.atomic import AtomicOutput, atomic_write_json, atomic_write_text, clean_stale_temps
-from pipeline.io.tracks_jsonl import TracksWriter
-from pipeline.types import FrameResult
+from panotrack.pipeline.errors import InputError
+from panotrack.pipeline.io.atomic import AtomicOutput, atomic_write_json, atomic_write_text, clean_stale_temps
+from panotrack.pipeline.io.tracks_jsonl import TracksWriter
+from panotrack.pipeline.types import FrameResult
 
 
 def _result(i: int) -> FrameResult:

@@ -7,16 +7,16 @@ import numpy as np
 import pytest
 from bags import FORMATS, T0_NS, BagBuilder, bag_path, jpeg, panorama, png
 
-from pipeline.config import PanotrackConfig
-from pipeline.errors import InputError
-from pipeline.io.bag_odometry import read_bag_odometry, yaw_from_quaternion
-from pipeline.io.bag_source import BagClock, BagSource
-from pipeline.runner import TrackingPipeline
-from pipeline.scenes.observation_sim import simulate
-from pipeline.scenes.suite import get_scene
-from pipeline.tracking.odometry import CsvOdometry
-from app.bench.tracker_sim import SimStrategy
-from pipeline.scenes.video import odometry_csv
+from panotrack.pipeline.config import PanotrackConfig
+from panotrack.pipeline.errors import InputError
+from panotrack.pipeline.io.bag_odometry import read_bag_odometry, yaw_from_quaternion
+from panotrack.pipeline.io.bag_source import BagClock, BagSource
+from panotrack.pipeline.runner import TrackingPipeline
+from panotrack.pipeline.scenes.observation_sim import simulate
+from panotrack.pipeline.scenes.suite import get_scene
+from panotrack.pipeline.tracking.odometry import CsvOdometry
+from panotrack.app.bench.tracker_sim import SimStrategy
+from panotrack.pipeline.scenes.video import odometry_csv
 
 CLOCK = BagClock(T0_NS)
 

@@ -6,8 +6,8 @@ import pytest
 from bags import FORMATS, T0_NS, BagBuilder, bag_path, image_bag, jpeg, panorama, png
 
 import cv2
-from pipeline.errors import InputError
-from pipeline.io.bag_source import BagSource, decode_image, is_bag
+from panotrack.pipeline.errors import InputError
+from panotrack.pipeline.io.bag_source import BagSource, decode_image, is_bag
 
 
 def read_all(src) -> list:

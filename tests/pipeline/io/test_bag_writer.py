@@ -15,11 +15,11 @@ from results import simulated_results
 from rosbags.highlevel import AnyReader
 from rosbags.typesys import Stores, get_typestore
 
-from pipeline.errors import InputError
-from pipeline.io.bag_source import BagSource
-from pipeline.io.bag_writer import BagWriter
-from pipeline.io.people_msgs import ros2_typestore
-from pipeline.io.ros_messages import RosOutputOptions, RosTopics
+from panotrack.pipeline.errors import InputError
+from panotrack.pipeline.io.bag_source import BagSource
+from panotrack.pipeline.io.bag_writer import BagWriter
+from panotrack.pipeline.io.people_msgs import ros2_typestore
+from panotrack.pipeline.io.ros_messages import RosOutputOptions, RosTopics
 
 TOPICS = RosTopics()
 STANDARD = get_typestore(Stores.ROS2_HUMBLE)

@@ -9,11 +9,11 @@ import pytest
 from bags import panorama
 from media import write_mjpg_avi
 
-from pipeline.errors import InputError
-from pipeline.io.bag_odometry import read_bag_odometry
-from pipeline.io.bag_source import BagSource
-from pipeline.io.camera_bag import BAG_FORMATS, CameraBagWriter, bag_target, video_to_bag
-from pipeline.io.sources import open_source
+from panotrack.pipeline.errors import InputError
+from panotrack.pipeline.io.bag_odometry import read_bag_odometry
+from panotrack.pipeline.io.bag_source import BagSource
+from panotrack.pipeline.io.camera_bag import BAG_FORMATS, CameraBagWriter, bag_target, video_to_bag
+from panotrack.pipeline.io.sources import open_source
 
 T0 = 1_700_000_000_000_000_000
 

@@ -7,10 +7,10 @@ from pathlib import Path
 import numpy as np
 from results import simulated_results
 
-from pipeline.camera import EquirectCamera
-from pipeline.io import foxglove_scene as fs
-from pipeline.io.foxglove_layout import layout_json
-from pipeline.io.foxglove_live import TOPICS
+from panotrack.pipeline.camera import EquirectCamera
+from panotrack.pipeline.io import foxglove_scene as fs
+from panotrack.pipeline.io.foxglove_layout import layout_json
+from panotrack.pipeline.io.foxglove_live import TOPICS
 
 LAYOUT = Path(__file__).resolve().parents[3] / "docs" / "foxglove" / "panotrack_layout.json"
 

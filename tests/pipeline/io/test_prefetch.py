@@ -8,8 +8,8 @@ import time
 import numpy as np
 import pytest
 
-from pipeline.io.sources import Frame
-from pipeline.io.tracks_jsonl import run_video
+from panotrack.pipeline.io.sources import Frame
+from panotrack.pipeline.io.tracks_jsonl import run_video
 
 
 class Recorder:
@@ -155,7 +155,7 @@ def test_a_failing_prepare_frame_only_means_process_does_that_work_itself():
 
 
 def test_the_serial_loop_prepares_nothing_and_the_clock_adds_up():
-    from pipeline.io.tracks_jsonl import LoopClock
+    from panotrack.pipeline.io.tracks_jsonl import LoopClock
 
     pipe, clock = PacedRecorder([]), LoopClock()
     t0 = time.perf_counter()
@@ -169,7 +169,7 @@ def test_the_serial_loop_prepares_nothing_and_the_clock_adds_up():
 def test_the_reader_thread_runs_at_a_lower_priority_than_the_caller():
     import os
 
-    from pipeline.io.tracks_jsonl import READER_NICE
+    from panotrack.pipeline.io.tracks_jsonl import READER_NICE
 
     seen = []
 

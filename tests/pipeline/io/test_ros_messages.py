@@ -9,13 +9,13 @@ import numpy as np
 import pytest
 from results import simulated_results
 
-from pipeline.camera import EquirectCamera
-from pipeline.io.people_msgs import ros2_typestore
-from pipeline.io.ros_messages import (
+from panotrack.pipeline.camera import EquirectCamera
+from panotrack.pipeline.io.people_msgs import ros2_typestore
+from panotrack.pipeline.io.ros_messages import (
     NECK_OVER_STATURE, PERSON_RGBA, TARGET_RGBA, FrameMessages, RosOutputOptions, RosTopics, frame_jpeg, lift_keypoints,
     odom_transform, people_msg, people_poses, skeleton_segments, target_point, track_markers,
 )
-from pipeline.types import COCO_SKELETON, FrameResult, TrackOutput
+from panotrack.pipeline.types import COCO_SKELETON, FrameResult, TrackOutput
 
 TS = ros2_typestore()
 CAM = EquirectCamera(1920, 960)

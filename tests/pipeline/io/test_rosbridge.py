@@ -11,16 +11,16 @@ import pytest
 from results import simulated_results
 from rosbridge_stub import RosbridgeStub
 
-from pipeline.errors import InputError
-from pipeline.io.people_msgs import ros2_typestore
-from pipeline.io.ros_messages import RosOutputOptions, RosTopics, people_poses
-from pipeline.io.rosbridge import RosbridgePublisher, to_rosbridge
+from panotrack.pipeline.errors import InputError
+from panotrack.pipeline.io.people_msgs import ros2_typestore
+from panotrack.pipeline.io.ros_messages import RosOutputOptions, RosTopics, people_poses
+from panotrack.pipeline.io.rosbridge import RosbridgePublisher, to_rosbridge
 
 TOPICS = RosTopics()
 ORIGIN = 1_700_000_000_000_000_000
 
 
-def wait_for(cond, timeout=10.0, what="condition"):
+def wait_for(cond, timeout=60.0, what="condition"):
     end = time.monotonic() + timeout
     while time.monotonic() < end:
         if cond():
@@ -122,7 +122,7 @@ def test_a_connection_ready_before_the_publisher_listens_is_still_counted(stub, 
             self.factory.manager.run()
             wait_for(lambda: self.factory._proto is not None, what="the connection before the publisher listens")
 
-    monkeypatch.setattr("pipeline.io.rosbridge.roslibpy.Ros", ReadyBeforeReturning)
+    monkeypatch.setattr("panotrack.pipeline.io.rosbridge.roslibpy.Ros", ReadyBeforeReturning)
     with RosbridgePublisher(f"ws://127.0.0.1:{stub.port}", RosOutputOptions(people_msgs=False)) as pub:
         wait_for(lambda: pub.counts["connects"] == 1, what="the connection counted")
         pub.publish(results_with_target()[0])

@@ -5,8 +5,8 @@ import cv2
 import numpy as np
 import pytest
 
-from pipeline.errors import InputError
-from pipeline.io.sources import Frame, open_source
+from panotrack.pipeline.errors import InputError
+from panotrack.pipeline.io.sources import Frame, open_source
 
 from media import corrupt_jpeg_frame, numbered_frame, truncate, write_mjpg_avi
 

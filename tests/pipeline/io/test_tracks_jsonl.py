@@ -4,9 +4,9 @@ import json
 import numpy as np
 import pytest
 
-from pipeline.io.sources import Frame
-from pipeline.io.tracks_jsonl import TracksWriter, read_tracks, run_video, tracks_text
-from pipeline.types import FrameResult, TrackOutput
+from panotrack.pipeline.io.sources import Frame
+from panotrack.pipeline.io.tracks_jsonl import TracksWriter, read_tracks, run_video, tracks_text
+from panotrack.pipeline.types import FrameResult, TrackOutput
 
 
 def result(frame: int) -> FrameResult:
@@ -73,7 +73,7 @@ def test_run_video_stops_after_max_frames():
 
 
 def test_the_model_share_is_model_time_over_wall_time():
-    from pipeline.io.tracks_jsonl import RunTally
+    from panotrack.pipeline.io.tracks_jsonl import RunTally
 
     tally = RunTally(timings={"detect_inference": [10.0, 20.0], "total": [12.0, 25.0]})
     # 2 frames in 60 ms of wall time, 30 ms of them in the model: half of the time is not the model
@@ -84,7 +84,7 @@ def test_the_model_share_is_model_time_over_wall_time():
 def test_stage_breakdown_splits_the_wall_time_into_parts_that_add_up():
     from types import SimpleNamespace
 
-    from pipeline.io.tracks_jsonl import LoopClock, RunTally
+    from panotrack.pipeline.io.tracks_jsonl import LoopClock, RunTally
 
     tally = RunTally()
     for inference in (10.0, 14.0):  # ms; the rest of each frame the same

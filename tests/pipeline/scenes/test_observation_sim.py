@@ -2,9 +2,9 @@
 import numpy as np
 import pytest
 
-from pipeline.scenes.observation_sim import simulate
-from pipeline.scenes.script import PersonScript, RobotPath, Scene, Stand, Walk
-from pipeline.scenes.suite import SUITE
+from panotrack.pipeline.scenes.observation_sim import simulate
+from panotrack.pipeline.scenes.script import PersonScript, RobotPath, Scene, Stand, Walk
+from panotrack.pipeline.scenes.suite import SUITE
 
 W = 1920
 

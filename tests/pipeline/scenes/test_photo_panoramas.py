@@ -5,8 +5,8 @@ import cv2
 import numpy as np
 import pytest
 
-from pipeline.camera import EquirectCamera
-from pipeline.scenes.photo_panoramas import PhotoPlacement, PlacedPhoto, background, place_photos
+from panotrack.pipeline.camera import EquirectCamera
+from panotrack.pipeline.scenes.photo_panoramas import PhotoPlacement, PlacedPhoto, background, place_photos
 
 CAM = EquirectCamera(960, 480)
 

@@ -3,9 +3,9 @@ import json
 
 import pytest
 
-from pipeline.scenes import cache as scene_cache
-from pipeline.scenes import video as scene_video
-from pipeline.scenes.suite import get_scene
+from panotrack.pipeline.scenes import cache as scene_cache
+from panotrack.pipeline.scenes import video as scene_video
+from panotrack.pipeline.scenes.suite import get_scene
 
 from scene_fixtures import marker_cutout
 
@@ -40,7 +40,7 @@ def test_ensure_scene_renders_once_then_reuses(tmp_path, small_render):
 
 
 def test_ensure_scene_rejects_unknown_names(tmp_path):
-    from pipeline.errors import InputError
+    from panotrack.pipeline.errors import InputError
 
     with pytest.raises(InputError, match="unknown scene"):
         scene_cache.ensure_scene("nope", cache=tmp_path)

@@ -2,14 +2,14 @@
 import numpy as np
 import pytest
 
-from app.bench.scene_recall import band_scene, match, tolerance_px
-from pipeline.camera import EquirectCamera
-from pipeline.errors import PanotrackError
-from pipeline.scenes import people as people_mod
-from pipeline.scenes.people import CutOut, appearance_variants, recolour
-from pipeline.scenes.script import PersonTruth
-from pipeline.types import Detection, Skeleton
-from pipeline.wrap import circular_mean_u
+from panotrack.app.bench.scene_recall import band_scene, match, tolerance_px
+from panotrack.pipeline.camera import EquirectCamera
+from panotrack.pipeline.errors import PanotrackError
+from panotrack.pipeline.scenes import people as people_mod
+from panotrack.pipeline.scenes.people import CutOut, appearance_variants, recolour
+from panotrack.pipeline.scenes.script import PersonTruth
+from panotrack.pipeline.types import Detection, Skeleton
+from panotrack.pipeline.wrap import circular_mean_u
 
 
 def striped_person() -> CutOut:

@@ -8,14 +8,14 @@ import cv2
 import numpy as np
 import pytest
 
-from pipeline.errors import InputError
-from pipeline.io.annotations import load_annotations
-from pipeline.scenes.background import BackgroundRenderer, build_environment
-from pipeline.scenes.people import CutOut
-from pipeline.scenes.render import PeopleRenderer, PreparedCutOut, SceneRenderer
-from pipeline.scenes.script import PersonScript, RobotPath, Scene, Stand
-from pipeline.scenes.suite import get_scene
-from pipeline.scenes.video import render_scene
+from panotrack.pipeline.errors import InputError
+from panotrack.pipeline.io.annotations import load_annotations
+from panotrack.pipeline.scenes.background import BackgroundRenderer, build_environment
+from panotrack.pipeline.scenes.people import CutOut
+from panotrack.pipeline.scenes.render import PeopleRenderer, PreparedCutOut, SceneRenderer
+from panotrack.pipeline.scenes.script import PersonScript, RobotPath, Scene, Stand
+from panotrack.pipeline.scenes.suite import get_scene
+from panotrack.pipeline.scenes.video import render_scene
 
 from scene_fixtures import marker_cutout
 

@@ -4,10 +4,10 @@ import math
 import numpy as np
 import pytest
 
-from pipeline.errors import InputError
-from pipeline.io.annotations import PersonAnnotation, ground_truth_person
-from pipeline.scenes.script import NECK_FRACTION, Circle, PersonScript, RobotPath, Scene, Stand, Walk, speeds
-from pipeline.scenes.suite import DEFAULT_SCENE, SUITE, get_scene
+from panotrack.pipeline.errors import InputError
+from panotrack.pipeline.io.annotations import PersonAnnotation, ground_truth_person
+from panotrack.pipeline.scenes.script import NECK_FRACTION, Circle, PersonScript, RobotPath, Scene, Stand, Walk, speeds
+from panotrack.pipeline.scenes.suite import DEFAULT_SCENE, SUITE, get_scene
 
 
 def _scene(people, robot=RobotPath(), **kw):

@@ -6,12 +6,12 @@ import cv2
 import numpy as np
 import pytest
 
-from pipeline.errors import InputError, PanotrackError
-from pipeline.scenes import sample_video, video_people
-from pipeline.scenes.people import CutOut, Looks, looks_of, seated
-from pipeline.scenes.script import PersonScript, Scene, Stand, Walk, resolve_view
-from pipeline.scenes.video_people import fill_holes, foreground_mask, view_label, walking_agrees
-from pipeline.types import KP
+from panotrack.pipeline.errors import InputError, PanotrackError
+from panotrack.pipeline.scenes import sample_video, video_people
+from panotrack.pipeline.scenes.people import CutOut, Looks, looks_of, seated
+from panotrack.pipeline.scenes.script import PersonScript, Scene, Stand, Walk, resolve_view
+from panotrack.pipeline.scenes.video_people import fill_holes, foreground_mask, view_label, walking_agrees
+from panotrack.pipeline.types import KP
 
 from scene_fixtures import marker_cutout
 
@@ -209,7 +209,7 @@ def fake_video(tmp_path, monkeypatch):
     src = tmp_path / "src" / "vtest.avi"
     src.parent.mkdir()
     src.write_bytes(b"not really a video, but the bytes whose hash is expected")
-    from pipeline.detection import model_store
+    from panotrack.pipeline.detection import model_store
 
     monkeypatch.setattr(sample_video, "VIDEO_SHA256", model_store.sha256_file(src))
     monkeypatch.delenv(sample_video.VIDEO_ENV, raising=False)
@@ -271,7 +271,7 @@ def test_an_explicit_copy_must_exist_and_be_the_video(tmp_path, fake_video, monk
 
 
 def test_model_fetch_with_a_missing_video_is_one_line_and_exit_2(tmp_path, capsys):
-    from app.cli import main
+    from panotrack.app.cli import main
 
     code = main(["model", "fetch", "--cache", str(tmp_path / "cache"), "--vtest", str(tmp_path / "nowhere.avi")])
     err = capsys.readouterr().err.strip().splitlines()
@@ -283,7 +283,7 @@ def test_model_fetch_with_a_missing_video_is_one_line_and_exit_2(tmp_path, capsy
 def test_model_fetch_goes_on_without_the_video_when_none_was_named(tmp_path, monkeypatch):
     """Not Debian, no network: the model and tracking need no vtest.avi, so fetch says why in one
     line and goes on; a copy the user named must exist (above)."""
-    from app.commands import model as model_cmd
+    from panotrack.app.commands import model as model_cmd
 
     def unavailable(cache, source, log):
         raise PanotrackError("cannot download opencv-doc: `apt-get` is not installed (not Debian?)")
@@ -347,8 +347,8 @@ def test_the_real_extraction_found_side_and_back_people():
 def test_the_real_model_labels_a_kept_walker_again_in_its_frame():
     """Pose model on a kept walker's frame and its neighbours +-5 (3 inferences): the candidate
     search finds that person again, with the same view and box."""
-    from pipeline.config import DetectorConfig
-    from pipeline.detection.pose import PoseEstimator
+    from panotrack.pipeline.config import DetectorConfig
+    from panotrack.pipeline.detection.pose import PoseEstimator
 
     video_people.load_video_cutouts()
     meta = json.loads((video_people.video_people_dir() / "people.json").read_text())
@@ -380,7 +380,7 @@ def _colours_beside_the_axis(img, p):
 
 
 def test_a_crossing_walker_is_drawn_with_the_side_look_mirrored_by_direction():
-    from pipeline.scenes.render import SceneRenderer
+    from panotrack.pipeline.scenes.render import SceneRenderer
 
     front = _block((128, 128, 128), (128, 128, 128))
     side = _block((255, 0, 0), (0, 0, 255), "side", facing=1)  # blue back half on the left, red front on the right
@@ -395,7 +395,7 @@ def test_a_crossing_walker_is_drawn_with_the_side_look_mirrored_by_direction():
 
 
 def test_a_walker_going_away_is_drawn_from_behind_and_a_seated_one_lower():
-    from pipeline.scenes.render import SceneRenderer
+    from panotrack.pipeline.scenes.render import SceneRenderer
 
     front = _block((128, 128, 128), (128, 128, 128))
     back = _block((0, 255, 0), (0, 255, 0), "back")
@@ -414,8 +414,8 @@ def test_a_walker_going_away_is_drawn_from_behind_and_a_seated_one_lower():
 
 
 def test_the_render_cache_digest_changes_with_view_and_posture_only_where_used():
-    from pipeline.scenes.cache import scene_digest
-    from pipeline.scenes.suite import SUITE
+    from panotrack.pipeline.scenes.cache import scene_digest
+    from panotrack.pipeline.scenes.suite import SUITE
 
     def one(**kw):
         return Scene("d", "", 1.0, (PersonScript(1, True, 1.75, 0, Stand(3.0, 0.0), **kw),), fps=1.0)
@@ -432,7 +432,7 @@ def test_the_render_cache_digest_changes_with_view_and_posture_only_where_used()
 
 
 def test_a_seated_person_gets_a_seat_behind_them_and_nobody_else_does():
-    from pipeline.scenes.background import SEAT_BEHIND_M, SEAT_SIZE_M, build_environment
+    from panotrack.pipeline.scenes.background import SEAT_BEHIND_M, SEAT_SIZE_M, build_environment
 
     standing = PersonScript(1, True, 1.75, 0, Stand(3.0, 0.0))
     walker = PersonScript(3, False, 1.75, 1, Walk(((0.0, 3.0), (0.0, -3.0)), 1.0))

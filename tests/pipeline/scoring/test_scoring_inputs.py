@@ -4,10 +4,10 @@ import os
 
 import pytest
 
-from app.cli import main
-from pipeline.errors import InputError
-from pipeline.io.tracks_jsonl import read_tracks
-from pipeline.scoring.evaluate import evaluate_files
+from panotrack.app.cli import main
+from panotrack.pipeline.errors import InputError
+from panotrack.pipeline.io.tracks_jsonl import read_tracks
+from panotrack.pipeline.scoring.evaluate import evaluate_files
 
 from scoring_cases import frame_line, person, track, write_annotations, write_tracks
 
@@ -134,7 +134,7 @@ def test_cli_says_when_the_two_files_are_swapped(tmp_path, ann, capsys):
 
 
 def test_tracks_of_another_video_warn_instead_of_a_silent_zero(tmp_path, capsys):
-    from pipeline.io.annotations import load_annotations, save_annotations
+    from panotrack.pipeline.io.annotations import load_annotations, save_annotations
 
     path = write_annotations(tmp_path / "walk.json", [person(f, 1, 2.0, 0.0, target=True) for f in range(0, 40, 10)], range(0, 40, 10))
     doc = load_annotations(path)
@@ -163,7 +163,7 @@ def test_json_into_a_closed_pipe_ends_quietly(tmp_path, ann):
 
     t = _tracks(tmp_path, [frame_line(f, [track(4, 2.1, 0.0, target=True)]) for f in range(3)])
     # like `panotrack score ... --json | head -1`: the reader is gone before the output is written
-    proc = subprocess.Popen([sys.executable, "-m", "app.cli", "score", str(t), str(ann), "--json", "--sequence"],
+    proc = subprocess.Popen([sys.executable, "-m", "panotrack", "score", str(t), str(ann), "--json", "--sequence"],
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE)
     proc.stdout.close()
     err = proc.stderr.read().decode()

@@ -1,7 +1,7 @@
 """MOTA / IDF1 (motmetrics) and HOTA (trackeval) on tiny cases with hand-computed values."""
 import pytest
 
-from pipeline.scoring.evaluate import evaluate_files
+from panotrack.pipeline.scoring.evaluate import evaluate_files
 
 from scoring_cases import frame_line, person, track, write_annotations, write_tracks
 

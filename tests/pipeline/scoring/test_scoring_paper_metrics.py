@@ -3,9 +3,9 @@ import math
 
 import pytest
 
-from pipeline.scoring.evaluate import evaluate_files
-from pipeline.scoring.matching import MISSING_FRAME, NO_TARGET, OUT_OF_GATE, TRACKED, WRONG_PERSON, Gate
-from pipeline.scoring.paper_metrics import average_scores
+from panotrack.pipeline.scoring.evaluate import evaluate_files
+from panotrack.pipeline.scoring.matching import MISSING_FRAME, NO_TARGET, OUT_OF_GATE, TRACKED, WRONG_PERSON, Gate
+from panotrack.pipeline.scoring.paper_metrics import average_scores
 
 from scoring_cases import frame_line, person, track, write_annotations, write_tracks
 

@@ -5,11 +5,11 @@ import cv2
 import numpy as np
 import pytest
 
-from pipeline.config import EgomotionConfig
-from pipeline.errors import InputError
-from pipeline.tracking.egomotion import VisualYawEstimator, column_mask, estimate_shift
-from pipeline.tracking.ground_frame import Pose2D, world_to_robot
-from pipeline.tracking.odometry import CsvOdometry, LiveOdometry
+from panotrack.pipeline.config import EgomotionConfig
+from panotrack.pipeline.errors import InputError
+from panotrack.pipeline.tracking.egomotion import VisualYawEstimator, column_mask, estimate_shift
+from panotrack.pipeline.tracking.ground_frame import Pose2D, world_to_robot
+from panotrack.pipeline.tracking.odometry import CsvOdometry, LiveOdometry
 
 
 def panorama(seed=0, W=1920, H=960):
@@ -19,7 +19,7 @@ def panorama(seed=0, W=1920, H=960):
 
 def test_a_left_turn_is_a_shift_to_the_right_and_a_positive_yaw():
     # the camera model's own sign: a world point ahead-left; the robot turns left by 10 deg
-    from pipeline.camera import EquirectCamera
+    from panotrack.pipeline.camera import EquirectCamera
 
     cam = EquirectCamera(1920, 960)
     u0, _ = cam.project(*world_to_robot(Pose2D(0, 0, 0.0), 5.0, 1.0), 1.0)
@@ -133,7 +133,7 @@ def test_live_odometry_feed():
 
 def test_a_band_computed_ahead_gives_the_same_yaw_to_the_last_bit():
     # what the pipelined frame loop does: band_signal on the reader thread, update(..., band=)
-    from pipeline.tracking.egomotion import band_signal
+    from panotrack.pipeline.tracking.egomotion import band_signal
 
     base = panorama(4)
     cfg = EgomotionConfig()
@@ -149,7 +149,7 @@ def test_a_band_computed_ahead_gives_the_same_yaw_to_the_last_bit():
 
 def test_the_keyframe_spectra_give_the_ncc_of_the_two_bands():
     # the estimator keeps the keyframe's side (band_spectra) instead of transforming it again
-    from pipeline.tracking.egomotion import band_spectra, masked_circular_ncc, ncc_of_spectra
+    from panotrack.pipeline.tracking.egomotion import band_spectra, masked_circular_ncc, ncc_of_spectra
 
     rng = np.random.default_rng(5)
     f1, f2 = rng.normal(size=(2, 16, 128)).astype(np.float32)

@@ -4,7 +4,7 @@ import cv2
 import numpy as np
 import pytest
 
-from pipeline.tracking.reid import CROP_H, CROP_W, FEATURE_DIM, appearance_features, similarity
+from panotrack.pipeline.tracking.reid import CROP_H, CROP_W, FEATURE_DIM, appearance_features, similarity
 
 
 def _features_by_formula(crop: np.ndarray) -> np.ndarray:

@@ -5,12 +5,12 @@ import cv2
 import numpy as np
 import pytest
 
-from pipeline.camera import EquirectCamera
-from pipeline.config import TargetConfig, TrackerConfig
-from pipeline.tracking.reid import appearance_features, body_crop, similarity
-from pipeline.tracking.target import TargetManager
-from pipeline.tracking.tracker import Tracker
-from pipeline.types import Detection, Skeleton
+from panotrack.pipeline.camera import EquirectCamera
+from panotrack.pipeline.config import TargetConfig, TrackerConfig
+from panotrack.pipeline.tracking.reid import appearance_features, body_crop, similarity
+from panotrack.pipeline.tracking.target import TargetManager
+from panotrack.pipeline.tracking.tracker import Tracker
+from panotrack.pipeline.types import Detection, Skeleton
 
 CAM = EquirectCamera(1920, 960)
 # (torso BGR, legs BGR, stripes): three people who look different
@@ -181,7 +181,7 @@ def test_first_choice_settles_after_the_start_window():
 
 
 def _track(tid, x, y, det, corrections=10):
-    from pipeline.tracking.tracker import TrackState
+    from panotrack.pipeline.tracking.tracker import TrackState
 
     return TrackState(tid, np.array([x, y, 0.0, 0.0, 1.45]), np.eye(5) * 0.01, born_t=0.0,
                       corrections=corrections, confirmed=True, detection=det)

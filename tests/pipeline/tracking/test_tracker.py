@@ -5,19 +5,19 @@ import math
 import numpy as np
 import pytest
 
-from pipeline.camera import EquirectCamera
-from pipeline.config import TrackerConfig
-from pipeline.tracking.association import (
+from panotrack.pipeline.camera import EquirectCamera
+from panotrack.pipeline.config import TrackerConfig
+from panotrack.pipeline.tracking.association import (
     Observations,
     assign_gnn,
     assign_greedy,
     gated_costs,
     pixel_distance_matrix,
 )
-from pipeline.tracking.ground_frame import Pose2D
-from pipeline.tracking.tracker import Tracker
-from pipeline.tracking.ukf import MeasurementPrediction
-from pipeline.types import Detection, Skeleton
+from panotrack.pipeline.tracking.ground_frame import Pose2D
+from panotrack.pipeline.tracking.tracker import Tracker
+from panotrack.pipeline.tracking.ukf import MeasurementPrediction
+from panotrack.pipeline.types import Detection, Skeleton
 
 CAM = EquirectCamera(1920, 960)
 
@@ -251,7 +251,7 @@ def test_looked_is_asked_about_the_predicted_measurements():
 def test_delete_limit_grows_with_the_square_of_range_beyond_the_reference_range():
     """delete_trace x max(1, rho / ref)^2: 3 m^2 up to 4 m, 3 x (12 / 4)^2 = 27 m^2 at 12 m;
     ref = 0 is the reference code's fixed 3 m^2."""
-    from pipeline.tracking.tracker import delete_limit
+    from panotrack.pipeline.tracking.tracker import delete_limit
 
     cfg = TrackerConfig()
     assert (cfg.delete_trace, cfg.delete_ref_range_m) == (3.0, 4.0)
@@ -284,7 +284,7 @@ def test_a_person_12_m_away_seen_every_fourth_frame_keeps_one_track():
 
 
 def test_observations_group_by_the_parts_they_have():
-    from pipeline.tracking.association import Observations
+    from panotrack.pipeline.tracking.association import Observations
 
     nan = np.nan
     obs = Observations(np.array([[10, 20, 12, 80], [nan, nan, 300, 90], [50, 60, nan, nan], [1, 2, 3, 4]], dtype=float))

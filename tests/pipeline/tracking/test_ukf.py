@@ -2,10 +2,10 @@
 import numpy as np
 import pytest
 
-from pipeline.camera import EquirectCamera
-from pipeline.config import TrackerConfig
-from pipeline.tracking.ground_frame import Pose2D, robot_to_world, world_to_robot
-from pipeline.tracking.ukf import (
+from panotrack.pipeline.camera import EquirectCamera
+from panotrack.pipeline.config import TrackerConfig
+from panotrack.pipeline.tracking.ground_frame import Pose2D, robot_to_world, world_to_robot
+from panotrack.pipeline.tracking.ukf import (
     FULL,
     NECK,
     BatchUKF,
@@ -146,7 +146,7 @@ def test_measurement_noise_is_sized_from_the_persons_predicted_length():
     """r = 100 px^2 x clip((e / 150)^2, 4 / 100, 1) at 1920 columns: 100 for e >= 150 px,
     100 x (75 / 150)^2 = 25 at 75 px, the floor 4 at 30 px or less; at 960 columns every pixel
     value halves (r_ref 25, e_ref 75, floor 1). Unknown extent or e_ref = 0: the fixed 100."""
-    from pipeline.tracking.ukf import measurement_var
+    from panotrack.pipeline.tracking.ukf import measurement_var
 
     cfg = TrackerConfig()
     cam = EquirectCamera(1920, 960)

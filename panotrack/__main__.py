@@ -1,0 +1,6 @@
+"""`python -m panotrack ...` is the `panotrack` command."""
+import sys
+
+from panotrack.app.cli import main
+
+sys.exit(main())
