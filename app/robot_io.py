@@ -151,7 +151,7 @@ class RobotOutputs:
 
 def overlay_jpeg(width: int | None, quality: int):
     """(image, result) -> JPEG of the frame with the server's overlays, `width` px wide (None: full)."""
-    from panotrack.app.server.panorama_jpeg import render_overlay
+    from panotrack.app.server.sessions.panorama_jpeg import render_overlay
 
     def encode(image: np.ndarray, result: FrameResult) -> bytes:
         return render_overlay(image, result, width or image.shape[1], quality=quality)

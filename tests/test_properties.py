@@ -99,7 +99,7 @@ def test_params_give_a_config_within_every_range_or_an_input_error(params):
 @given(st.fixed_dictionaries({"action": st.sampled_from(["play", "pause", "step", "seek", "speed", "loop", "activate"])
                               | json_values}, optional={"value": numbers | json_values}) | json_values)
 def test_the_control_model_takes_only_finite_bounded_values(body):
-    from panotrack.app.server.sessions_api import SessionConfig, SessionControl, SessionCreate
+    from panotrack.app.server.sessions.sessions_api import SessionConfig, SessionControl, SessionCreate
 
     try:
         ctl = SessionControl.model_validate(body)

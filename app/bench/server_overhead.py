@@ -95,8 +95,8 @@ def make_video(out: Path, frames: int, size: tuple[int, int]) -> Path:
 
 def run_baseline(video: Path, strategy: str, model_path: str | None, params: dict, limit: int | None = None,
                  keep_results: bool = False) -> dict:
-    from ..server.processing import SessionPipeline
-    from ..server.recorded_frames import RecordedFrames
+    from panotrack.app.server.sessions.processing import SessionPipeline
+    from panotrack.app.server.sessions.recorded_frames import RecordedFrames
 
     proc = SessionPipeline(strategy, params, model_path)
     frames = RecordedFrames(video)
@@ -319,8 +319,8 @@ def run(frames: int = 40, size: tuple[int, int] = (1920, 960), strategy: str = "
 
 def viewer_panoramas(video: Path, results: list, count: int = 10) -> list[bytes]:
     """JPEGs of the first frames with their overlays, at the width the viewer's side panel asks for."""
-    from ..server.panorama_jpeg import render_overlay
-    from ..server.recorded_frames import RecordedFrames
+    from panotrack.app.server.sessions.panorama_jpeg import render_overlay
+    from panotrack.app.server.sessions.recorded_frames import RecordedFrames
 
     frames, out = RecordedFrames(video), []
     try:

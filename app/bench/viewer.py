@@ -142,8 +142,8 @@ class RecordingViewer:
 
     def __init__(self, folder: Path, plan: CorePlan, results: list, fps: float, panoramas: list[bytes],
                  min_seconds: float = RECORDING_MIN_S):
-        from ..server.recording import viser_client_html
-        from ..server.scene_view import export_recording
+        from panotrack.app.server.view3d.recording import viser_client_html
+        from panotrack.app.server.view3d.scene_view import export_recording
 
         if not panoramas:
             raise ValueError("need at least one panorama")

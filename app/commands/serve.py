@@ -106,7 +106,7 @@ def _serve(args) -> int:
 
     from panotrack.app.server.main import create_app, uvicorn_config
     from panotrack.app.server.settings import Settings, is_loopback
-    from panotrack.app.server.source_open import open_source_spec
+    from panotrack.app.server.sessions.source_open import open_source_spec
     from panotrack.pipeline.detection import model_store
 
     settings = Settings.from_env(
@@ -122,7 +122,7 @@ def _serve(args) -> int:
     say = (lambda s: None) if args.json else (lambda s: print(s, flush=True))
     # cheap checks first, each a one-line error: the robot outputs, the SOURCE, the port, the model; then the scene
     if settings.foxglove_port is not None:
-        from panotrack.app.server.robot_outputs import foxglove_host
+        from panotrack.app.server.robot.robot_outputs import foxglove_host
 
         try:  # free now, or a one-line error before anything starts
             bind_socket(foxglove_host(settings), settings.foxglove_port).close()

@@ -13,8 +13,8 @@ from starlette.requests import HTTPConnection
 from .settings import Settings
 
 if TYPE_CHECKING:  # pragma: no cover
-    from .annotations_api import PanelState
-    from .sessions import SessionManager
+    from panotrack.app.server.panel.annotations_api import PanelState
+    from panotrack.app.server.sessions.manager import SessionManager
 
 
 def get_settings(conn: HTTPConnection) -> Settings:

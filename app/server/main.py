@@ -27,10 +27,10 @@ from fastapi_offline import FastAPIOffline
 
 from panotrack.pipeline.errors import PanotrackError
 
-from .auth import TokenMiddleware, redact_token_in_access_log
-from .guard import RequestGuard
+from panotrack.app.server.security.auth import TokenMiddleware, redact_token_in_access_log
+from panotrack.app.server.security.guard import RequestGuard
 from .deps import get_sessions, get_settings  # noqa: F401  (re-exported for routers)
-from .paths import DataFileNotFound, PathNotAllowed, resolve_data_path  # noqa: F401  (the one safe resolver)
+from panotrack.app.server.security.paths import DataFileNotFound, PathNotAllowed, resolve_data_path  # noqa: F401  (the one safe resolver)
 from .settings import Settings
 
 log = logging.getLogger("panotrack.server")
@@ -45,22 +45,22 @@ def create_app(settings: Settings | None = None, processor_factory=None) -> Fast
 
     @asynccontextmanager
     async def lifespan(app: FastAPI):
-        from .annotation_store import AnnotationStore
+        from panotrack.app.server.panel.annotation_store import AnnotationStore
         from .heap import tune_heap
-        from .annotations_api import PanelState
-        from .sessions import SessionManager
+        from panotrack.app.server.panel.annotations_api import PanelState
+        from panotrack.app.server.sessions.manager import SessionManager
 
         tune_heap()  # before the first session's threads: flat memory across sessions (heap.py)
         scene = None
         if settings.enable_viser:
-            from .scene_view import SceneView
+            from panotrack.app.server.view3d.scene_view import SceneView
 
             scene = SceneView(settings)
         app.state.scene = scene
         app.state.sessions = SessionManager(settings, scene, processor_factory)
         # the panel annotates the data folders' videos and those the sessions play
         app.state.panel = PanelState(AnnotationStore(settings.annotations_dir), app.state.sessions)
-        from .robot_outputs import close_sinks, start_sinks
+        from panotrack.app.server.robot.robot_outputs import close_sinks, start_sinks
 
         app.state.sessions.sinks = start_sinks(settings)  # Foxglove, rosbridge: before the first frame
         try:
@@ -105,7 +105,10 @@ def create_app(settings: Settings | None = None, processor_factory=None) -> Fast
         return JSONResponse({"detail": errors, "summary": summary,
                              "request_id": request.scope.get("state", {}).get("request_id")}, status_code=422)
 
-    from . import annotations_api, robot_api, sessions_api, stream_api, viser_proxy
+    from panotrack.app.server.panel import annotations_api
+    from panotrack.app.server.robot import robot_api
+    from panotrack.app.server.sessions import sessions_api, stream_api
+    from panotrack.app.server.view3d import viser_proxy
 
     app.include_router(sessions_api.router, prefix="/api")
     app.include_router(annotations_api.router, prefix="/api")

@@ -19,7 +19,7 @@ on a busy robot it takes the cores' idle moments, not the tracker's time.
 The image passed to publish() is read later, on the publisher thread: do not modify it after.
 
 foxglove-sdk's server cannot check a token: it must only listen on loopback when the rest of
-the server needs one (app/server/robot_outputs.py refuses anything else).
+the server needs one (app/server/robot/robot_outputs.py refuses anything else).
 """
 from __future__ import annotations
 

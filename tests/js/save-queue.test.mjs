@@ -1,5 +1,5 @@
 // Saving (web_static/js/annotate/save-queue.js) against a fake server that keeps versions the
-// way app/server/annotations_api.py does: a PUT based on an old version is refused with 409
+// way app/server/panel/annotations_api.py does: a PUT based on an old version is refused with 409
 // and the current document.
 import assert from "node:assert/strict";
 import { test } from "node:test";

@@ -56,7 +56,7 @@ def test_the_server_setting_is_checked():
 
 
 def test_the_server_passes_its_backend_to_every_session_unless_the_session_asks(monkeypatch):
-    from panotrack.app.server import processing
+    from panotrack.app.server.sessions import processing
 
     made = []
     monkeypatch.setattr(processing, "SessionPipeline", lambda strategy, params, model, odo: made.append(params))

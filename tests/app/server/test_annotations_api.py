@@ -1,4 +1,4 @@
-"""The annotation REST API (app/server/annotations_api.py) as a specification.
+"""The annotation REST API (app/server/panel/annotations_api.py) as a specification.
 
 Conflicts (409 with the current document), bad input rejected with a clear 4xx and the file
 untouched, atomic saves (a writer killed mid-save leaves the old file valid), concurrent saves
@@ -297,7 +297,7 @@ def test_two_tabs_saving_concurrently_never_lose_or_corrupt_anything(env):
 WRITER = r"""
 import os, sys, time
 from pathlib import Path
-from panotrack.app.server.annotation_store import AnnotationStore
+from panotrack.app.server.panel.annotation_store import AnnotationStore
 from panotrack.pipeline.io.annotations import parse_annotations
 real_fsync = os.fsync
 def slow_fsync(fd):  # a slow disk: the temp file is written but not yet renamed for 0.3 s
@@ -319,7 +319,7 @@ while True:
 def test_a_writer_killed_mid_save_leaves_the_old_file_valid(tmp_path):
     """SIGKILL a process that keeps saving a big document, ten times: half of them while it is
     inside a write (its temp file written, not yet renamed), half at random moments."""
-    from panotrack.app.server.annotation_store import AnnotationStore
+    from panotrack.app.server.panel.annotation_store import AnnotationStore
     from panotrack.pipeline.io.annotations import parse_annotations
 
     store = AnnotationStore(tmp_path)

@@ -15,7 +15,7 @@ from fastapi.testclient import TestClient
 from hypothesis import HealthCheck, settings
 from schemathesis.checks import content_type_conformance, not_a_server_error, response_schema_conformance
 
-import panotrack.app.server.source_open as source_open
+import panotrack.app.server.sessions.source_open as source_open
 from panotrack.app.server.main import create_app
 
 from panel_fixtures import settings_for

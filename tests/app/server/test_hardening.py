@@ -10,7 +10,7 @@ import threading
 import pytest
 from fastapi.testclient import TestClient
 
-from panotrack.app.server.auth import RedactToken
+from panotrack.app.server.security.auth import RedactToken
 from panotrack.app.server.main import create_app
 from panotrack.app.server.settings import Settings
 from panotrack.pipeline.errors import InputError
@@ -76,7 +76,7 @@ class Stuck(FakeProcessor):
 
 
 def test_a_deleted_session_stops_its_threads_or_says_it_could_not(tmp_path, monkeypatch):
-    import panotrack.app.server.session as session_mod
+    import panotrack.app.server.sessions.session as session_mod
 
     monkeypatch.setattr(session_mod, "CLOSE_TIMEOUT_S", 0.5)
     before = {t.ident for t in threading.enumerate()}

@@ -394,7 +394,7 @@ def test_proposal_labels_never_overlap_at_the_seam(server, page):
 
 
 def test_the_video_being_watched_opens_first_and_3d_view_shows_it(served, page, tmp_path):
-    from panotrack.app.server.source_open import open_source_spec
+    from panotrack.app.server.sessions.source_open import open_source_spec
 
     base, settings, app = served
     outside = make_video(tmp_path / "elsewhere" / "watched.mp4")  # not in a data folder, like the demo scene

@@ -7,7 +7,7 @@ from dataclasses import dataclass
 from fastapi.testclient import TestClient
 
 from panotrack.app.server.main import create_app
-from panotrack.app.server.param_catalogue import field_comments, param_catalogue
+from panotrack.app.server.sessions.param_catalogue import field_comments, param_catalogue
 from panotrack.app.server.settings import Settings
 from panotrack.pipeline.config import PanotrackConfig, apply_params, tunable_params
 

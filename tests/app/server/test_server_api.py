@@ -16,7 +16,7 @@ import pytest
 from fastapi.testclient import TestClient
 
 from panotrack.app.server.main import create_app
-from panotrack.app.server.paths import DataFileNotFound, PathNotAllowed, resolve_data_path
+from panotrack.app.server.security.paths import DataFileNotFound, PathNotAllowed, resolve_data_path
 from panotrack.app.server.settings import Settings
 from panotrack.pipeline.errors import InputError
 

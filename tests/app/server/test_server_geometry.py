@@ -7,9 +7,9 @@ import math
 import numpy as np
 import pytest
 
-from panotrack.app.server.auth import _token_of
-from panotrack.app.server.lift import lift_keypoints, limb_segments
-from panotrack.app.server.panorama_jpeg import _box_parts, downscale, render_overlay
+from panotrack.app.server.security.auth import _token_of
+from panotrack.app.server.view3d.lift import lift_keypoints, limb_segments
+from panotrack.app.server.sessions.panorama_jpeg import _box_parts, downscale, render_overlay
 from panotrack.pipeline.camera import EquirectCamera
 from panotrack.pipeline.config import PanotrackConfig, apply_params, tunable_params
 from panotrack.pipeline.errors import InputError

@@ -16,7 +16,7 @@ from fastapi.testclient import TestClient
 
 from panotrack.app.server.main import create_app
 from panotrack.app.server.settings import Settings
-from panotrack.app.server.source_open import OpenedSource
+from panotrack.app.server.sessions.source_open import OpenedSource
 from panotrack.pipeline.errors import InputError
 from panotrack.pipeline.io.live_sources import LiveSource, describe, is_live_spec
 
@@ -130,7 +130,7 @@ def test_stream_that_never_delivers_a_frame_is_reported_not_fatal(tmp_path):
     before = {t.ident for t in threading.enumerate()}
     with _client(tmp_path, FakeFactory()) as c:
         mgr = c.app.state.sessions
-        from panotrack.app.server.sessions import LiveSession
+        from panotrack.app.server.sessions.manager import LiveSession
 
         s = mgr.create(OpenedSource(spec=url, label=url, live=LiveSource(url, stall_s=0.5, backoff_s=0.1)))
         assert isinstance(s, LiveSession)
@@ -143,8 +143,8 @@ def test_stream_that_never_delivers_a_frame_is_reported_not_fatal(tmp_path):
 
 
 def test_a_live_session_keeps_the_images_of_its_last_few_frames_for_the_page():
-    from panotrack.app.server.live_session import LiveSession
-    from panotrack.app.server.session import RECENT_IMAGES, Shown
+    from panotrack.app.server.sessions.live_session import LiveSession
+    from panotrack.app.server.sessions.session import RECENT_IMAGES, Shown
     from panotrack.pipeline.types import FrameResult
 
     s = LiveSession("cam", LiveSource("http://127.0.0.1:9/none.mjpg"), FakeFactory(), "tiles")  # never started

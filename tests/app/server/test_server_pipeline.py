@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from panotrack.app.server.processing import SessionPipeline
+from panotrack.app.server.sessions.processing import SessionPipeline
 
 
 @pytest.mark.model

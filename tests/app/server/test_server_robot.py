@@ -22,7 +22,7 @@ from websockets.asyncio.client import connect
 
 from panotrack.app.cli import main
 from panotrack.app.server.main import create_app
-from panotrack.app.server.robot_outputs import start_sinks
+from panotrack.app.server.robot.robot_outputs import start_sinks
 from panotrack.app.server.settings import Settings
 from panotrack.pipeline.errors import InputError
 from panotrack.pipeline.io.people_msgs import ros2_typestore

@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from panotrack.app.server.scene_view import TrackScene, _new_server, _stop_server
+from panotrack.app.server.view3d.scene_view import TrackScene, _new_server, _stop_server
 from panotrack.pipeline.camera import EquirectCamera
 from panotrack.pipeline.io.annotations import AnnotationSet, ImageInfo, PersonAnnotation
 from panotrack.pipeline.types import FrameResult, TrackOutput
@@ -81,7 +81,7 @@ def test_the_live_view_draws_no_shadow_maps():
 
 
 def test_the_2_sigma_ground_ellipse_of_a_covariance():
-    from panotrack.app.server.scene_view import ELLIPSE_STEPS, ellipse_segments
+    from panotrack.app.server.view3d.scene_view import ELLIPSE_STEPS, ellipse_segments
 
     seg = ellipse_segments([[4.0, 0.0], [0.0, 1.0]])  # σx 2 m, σy 1 m
     assert seg.shape == (ELLIPSE_STEPS, 2, 3)

@@ -14,7 +14,7 @@ import pytest
 from fastapi.testclient import TestClient
 
 from panotrack.app.server.main import create_app
-from panotrack.app.server.recorded_session import CHECKPOINT_EVERY
+from panotrack.app.server.sessions.recorded_session import CHECKPOINT_EVERY
 from panotrack.app.server.settings import Settings
 
 from server_support import FakeFactory, HandOverFake, wait_until, write_video

@@ -11,7 +11,7 @@ from fastapi.testclient import TestClient
 from starlette.websockets import WebSocketDisconnect
 
 from panotrack.app.server.main import create_app
-from panotrack.app.server.viser_key import KEY_HEADER, ViserPortOpen, require_key
+from panotrack.app.server.view3d.viser_key import KEY_HEADER, ViserPortOpen, require_key
 
 from panel_fixtures import settings_for
 from server_support import FakeFactory, wait_until, write_video

@@ -1,4 +1,4 @@
-// The panel's client of the server's REST routes (app/server/annotations_api.py), one function
+// The panel's client of the server's REST routes (app/server/panel/annotations_api.py), one function
 // per route. No DOM: `fetchFn` is injectable so tests drive it without a server.
 
 export const enc = encodeURIComponent;

@@ -29,8 +29,8 @@ from panotrack.pipeline.errors import InputError
 from panotrack.pipeline.io.bag_source import is_bag
 from panotrack.pipeline.types import FrameResult
 
-from .recorded_frames import VIDEO_EXT
-from .session import ProcessorFactory, Session, Shown
+from panotrack.app.server.sessions.recorded_frames import VIDEO_EXT
+from panotrack.app.server.sessions.session import ProcessorFactory, Session, Shown
 
 MAX_SPEED = 16.0
 MIN_SPEED = 1.0 / 16.0

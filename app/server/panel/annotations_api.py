@@ -43,13 +43,13 @@ from panotrack.pipeline.io.annotations import AnnotationSet, parse_annotations
 from panotrack.pipeline.io.bag_source import BAG_SUFFIXES, is_bag
 from panotrack.pipeline.io.tracks_jsonl import TrackLog, read_tracks
 
-from .annotation_store import AnnotationStore, VersionConflict
-from .deps import get_panel, get_settings
-from .frame_jpegs import FrameJpegs, VideoInfo
-from .http_names import content_disposition
-from .paths import PathNotAllowed, resolve_data_path
-from .settings import Settings
-from .track_job import TrackJob
+from panotrack.app.server.panel.annotation_store import AnnotationStore, VersionConflict
+from panotrack.app.server.deps import get_panel, get_settings
+from panotrack.app.server.panel.frame_jpegs import FrameJpegs, VideoInfo
+from panotrack.app.server.security.http_names import content_disposition
+from panotrack.app.server.security.paths import PathNotAllowed, resolve_data_path
+from panotrack.app.server.settings import Settings
+from panotrack.app.server.panel.track_job import TrackJob
 
 router = APIRouter(tags=["annotations"])
 
@@ -433,7 +433,7 @@ def start_tracking(
     if sessions is not None:
         make = sessions.factory
     else:
-        from .processing import pipeline_factory
+        from panotrack.app.server.sessions.processing import pipeline_factory
 
         make = pipeline_factory(settings)
     with panel.jobs_lock:

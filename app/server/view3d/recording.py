@@ -13,8 +13,8 @@ from pathlib import Path
 from panotrack.pipeline.io.atomic import atomic_write_bytes, atomic_write_text
 from panotrack.pipeline.io.tracks_jsonl import tracks_text
 
-from .scene_view import export_recording
-from .sessions import Session
+from panotrack.app.server.view3d.scene_view import export_recording
+from panotrack.app.server.sessions.manager import Session
 
 EMBED_NAME = "panotrack-embedded.viser"
 

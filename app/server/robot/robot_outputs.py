@@ -20,7 +20,7 @@ from dataclasses import replace
 
 from panotrack.pipeline.errors import InputError
 
-from .settings import Settings, is_loopback
+from panotrack.app.server.settings import Settings, is_loopback
 
 log = logging.getLogger("panotrack.server")
 

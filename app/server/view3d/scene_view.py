@@ -32,7 +32,7 @@ from panotrack.pipeline.config import CameraConfig
 from panotrack.pipeline.io.annotations import AnnotationSet, ground_truth_person
 from panotrack.pipeline.types import COCO_SKELETON, FrameResult
 
-from .lift import lift_keypoints, limb_segments
+from panotrack.app.server.view3d.lift import lift_keypoints, limb_segments
 
 log = logging.getLogger("panotrack.server")
 
@@ -310,7 +310,7 @@ def _new_server(port: int = 0, key: str | None = None):
     (viser_key.py; a fresh key nobody holds when none is given: a private server)."""
     import viser
 
-    from .viser_key import new_key, require_key
+    from panotrack.app.server.view3d.viser_key import new_key, require_key
 
     # viser prints its own URL box even when verbose=False; the one URL to open is ours
     with contextlib.redirect_stdout(io.StringIO()):
@@ -340,7 +340,7 @@ class SceneView:
     """The live 3D view: one viser server on 127.0.0.1, shown through the /viser/ proxy."""
 
     def __init__(self, settings):
-        from .viser_key import new_key
+        from panotrack.app.server.view3d.viser_key import new_key
 
         self.key = new_key()  # what the /viser/ws proxy shows viser's port (viser_key.py)
         self.server = _new_server(settings.viser_port, self.key)

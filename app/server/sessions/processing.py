@@ -11,7 +11,7 @@ from panotrack.pipeline.config import PanotrackConfig, apply_params
 from panotrack.pipeline.errors import PanotrackError
 from panotrack.pipeline.types import FrameResult
 
-from .settings import Settings
+from panotrack.app.server.settings import Settings
 
 
 class SessionPipeline:

@@ -18,9 +18,9 @@ from panotrack.pipeline.errors import InputError, PanotrackError
 from panotrack.pipeline.io.annotations import AnnotationSet, load_annotations
 from panotrack.pipeline.io.live_sources import LiveSource, describe, is_live_spec
 
-from .paths import PathNotAllowed, resolve_data_path
-from .recorded_frames import RecordedFrames
-from .settings import Settings
+from panotrack.app.server.security.paths import PathNotAllowed, resolve_data_path
+from panotrack.app.server.sessions.recorded_frames import RecordedFrames
+from panotrack.app.server.settings import Settings
 
 log = logging.getLogger("panotrack.server")
 

@@ -18,16 +18,16 @@ from panotrack.pipeline.config import STRATEGY_NAMES, PanotrackConfig, StrategyN
 from panotrack.pipeline.errors import InputError
 from panotrack.pipeline.io.tracks_jsonl import tracks_text
 
-from . import recording
-from .deps import get_sessions, get_settings
-from .http_names import content_disposition
-from .panorama_jpeg import render_overlay
-from .param_catalogue import param_catalogue
-from .recorded_frames import IMAGE_EXT, VIDEO_EXT
-from .session_views import timeline, track_history
-from .session import CLOSE_TIMEOUT_S
-from .sessions import Session, SessionManager
-from .settings import Settings
+from panotrack.app.server.view3d import recording
+from panotrack.app.server.deps import get_sessions, get_settings
+from panotrack.app.server.security.http_names import content_disposition
+from panotrack.app.server.sessions.panorama_jpeg import render_overlay
+from panotrack.app.server.sessions.param_catalogue import param_catalogue
+from panotrack.app.server.sessions.recorded_frames import IMAGE_EXT, VIDEO_EXT
+from panotrack.app.server.sessions.session_views import timeline, track_history
+from panotrack.app.server.sessions.session import CLOSE_TIMEOUT_S
+from panotrack.app.server.sessions.manager import Session, SessionManager
+from panotrack.app.server.settings import Settings
 
 router = APIRouter(tags=["sessions"])
 MAX_LISTED = 500
@@ -147,7 +147,7 @@ def list_sessions(sessions: SessionManager = Depends(get_sessions)) -> list[dict
 @router.post("/sessions", status_code=201)
 def create_session(body: SessionCreate, settings: Settings = Depends(get_settings),
                    sessions: SessionManager = Depends(get_sessions)) -> dict:
-    from .source_open import open_source_spec
+    from panotrack.app.server.sessions.source_open import open_source_spec
 
     apply_params_check(body.params)
     opened = open_source_spec(body.source, settings, trusted=False, image_topic=body.image_topic, odom_topic=body.odom_topic)

@@ -21,10 +21,10 @@ from pathlib import Path
 
 from fastapi import APIRouter, Depends, Query, Response
 
-from .deps import get_sessions
-from .http_names import content_disposition
-from .sessions import Session, SessionManager
-from .sessions_api import get_session
+from panotrack.app.server.deps import get_sessions
+from panotrack.app.server.security.http_names import content_disposition
+from panotrack.app.server.sessions.manager import Session, SessionManager
+from panotrack.app.server.sessions.sessions_api import get_session
 
 
 router = APIRouter(tags=["robot"])
@@ -60,7 +60,7 @@ def session_bag_zip(s: Session, name: str, images: bool, image_width: int) -> by
     from panotrack.pipeline.io.bag_writer import BagWriter
     from panotrack.pipeline.io.ros_messages import JPEG_QUALITY, RosOutputOptions
 
-    from .panorama_jpeg import render_overlay
+    from panotrack.app.server.sessions.panorama_jpeg import render_overlay
 
     tmp = Path(tempfile.mkdtemp(prefix="panotrack-rosbag-"))
     try:

@@ -10,10 +10,10 @@ import threading
 
 from panotrack.pipeline.errors import InputError, PanotrackError
 
-from .live_session import LiveSession
-from .recorded_session import RecordedSession
-from .session import ProcessorFactory, Session, SessionStats, Shown  # noqa: F401  (re-exported)
-from .settings import Settings
+from panotrack.app.server.sessions.live_session import LiveSession
+from panotrack.app.server.sessions.recorded_session import RecordedSession
+from panotrack.app.server.sessions.session import ProcessorFactory, Session, SessionStats, Shown  # noqa: F401  (re-exported)
+from panotrack.app.server.settings import Settings
 
 log = logging.getLogger("panotrack.server")
 
@@ -36,14 +36,14 @@ class SessionManager:
     @property
     def factory(self) -> ProcessorFactory:
         if self._factory is None:
-            from .processing import pipeline_factory
+            from panotrack.app.server.sessions.processing import pipeline_factory
 
             self._factory = pipeline_factory(self.settings)
         return self._factory
 
     def open_startup_session(self) -> Session | None:
         """The session for `panotrack serve [SOURCE]`; a failure is kept and shown, not raised."""
-        from .source_open import open_source_spec
+        from panotrack.app.server.sessions.source_open import open_source_spec
 
         try:
             return self.create(open_source_spec(self.settings.source, self.settings, trusted=True),

@@ -9,7 +9,7 @@ import numpy as np
 
 from panotrack.pipeline.types import FrameResult
 
-from .session import ProcessorFactory, Session, Shown
+from panotrack.app.server.sessions.session import ProcessorFactory, Session, Shown
 
 LIVE_RESULTS_KEPT = 2000  # a live session keeps this many recent results (for export)
 

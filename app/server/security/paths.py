@@ -11,7 +11,7 @@ from pathlib import Path, PurePosixPath, PureWindowsPath
 
 from panotrack.pipeline.errors import InputError
 
-from .settings import Settings
+from panotrack.app.server.settings import Settings
 
 
 NAME_MAX = 255  # bytes in one file name (Linux, macOS); longer is ENAMETOOLONG, never a file

@@ -22,7 +22,7 @@ router = APIRouter(tags=["3d view"])
 
 @lru_cache(maxsize=1)
 def _client_html() -> str:
-    from .recording import viser_client_html
+    from panotrack.app.server.view3d.recording import viser_client_html
 
     return viser_client_html()
 
@@ -37,7 +37,7 @@ def viser_client() -> HTMLResponse:
 async def viser_ws(ws: WebSocket):
     import websockets
 
-    from .viser_key import KEY_HEADER
+    from panotrack.app.server.view3d.viser_key import KEY_HEADER
 
     scene = ws.app.state.scene
     if scene is None:

@@ -27,8 +27,8 @@ from panotrack.pipeline.config import STRATEGY_NAMES
 from panotrack.pipeline.errors import InputError, PanotrackError
 from panotrack.pipeline.types import FrameResult, Processor
 
-from .broadcast import Broadcaster
-from .heap import trim_heap
+from panotrack.app.server.sessions.broadcast import Broadcaster
+from panotrack.app.server.heap import trim_heap
 
 log = logging.getLogger("panotrack.server")
 
