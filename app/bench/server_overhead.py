@@ -126,6 +126,7 @@ def run_server(video: Path, strategy: str, model_path: str | None, browser: bool
     import uvicorn
 
     from ..server.main import create_app, uvicorn_config
+    from ..server.deps import sessions_of
     from ..server.settings import Settings
 
     settings = Settings(data_dirs=(video.parent,), annotations_dir=video.parent / "ann", open_default_session=False,
@@ -166,7 +167,7 @@ def run_server(video: Path, strategy: str, model_path: str | None, browser: bool
         # the readings that walk /proc come first: their own CPU is the harness's, not the server's
         others = bench_cores.OthersMonitor()  # while the browser lives: its processes are ours
         ct0 = bench_cores.core_times(Path("/proc/stat").read_text())
-        session = app.state.sessions.get(sid)
+        session = sessions_of(app).get(sid)
         c0, th0 = time.process_time(), thread_cpu()
         started = time.time()
         c.post(f"/api/sessions/{sid}/control", {"action": "play"})

@@ -142,7 +142,7 @@ class RecordingViewer:
 
     def __init__(self, folder: Path, plan: CorePlan, results: list, fps: float, panoramas: list[bytes],
                  min_seconds: float = RECORDING_MIN_S):
-        from panotrack.app.server.view3d.recording import viser_client_html
+        from panotrack.app.server.view3d.viser_adapter import client_html
         from panotrack.app.server.view3d.scene_view import export_recording
 
         if not panoramas:
@@ -151,7 +151,7 @@ class RecordingViewer:
         for sub in ("viser", "pano"):
             (self.folder / sub).mkdir(parents=True, exist_ok=True)
         self.plan = plan
-        (self.folder / "viser" / "index.html").write_text(viser_client_html())
+        (self.folder / "viser" / "index.html").write_text(client_html())
         (self.folder / "recording.viser").write_bytes(
             export_recording(list(results) * recording_copies(len(results), fps, min_seconds), None, fps))
         for i, jpg in enumerate(panoramas):

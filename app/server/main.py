@@ -29,8 +29,8 @@ from panotrack.pipeline.errors import PanotrackError
 
 from panotrack.app.server.security.auth import TokenMiddleware, redact_token_in_access_log
 from panotrack.app.server.security.guard import RequestGuard
-from .deps import get_sessions, get_settings  # noqa: F401  (re-exported for routers)
 from panotrack.app.server.security.paths import DataFileNotFound, PathNotAllowed, resolve_data_path  # noqa: F401  (the one safe resolver)
+from panotrack.app.server.view3d.viser_adapter import ViserUnsupported
 from .settings import Settings
 
 log = logging.getLogger("panotrack.server")
@@ -47,7 +47,7 @@ def create_app(settings: Settings | None = None, processor_factory=None) -> Fast
     async def lifespan(app: FastAPI):
         from panotrack.app.server.panel.annotation_store import AnnotationStore
         from .heap import tune_heap
-        from panotrack.app.server.panel.annotations_api import PanelState
+        from panotrack.app.server.panel.panel_state import PanelState
         from panotrack.app.server.sessions.manager import SessionManager
 
         tune_heap()  # before the first session's threads: flat memory across sessions (heap.py)
@@ -55,7 +55,10 @@ def create_app(settings: Settings | None = None, processor_factory=None) -> Fast
         if settings.enable_viser:
             from panotrack.app.server.view3d.scene_view import SceneView
 
-            scene = SceneView(settings)
+            try:
+                scene = SceneView(settings)
+            except ViserUnsupported as exc:  # fails closed: no 3D view rather than an open port
+                log.warning("3D view disabled: %s", exc)
         app.state.scene = scene
         app.state.sessions = SessionManager(settings, scene, processor_factory)
         # the panel annotates the data folders' videos and those the sessions play
@@ -95,6 +98,12 @@ def create_app(settings: Settings | None = None, processor_factory=None) -> Fast
         code = 403 if isinstance(exc, PathNotAllowed) else 404 if isinstance(exc, DataFileNotFound) else 400
         return JSONResponse({"detail": str(exc), "request_id": request.scope.get("state", {}).get("request_id")},
                             status_code=code)
+
+    @app.exception_handler(ViserUnsupported)
+    async def viser_unsupported(request: Request, exc: ViserUnsupported) -> JSONResponse:
+        """An export that needs a viser server, on a viser release the adapter does not know."""
+        return JSONResponse({"detail": f"3D view unavailable: {exc}",
+                             "request_id": request.scope.get("state", {}).get("request_id")}, status_code=503)
 
     @app.exception_handler(RequestValidationError)
     async def invalid_request(request: Request, exc: RequestValidationError) -> JSONResponse:

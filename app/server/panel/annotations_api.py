@@ -27,25 +27,24 @@ A bad body never reaches the file: 413 when too large, 422 naming the field when
 from __future__ import annotations
 
 import json
-import threading
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from pathlib import Path
 
 from fastapi import APIRouter, Depends, HTTPException, Query, Request
 from fastapi.responses import JSONResponse, Response
 from starlette.concurrency import run_in_threadpool
-from starlette.requests import HTTPConnection
 
 from panotrack.pipeline.config import STRATEGY_NAMES
 from panotrack.pipeline.errors import InputError
 from panotrack.pipeline.io.annotation_tools import interpolate_annotations, prefill_from_frame_result, to_coco, to_csv
 from panotrack.pipeline.io.annotations import AnnotationSet, parse_annotations
 from panotrack.pipeline.io.bag_source import BAG_SUFFIXES, is_bag
-from panotrack.pipeline.io.tracks_jsonl import TrackLog, read_tracks
+from panotrack.pipeline.io.tracks_jsonl import TrackLog
 
 from panotrack.app.server.panel.annotation_store import AnnotationStore, VersionConflict
 from panotrack.app.server.deps import get_panel, get_settings
-from panotrack.app.server.panel.frame_jpegs import FrameJpegs, VideoInfo
+from panotrack.app.server.panel.frame_jpegs import VideoInfo
+from panotrack.app.server.panel.panel_state import PanelState
 from panotrack.app.server.security.http_names import content_disposition
 from panotrack.app.server.security.paths import PathNotAllowed, resolve_data_path
 from panotrack.app.server.settings import Settings
@@ -76,27 +75,6 @@ VIDEO_SUFFIXES = (".mp4", ".avi", ".mkv", ".mov", ".webm", ".m4v", ".mpg", ".mpe
 TRACKS_SUFFIX = ".tracks.jsonl"
 
 
-@dataclass
-class PanelState:
-    """Per-app state of the panel's routes (kept on app.state.panel, never a module global)."""
-
-    store: AnnotationStore
-    sessions: object = None  # the app's SessionManager: the videos its sessions play are annotatable too
-    frames: FrameJpegs = field(default_factory=FrameJpegs)
-    tracks_cache: dict = field(default_factory=dict)  # path -> (mtime, TrackLog)
-    tracks_lock: threading.Lock = field(default_factory=threading.Lock)
-    jobs: dict = field(default_factory=dict)  # video stem -> TrackJob
-    jobs_lock: threading.Lock = field(default_factory=threading.Lock)
-
-    def close(self) -> None:
-        """Stop tracking jobs and release the open videos (the app's shutdown calls this)."""
-        with self.jobs_lock:
-            jobs = list(self.jobs.values())
-        for job in jobs:
-            job.cancel()
-        self.frames.close()
-
-
 # -- names and files -------------------------------------------------------------------------
 
 
@@ -105,16 +83,6 @@ class Video:
     name: str
     path: Path
     stem: str
-
-
-def _watched(panel: PanelState) -> dict[str, object]:
-    """file name -> the recorded session playing that video file (the first one, by creation)."""
-    out: dict[str, object] = {}
-    for sess in panel.sessions.list() if panel.sessions is not None else []:
-        name = getattr(sess, "video", None)
-        if name and name not in out:
-            out[name] = sess
-    return out
 
 
 def _video(name: str, settings: Settings, panel: PanelState) -> Video:
@@ -128,7 +96,7 @@ def _video(name: str, settings: Settings, panel: PanelState) -> Video:
     except PathNotAllowed as exc:
         raise HTTPException(400, str(exc)) from None
     except InputError as exc:
-        sess = _watched(panel).get(name)
+        sess = panel.watched().get(name)
         if sess is None:
             raise HTTPException(404, str(exc)) from None
         path = sess.frames.path
@@ -165,34 +133,11 @@ def _tracks_path(video: Video, settings: Settings) -> Path | None:
     return None
 
 
-def _session_for(conn: HTTPConnection, video: Video):
-    """A recorded session of the server playing this very file (its results can prefill)."""
-    sessions = getattr(conn.app.state, "sessions", None)
-    if sessions is None:
-        return None
-    for sess in sessions.list():
-        try:
-            if getattr(sess, "kind", "") == "recorded" and Path(sess.source).resolve() == video.path:
-                return sess
-        except (OSError, TypeError, ValueError):
-            continue
-    return None
-
-
 def _tracks_log(panel: PanelState, path: Path) -> TrackLog:
-    """The tracks file read (pipeline.io.tracks_jsonl.read_tracks), again only when it changes."""
-    mtime = path.stat().st_mtime
-    with panel.tracks_lock:
-        hit = panel.tracks_cache.get(path)
-        if hit and hit[0] == mtime:
-            return hit[1]
     try:
-        log = read_tracks(path, keypoints=True)
+        return panel.tracks(path)
     except InputError as exc:
         raise HTTPException(422, str(exc).replace(str(path.parent) + "/", "")) from None
-    with panel.tracks_lock:
-        panel.tracks_cache[path] = (mtime, log)
-    return log
 
 
 # -- videos ----------------------------------------------------------------------------------
@@ -211,7 +156,7 @@ def list_videos(settings: Settings = Depends(get_settings), panel: PanelState = 
             except OSError:  # a name the file system cannot extend (250 bytes + ".json"), a vanished file
                 continue
     active = panel.sessions.active() if panel.sessions is not None else None
-    for name, sess in _watched(panel).items():
+    for name, sess in panel.watched().items():
         if name not in seen:
             seen[name] = _listing(Video(name, sess.frames.path, Path(name).stem), settings, panel)
         seen[name]["session"] = sess.id
@@ -231,11 +176,11 @@ def _listing(v: Video, settings: Settings, panel: PanelState) -> dict:
 
 
 @router.get("/videos/{name}")
-def video_info(name: str, request: Request, settings: Settings = Depends(get_settings), panel: PanelState = Depends(get_panel)):
+def video_info(name: str, settings: Settings = Depends(get_settings), panel: PanelState = Depends(get_panel)):
     v = _video(name, settings, panel)
     info = _info(panel, v)
     tracks = _tracks_path(v, settings)
-    session = _session_for(request, v)
+    session = panel.session_playing(v.path)
     return {
         "name": v.name,
         "frames": info.frames,
@@ -307,7 +252,7 @@ async def interpolate(
     return _json(out.to_json())
 
 
-def _tracker_output(request: Request, v: Video, settings: Settings, panel: PanelState):
+def _tracker_output(v: Video, settings: Settings, panel: PanelState):
     """(frame -> tracks JSONL line or None, where it comes from): the tracks file, else a
     server session playing this video (the frames it has processed so far)."""
     path = _tracks_path(v, settings)
@@ -319,7 +264,7 @@ def _tracker_output(request: Request, v: Video, settings: Settings, panel: Panel
             return None if result is None else result.to_json()
 
         return logged, path.name
-    session = _session_for(request, v)
+    session = panel.session_playing(v.path)
     if session is None:
         raise HTTPException(
             404,
@@ -335,14 +280,14 @@ def _tracker_output(request: Request, v: Video, settings: Settings, panel: Panel
 
 
 @router.get("/annotations/{name}/prefill/{index}")
-def prefill(name: str, index: int, request: Request, settings: Settings = Depends(get_settings), panel: PanelState = Depends(get_panel)):
+def prefill(name: str, index: int, settings: Settings = Depends(get_settings), panel: PanelState = Depends(get_panel)):
     """The tracker's people in frame `index`: from the tracks file, else from a server session
     playing this video (frames it has processed so far)."""
     v = _video(name, settings, panel)
     info = _info(panel, v)
     if not 0 <= index < info.frames:
         raise HTTPException(404, f"frame {index}: the video has frames 0..{info.frames - 1}")
-    line_at, source = _tracker_output(request, v, settings, panel)
+    line_at, source = _tracker_output(v, settings, panel)
     line = line_at(index)
     people = [] if line is None else [a.to_json() for a in prefill_from_frame_result(line)]
     return {"frame": index, "tracks_file": source, "in_tracks": line is not None, "people": people}
@@ -352,7 +297,6 @@ def prefill(name: str, index: int, request: Request, settings: Settings = Depend
 def prefill_track(
     name: str,
     tracker_id: int,
-    request: Request,
     start: int = Query(..., ge=0, description="first frame"),
     end: int | None = Query(None, ge=0, description="last frame (default: the video's last)"),
     every: int = Query(1, ge=1, le=1000, description="one proposal every this many frames"),
@@ -367,7 +311,7 @@ def prefill_track(
     stop = info.frames - 1 if end is None else min(end, info.frames - 1)
     if start > stop:
         raise HTTPException(422, f"start: frame {start} is after the range's end ({stop})")
-    line_at, source = _tracker_output(request, v, settings, panel)
+    line_at, source = _tracker_output(v, settings, panel)
     people, last = [], None
     for f in range(start, stop + 1):
         line = line_at(f)
@@ -420,7 +364,6 @@ def score(name: str, settings: Settings = Depends(get_settings), panel: PanelSta
 @router.post("/videos/{name}/track", status_code=202)
 def start_tracking(
     name: str,
-    request: Request,
     strategy: str = Query("roi", description="full, tiles or roi"),
     settings: Settings = Depends(get_settings),
     panel: PanelState = Depends(get_panel),
@@ -429,9 +372,8 @@ def start_tracking(
     if strategy not in STRATEGY_NAMES:
         raise HTTPException(422, f"strategy must be one of {', '.join(STRATEGY_NAMES)}, not {strategy!r}")
     _info(panel, v)
-    sessions = getattr(request.app.state, "sessions", None)  # the same processors as the sessions use
-    if sessions is not None:
-        make = sessions.factory
+    if panel.sessions is not None:  # the same processors as the sessions use
+        make = panel.sessions.factory
     else:
         from panotrack.app.server.sessions.processing import pipeline_factory
 
@@ -448,16 +390,14 @@ def start_tracking(
 @router.get("/videos/{name}/track")
 def tracking_status(name: str, settings: Settings = Depends(get_settings), panel: PanelState = Depends(get_panel)):
     v = _video(name, settings, panel)
-    with panel.jobs_lock:
-        job = panel.jobs.get(v.stem)
+    job = panel.job(v.stem)
     return {"state": "idle"} if job is None else job.info()
 
 
 @router.delete("/videos/{name}/track")
 def cancel_tracking(name: str, settings: Settings = Depends(get_settings), panel: PanelState = Depends(get_panel)):
     v = _video(name, settings, panel)
-    with panel.jobs_lock:
-        job = panel.jobs.get(v.stem)
+    job = panel.job(v.stem)
     if job is None:
         return {"state": "idle"}
     job.cancel()

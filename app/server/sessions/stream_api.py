@@ -13,7 +13,10 @@ from __future__ import annotations
 import asyncio
 import json
 
-from fastapi import APIRouter, WebSocket, WebSocketDisconnect
+from fastapi import APIRouter, Depends, WebSocket, WebSocketDisconnect
+
+from panotrack.app.server.deps import get_sessions
+from panotrack.app.server.sessions.manager import SessionManager
 
 router = APIRouter(tags=["stream"])
 
@@ -27,8 +30,7 @@ def frame_message(session_id: str, result, with_detections: bool) -> str:
 
 @router.websocket("/ws/tracks")
 async def ws_tracks(ws: WebSocket, session: str | None = None, detections: bool = False, status: bool = True,
-                    ui: bool = False):
-    sessions = ws.app.state.sessions
+                    ui: bool = False, sessions: SessionManager | None = Depends(get_sessions)):
     await ws.accept()
     s = None
     if sessions is not None:

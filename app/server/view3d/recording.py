@@ -1,28 +1,22 @@
 """Demo exports of a session: `.viser` recording, standalone HTML player, tracks JSONL.
 
-The standalone HTML is viser's own single-file client with the recording inlined (base64) and a
+The standalone HTML is viser's own single-file client (viser_adapter.py) with the recording inlined (base64) and a
 small shim in front: the client fetches `?playbackPath=<name>`, and the shim answers that fetch
 from the inlined bytes, so the file plays from disk with no server.
 """
 from __future__ import annotations
 
 import base64
-import html as html_lib
 from pathlib import Path
 
 from panotrack.pipeline.io.atomic import atomic_write_bytes, atomic_write_text
 from panotrack.pipeline.io.tracks_jsonl import tracks_text
 
 from panotrack.app.server.view3d.scene_view import export_recording
+from panotrack.app.server.view3d.viser_adapter import client_html
 from panotrack.app.server.sessions.manager import Session
 
 EMBED_NAME = "panotrack-embedded.viser"
-
-
-def viser_client_html() -> str:
-    import viser
-
-    return (Path(viser.__file__).parent / "client" / "build" / "index.html").read_text(encoding="utf-8")
 
 
 def session_recording(session: Session, trail_length: int = 30) -> bytes:
@@ -55,8 +49,7 @@ def standalone_html(recording: bytes, title: str = "panotrack recording") -> str
   }}
 }})();
 </script>"""
-    page = viser_client_html()
-    page = page.replace("<title>Viser</title>", f"<title>{html_lib.escape(title)}</title>", 1)
+    page = client_html(title)
     head = page.find("<head>")
     if head < 0:
         return shim + page

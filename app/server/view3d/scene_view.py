@@ -3,7 +3,7 @@
 `TrackScene` draws on any viser server: static parts once, then `update(result, gt)` per frame,
 with every handle created once and updated in place inside `server.atomic()` (one message burst
 per frame). `SceneView` owns the live server, bound to 127.0.0.1 on an internal port that answers
-only requests carrying this process's key (viser_key.py); the browser reaches it only through the
+only requests carrying this process's key (viser_adapter.py); the browser reaches it only through the
 FastAPI proxy at /viser/ (same origin, the share tunnel hidden), which holds the key.
 `export_recording` replays results through a private server with the scene serializer and
 returns a `.viser` recording.
@@ -18,8 +18,6 @@ in the page (`on_select`).
 """
 from __future__ import annotations
 
-import contextlib
-import io
 import logging
 import threading
 from collections import deque
@@ -33,6 +31,7 @@ from panotrack.pipeline.io.annotations import AnnotationSet, ground_truth_person
 from panotrack.pipeline.types import COCO_SKELETON, FrameResult
 
 from panotrack.app.server.view3d.lift import lift_keypoints, limb_segments
+from panotrack.app.server.view3d.viser_adapter import new_key, start_server, stop_server, sweep_replay_buffer
 
 log = logging.getLogger("panotrack.server")
 
@@ -147,9 +146,7 @@ class TrackScene:
         server nobody watches for a day would keep ~8 messages for every person it ever saw, and
         the next browser would replay them all. viser's own sweep keeps any removal a connected
         browser has not received yet (its deletion floor), so calling it any time is safe."""
-        sweep = getattr(self.server, "_run_garbage_collector", None)
-        if sweep is not None:
-            sweep()
+        sweep_replay_buffer(self.server)
 
     def _camera_for(self, result: FrameResult) -> EquirectCamera:
         w, h = result.image_size
@@ -307,19 +304,8 @@ class TrackScene:
 
 def _new_server(port: int = 0, key: str | None = None):
     """A viser server on 127.0.0.1 whose port answers only requests carrying `key`
-    (viser_key.py; a fresh key nobody holds when none is given: a private server)."""
-    import viser
-
-    from panotrack.app.server.view3d.viser_key import new_key, require_key
-
-    # viser prints its own URL box even when verbose=False; the one URL to open is ours
-    with contextlib.redirect_stdout(io.StringIO()):
-        server = viser.ViserServer(host="127.0.0.1", port=port, verbose=False)
-    try:
-        require_key(server, key or new_key())
-    except Exception:
-        _stop_server(server)
-        raise
+    (viser_adapter.py; a fresh key nobody holds when none is given: a private server)."""
+    server = start_server(port, key)
     server.gui.configure_theme(show_share_button=False, show_logo=False)
     # No shadow maps: with them each frame is drawn several more times (cascades, soft filtering).
     # A GPU does not care, but a viewer without one (software WebGL on one core, as in
@@ -331,18 +317,11 @@ def _new_server(port: int = 0, key: str | None = None):
     return server
 
 
-def _stop_server(server) -> None:
-    with contextlib.redirect_stdout(io.StringIO()):
-        server.stop()
-
-
 class SceneView:
     """The live 3D view: one viser server on 127.0.0.1, shown through the /viser/ proxy."""
 
     def __init__(self, settings):
-        from panotrack.app.server.view3d.viser_key import new_key
-
-        self.key = new_key()  # what the /viser/ws proxy shows viser's port (viser_key.py)
+        self.key = new_key()  # what the /viser/ws proxy shows viser's port (viser_adapter.py)
         self.server = _new_server(settings.viser_port, self.key)
         self.port = self.server.get_port()  # viser moves on silently when a port is taken
         self._lock = threading.Lock()
@@ -381,7 +360,7 @@ class SceneView:
 
     def stop(self) -> None:
         try:
-            _stop_server(self.server)
+            stop_server(self.server)
         except Exception:
             log.exception("stopping viser")
 
@@ -402,4 +381,4 @@ def export_recording(results: list[FrameResult], annotations: AnnotationSet | No
         rec.insert_sleep(0.5)
         return rec.serialize()
     finally:
-        _stop_server(server)
+        stop_server(server)

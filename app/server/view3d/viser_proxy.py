@@ -1,7 +1,7 @@
 """The viser client and its WebSocket, served from our own origin.
 
 viser listens on 127.0.0.1:<internal port> and answers only requests carrying this process's key
-(viser_key.py), which only this proxy sends; the browser never talks to it directly (and never
+(viser_adapter.py), which only this proxy sends; the browser never talks to it directly (and never
 to a share tunnel). `/viser/ws` passes the app's Host, Origin and token checks first.
 `/viser/` returns viser's single-file client; `/viser/ws` relays its WebSocket byte for byte,
 passing the `viser-v<version>` subprotocol through. The page opens
@@ -11,35 +11,28 @@ from __future__ import annotations
 
 import asyncio
 import logging
-from functools import lru_cache
 
-from fastapi import APIRouter, WebSocket, WebSocketDisconnect
+from fastapi import APIRouter, Depends, WebSocket, WebSocketDisconnect
 from fastapi.responses import HTMLResponse
+
+from panotrack.app.server.deps import get_scene
+from panotrack.app.server.view3d.scene_view import SceneView
+from panotrack.app.server.view3d.viser_adapter import KEY_HEADER, client_html
 
 log = logging.getLogger("panotrack.server")
 router = APIRouter(tags=["3d view"])
 
 
-@lru_cache(maxsize=1)
-def _client_html() -> str:
-    from panotrack.app.server.view3d.recording import viser_client_html
-
-    return viser_client_html()
-
-
 @router.get("/viser/", response_class=HTMLResponse, include_in_schema=False)
 def viser_client() -> HTMLResponse:
-    return HTMLResponse(_client_html())
+    return HTMLResponse(client_html())
 
 
 @router.websocket("/viser/ws")
 @router.websocket("/viser/")
-async def viser_ws(ws: WebSocket):
+async def viser_ws(ws: WebSocket, scene: SceneView | None = Depends(get_scene)):
     import websockets
 
-    from panotrack.app.server.view3d.viser_key import KEY_HEADER
-
-    scene = ws.app.state.scene
     if scene is None:
         await ws.close(code=1011, reason="3D view disabled")
         return

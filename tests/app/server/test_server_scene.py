@@ -5,7 +5,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from panotrack.app.server.view3d.scene_view import TrackScene, _new_server, _stop_server
+from panotrack.app.server.view3d.scene_view import TrackScene, _new_server
+from panotrack.app.server.view3d.viser_adapter import stop_server
 from panotrack.pipeline.camera import EquirectCamera
 from panotrack.pipeline.io.annotations import AnnotationSet, ImageInfo, PersonAnnotation
 from panotrack.pipeline.types import FrameResult, TrackOutput
@@ -21,7 +22,7 @@ def scene():
     try:
         yield TrackScene(server, trail_length=5)
     finally:
-        _stop_server(server)
+        stop_server(server)
 
 
 def result(frame, tracks):
@@ -77,7 +78,7 @@ def test_the_live_view_draws_no_shadow_maps():
         lights = [m for m in msgs if type(m).__name__ == "EnableLightsMessage"]
         assert lights and lights[-1].enabled and not lights[-1].cast_shadow
     finally:
-        _stop_server(server)
+        stop_server(server)
 
 
 def test_the_2_sigma_ground_ellipse_of_a_covariance():
@@ -108,4 +109,4 @@ def test_each_track_has_its_ellipse_and_a_click_on_its_box_selects_it():
         entry.callback(None)
         assert picked == [3]
     finally:
-        _stop_server(server)
+        stop_server(server)
