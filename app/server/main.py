@@ -27,6 +27,7 @@ from fastapi_offline import FastAPIOffline
 
 from panotrack.pipeline.errors import PanotrackError
 
+from panotrack.app.server.api_models import guard_errors
 from panotrack.app.server.security.auth import TokenMiddleware, redact_token_in_access_log
 from panotrack.app.server.security.guard import RequestGuard
 from panotrack.app.server.security.paths import DataFileNotFound, PathNotAllowed, resolve_data_path  # noqa: F401  (the one safe resolver)
@@ -119,9 +120,8 @@ def create_app(settings: Settings | None = None, processor_factory=None) -> Fast
     from panotrack.app.server.sessions import sessions_api, stream_api
     from panotrack.app.server.view3d import viser_proxy
 
-    app.include_router(sessions_api.router, prefix="/api")
-    app.include_router(annotations_api.router, prefix="/api")
-    app.include_router(robot_api.router, prefix="/api")
+    for router in (sessions_api.router, annotations_api.router, robot_api.router):
+        app.include_router(router, prefix="/api", responses=guard_errors())
     app.include_router(stream_api.router)
     app.include_router(viser_proxy.router)
 

@@ -41,10 +41,14 @@ from panotrack.pipeline.io.annotations import AnnotationSet, parse_annotations
 from panotrack.pipeline.io.bag_source import BAG_SUFFIXES, is_bag
 from panotrack.pipeline.io.tracks_jsonl import TrackLog
 
+from panotrack.app.server.api_models import errors, media
 from panotrack.app.server.panel.annotation_store import AnnotationStore, VersionConflict
 from panotrack.app.server.deps import get_panel, get_settings
 from panotrack.app.server.panel.frame_jpegs import VideoInfo
 from panotrack.app.server.panel.panel_state import PanelState
+from panotrack.app.server.panel.responses import (AnnotationDocument, CocoDocument, Conflict, Prefill, SavedDocument,
+                                                  ScoreReport, TrackJobAnswer, TrackJobState, TrackPrefill, VideoDetails,
+                                                  VideoList)
 from panotrack.app.server.security.http_names import content_disposition
 from panotrack.app.server.security.paths import PathNotAllowed, resolve_data_path
 from panotrack.app.server.settings import Settings
@@ -52,24 +56,12 @@ from panotrack.app.server.panel.track_job import TrackJob
 
 router = APIRouter(tags=["annotations"])
 
-# The annotation document (DESIGN.md) as the OpenAPI schema says it: routes that read it
-# themselves (size limit, strict JSON, 422 naming the field) still document it, so clients and
-# the API fuzz test (tests/app/server/test_fuzz_api.py) know its shape.
-_NUMBER = {"type": "number"}
+# The routes that read the annotation document themselves (size limit, strict JSON, 422 naming the
+# field) still document it, so clients and the API fuzz test (tests/app/server/test_fuzz_api.py)
+# know its shape: the document as GET gives it (panel/responses.py)
 DOCUMENT_BODY = {"requestBody": {"required": True, "content": {"application/json": {"schema": {
-    "type": "object", "required": ["version", "images", "annotations"],
-    "properties": {
-        "format": {"type": "string"}, "version": {"type": "integer", "minimum": 0}, "video": {"type": "string"},
-        "camera": {"type": "object", "properties": {k: _NUMBER for k in ("fov_h_deg", "fov_v_deg", "height_m", "ankle_height_m")}},
-        "target_track_id": {"type": ["integer", "null"]},
-        "images": {"type": "array", "items": {"type": "object", "required": ["id", "width", "height"], "properties": {
-            "id": {"type": "integer"}, "width": {"type": "integer"}, "height": {"type": "integer"}, "t": _NUMBER}}},
-        "annotations": {"type": "array", "items": {"type": "object", "required": ["image_id", "track_id", "keypoints"],
-                                                   "properties": {
-            "image_id": {"type": "integer"}, "track_id": {"type": "integer"}, "is_target": {"type": "boolean"},
-            "keypoints": {"type": "array", "items": _NUMBER, "minItems": 9, "maxItems": 9},
-            "position": {"type": "array", "items": _NUMBER}, "neck_height": _NUMBER}}},
-    }}}}}}
+    "$ref": "#/components/schemas/AnnotationDocument"}}}}}
+NAME_ERRORS = errors(400, 404)  # a name that is not a plain file name; no such video
 
 VIDEO_SUFFIXES = (".mp4", ".avi", ".mkv", ".mov", ".webm", ".m4v", ".mpg", ".mpeg")
 TRACKS_SUFFIX = ".tracks.jsonl"
@@ -143,7 +135,7 @@ def _tracks_log(panel: PanelState, path: Path) -> TrackLog:
 # -- videos ----------------------------------------------------------------------------------
 
 
-@router.get("/videos")
+@router.get("/videos", response_model=VideoList)
 def list_videos(settings: Settings = Depends(get_settings), panel: PanelState = Depends(get_panel)):
     seen: dict[str, dict] = {}
     for root in settings.data_dirs:
@@ -175,7 +167,7 @@ def _listing(v: Video, settings: Settings, panel: PanelState) -> dict:
     }
 
 
-@router.get("/videos/{name}")
+@router.get("/videos/{name}", response_model=VideoDetails, responses=NAME_ERRORS)
 def video_info(name: str, settings: Settings = Depends(get_settings), panel: PanelState = Depends(get_panel)):
     v = _video(name, settings, panel)
     info = _info(panel, v)
@@ -194,7 +186,8 @@ def video_info(name: str, settings: Settings = Depends(get_settings), panel: Pan
     }
 
 
-@router.get("/videos/{name}/frames/{index}.jpg", response_class=Response)
+@router.get("/videos/{name}/frames/{index}.jpg", response_class=Response,
+            responses={**media("image/jpeg", "the frame at full resolution"), **NAME_ERRORS})
 def video_frame(name: str, index: int, settings: Settings = Depends(get_settings), panel: PanelState = Depends(get_panel)):
     v = _video(name, settings, panel)
     info = _info(panel, v)
@@ -209,13 +202,16 @@ def video_frame(name: str, index: int, settings: Settings = Depends(get_settings
 # -- annotation documents --------------------------------------------------------------------
 
 
-@router.get("/annotations/{name}")
+@router.get("/annotations/{name}", response_model=AnnotationDocument,
+            responses={**NAME_ERRORS, **errors(409, c409="the saved file cannot be read")})
 def get_annotations(name: str, settings: Settings = Depends(get_settings), panel: PanelState = Depends(get_panel)):
     v = _video(name, settings, panel)
     return _json(_load(panel, v).to_json())
 
 
-@router.put("/annotations/{name}", openapi_extra=DOCUMENT_BODY)
+@router.put("/annotations/{name}", openapi_extra=DOCUMENT_BODY, response_model=SavedDocument,
+            responses={**NAME_ERRORS, **errors(413), 409: {"model": Conflict, "description": "the save was based on an older "
+                       "version (the current document comes with it), or the saved file cannot be read"}})
 async def put_annotations(
     name: str, request: Request, settings: Settings = Depends(get_settings), panel: PanelState = Depends(get_panel)
 ):
@@ -235,7 +231,8 @@ async def put_annotations(
     return _json({**result.document, "changed": result.changed})
 
 
-@router.post("/annotations/{name}/interpolate", openapi_extra=DOCUMENT_BODY)
+@router.post("/annotations/{name}/interpolate", openapi_extra=DOCUMENT_BODY, response_model=AnnotationDocument,
+             responses={**NAME_ERRORS, **errors(413)})
 async def interpolate(
     name: str,
     request: Request,
@@ -279,7 +276,8 @@ def _tracker_output(v: Video, settings: Settings, panel: PanelState):
     return line, f"session {session.id}"
 
 
-@router.get("/annotations/{name}/prefill/{index}")
+@router.get("/annotations/{name}/prefill/{index}", response_model=Prefill, response_model_exclude_unset=True,
+            responses=NAME_ERRORS)
 def prefill(name: str, index: int, settings: Settings = Depends(get_settings), panel: PanelState = Depends(get_panel)):
     """The tracker's people in frame `index`: from the tracks file, else from a server session
     playing this video (frames it has processed so far)."""
@@ -293,7 +291,8 @@ def prefill(name: str, index: int, settings: Settings = Depends(get_settings), p
     return {"frame": index, "tracks_file": source, "in_tracks": line is not None, "people": people}
 
 
-@router.get("/annotations/{name}/prefill-track/{tracker_id}")
+@router.get("/annotations/{name}/prefill-track/{tracker_id}", response_model=TrackPrefill, response_model_exclude_unset=True,
+            responses=NAME_ERRORS)
 def prefill_track(
     name: str,
     tracker_id: int,
@@ -324,14 +323,16 @@ def prefill_track(
             "last_frame": last, "people": people}
 
 
-@router.get("/annotations/{name}/export/coco")
+@router.get("/annotations/{name}/export/coco", response_model=CocoDocument,
+            responses={**NAME_ERRORS, **errors(409, c409="the saved file cannot be read")})
 def export_coco(name: str, settings: Settings = Depends(get_settings), panel: PanelState = Depends(get_panel)):
     v = _video(name, settings, panel)
     body = json.dumps(to_coco(_load(panel, v)), indent=1)
     return Response(body, media_type="application/json", headers=_attachment(f"{v.stem}.coco.json"))
 
 
-@router.get("/annotations/{name}/export/csv", response_class=Response, responses={200: {"content": {"text/csv": {}}}})
+@router.get("/annotations/{name}/export/csv", response_class=Response,
+            responses={**media("text/csv", "the paper-style CSV"), **NAME_ERRORS, **errors(409, c409="the saved file cannot be read")})
 def export_csv(
     name: str, target_only: bool = False, settings: Settings = Depends(get_settings), panel: PanelState = Depends(get_panel)
 ):
@@ -339,7 +340,7 @@ def export_csv(
     return Response(to_csv(_load(panel, v), target_only), media_type="text/csv", headers=_attachment(f"{v.stem}.csv"))
 
 
-@router.post("/annotations/{name}/score")
+@router.post("/annotations/{name}/score", response_model=ScoreReport, responses=NAME_ERRORS)
 def score(name: str, settings: Settings = Depends(get_settings), panel: PanelState = Depends(get_panel)):
     from panotrack.pipeline.scoring.evaluate import evaluate_files
 
@@ -361,7 +362,7 @@ def score(name: str, settings: Settings = Depends(get_settings), panel: PanelSta
 # -- running the tracker ---------------------------------------------------------------------
 
 
-@router.post("/videos/{name}/track", status_code=202)
+@router.post("/videos/{name}/track", status_code=202, response_model=TrackJobState, responses=NAME_ERRORS)
 def start_tracking(
     name: str,
     strategy: str = Query("roi", description="full, tiles or roi"),
@@ -387,14 +388,14 @@ def start_tracking(
     return job.info()
 
 
-@router.get("/videos/{name}/track")
+@router.get("/videos/{name}/track", response_model=TrackJobAnswer, responses=NAME_ERRORS)
 def tracking_status(name: str, settings: Settings = Depends(get_settings), panel: PanelState = Depends(get_panel)):
     v = _video(name, settings, panel)
     job = panel.job(v.stem)
     return {"state": "idle"} if job is None else job.info()
 
 
-@router.delete("/videos/{name}/track")
+@router.delete("/videos/{name}/track", response_model=TrackJobAnswer, responses=NAME_ERRORS)
 def cancel_tracking(name: str, settings: Settings = Depends(get_settings), panel: PanelState = Depends(get_panel)):
     v = _video(name, settings, panel)
     job = panel.job(v.stem)

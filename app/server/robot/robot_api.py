@@ -21,7 +21,9 @@ from pathlib import Path
 
 from fastapi import APIRouter, Depends, Query, Response
 
+from panotrack.app.server.api_models import errors, media
 from panotrack.app.server.deps import get_sessions
+from panotrack.app.server.robot.responses import RobotOutputs
 from panotrack.app.server.security.http_names import content_disposition
 from panotrack.app.server.sessions.manager import Session, SessionManager
 from panotrack.app.server.sessions.sessions_api import get_session
@@ -30,13 +32,13 @@ from panotrack.app.server.sessions.sessions_api import get_session
 router = APIRouter(tags=["robot"])
 
 
-@router.get("/robot")
+@router.get("/robot", response_model=RobotOutputs)
 def robot_outputs(sessions: SessionManager = Depends(get_sessions)) -> dict:
     return {"outputs": [{"kind": type(s).__name__.removesuffix("Sink").lower(), **s.stats()} for s in sessions.sinks]}
 
 
 @router.get("/sessions/{session_id}/rosbag.zip", response_class=Response,
-            responses={200: {"content": {"application/zip": {}}}})
+            responses={**media("application/zip", "a rosbag2 folder (MCAP storage), zipped"), **errors(404)})
 async def export_rosbag(s: Session = Depends(get_session), images: bool = False,
                         image_width: int = Query(960, ge=64, le=8192)):
     name = f"{bag_stem(s)}_panotrack"

@@ -18,12 +18,15 @@ from panotrack.pipeline.config import STRATEGY_NAMES, PanotrackConfig, StrategyN
 from panotrack.pipeline.errors import InputError
 from panotrack.pipeline.io.tracks_jsonl import tracks_text
 
+from panotrack.app.server.api_models import errors, media
 from panotrack.app.server.view3d import recording
 from panotrack.app.server.deps import get_sessions, get_settings
 from panotrack.app.server.security.http_names import content_disposition
 from panotrack.app.server.sessions.panorama_jpeg import render_overlay
 from panotrack.app.server.sessions.param_catalogue import param_catalogue
 from panotrack.app.server.sessions.recorded_frames import IMAGE_EXT, VIDEO_EXT
+from panotrack.app.server.sessions.responses import (FileList, Finishing, FrameJson, HandedOver, ParamValue, ServerInfo,
+                                                     SessionInfo, Timeline, TrackHistory)
 from panotrack.app.server.sessions.session_views import timeline, track_history
 from panotrack.app.server.sessions.session import CLOSE_TIMEOUT_S
 from panotrack.app.server.sessions.manager import Session, SessionManager
@@ -49,7 +52,6 @@ def looks_like_frames(files: list[str]) -> bool:
 # naming the field, as are unknown fields and over-long strings; values are then checked against
 # their ranges in pipeline/config.py (apply_params).
 STRICT = ConfigDict(allow_inf_nan=False, extra="forbid")
-ParamValue = float | int | str | bool
 MAX_PARAMS = 64
 
 
@@ -99,7 +101,7 @@ def _info(s: Session, sessions: SessionManager) -> dict:
     return d
 
 
-@router.get("/info")
+@router.get("/info", response_model=ServerInfo)
 def server_info(settings: Settings = Depends(get_settings), sessions: SessionManager = Depends(get_sessions)) -> dict:
     """What the page needs to start: the active session, strategies, and the tunable parameters
     with their defaults and descriptions (from pipeline/config.py)."""
@@ -113,7 +115,7 @@ def server_info(settings: Settings = Depends(get_settings), sessions: SessionMan
     }
 
 
-@router.get("/files")
+@router.get("/files", response_model=FileList)
 def list_files(settings: Settings = Depends(get_settings)) -> dict:
     """Videos, frame folders and ROS bags under the data dirs (names usable as `source`); at most
     MAX_LISTED entries, FILES_DEPTH folders deep, hidden folders skipped."""
@@ -139,12 +141,12 @@ def list_files(settings: Settings = Depends(get_settings)) -> dict:
     return {"files": out, "truncated": False}
 
 
-@router.get("/sessions")
+@router.get("/sessions", response_model=list[SessionInfo])
 def list_sessions(sessions: SessionManager = Depends(get_sessions)) -> list[dict]:
     return [_info(s, sessions) for s in sessions.list()]
 
 
-@router.post("/sessions", status_code=201)
+@router.post("/sessions", status_code=201, response_model=SessionInfo, responses=errors(400, 403, 404))
 def create_session(body: SessionCreate, settings: Settings = Depends(get_settings),
                    sessions: SessionManager = Depends(get_sessions)) -> dict:
     from panotrack.app.server.sessions.source_open import open_source_spec
@@ -159,12 +161,13 @@ def apply_params_check(params: dict) -> None:
     apply_params(PanotrackConfig(), params)  # raises InputError naming a bad parameter
 
 
-@router.get("/sessions/{session_id}")
+@router.get("/sessions/{session_id}", response_model=SessionInfo, responses=errors(404))
 def session_info(s: Session = Depends(get_session), sessions: SessionManager = Depends(get_sessions)) -> dict:
     return _info(s, sessions)
 
 
-@router.delete("/sessions/{session_id}", status_code=204, responses={202: {"description": "closed, a frame still finishing"}})
+@router.delete("/sessions/{session_id}", status_code=204,
+               responses={202: {"model": Finishing, "description": "closed, a frame still finishing"}, **errors(404)})
 def delete_session(session_id: str, sessions: SessionManager = Depends(get_sessions)) -> Response:
     try:
         stopped = sessions.delete(session_id)
@@ -177,7 +180,7 @@ def delete_session(session_id: str, sessions: SessionManager = Depends(get_sessi
     return Response(status_code=204)
 
 
-@router.post("/sessions/{session_id}/control")
+@router.post("/sessions/{session_id}/control", response_model=SessionInfo, responses=errors(400, 404))
 def control_session(body: SessionControl, s: Session = Depends(get_session),
                     sessions: SessionManager = Depends(get_sessions)) -> dict:
     a, v = body.action, body.value
@@ -202,7 +205,7 @@ def control_session(body: SessionControl, s: Session = Depends(get_session),
     return _info(s, sessions)
 
 
-@router.patch("/sessions/{session_id}/config")
+@router.patch("/sessions/{session_id}/config", response_model=SessionInfo, responses=errors(400, 404))
 def configure_session(body: SessionConfig, s: Session = Depends(get_session),
                       sessions: SessionManager = Depends(get_sessions)) -> dict:
     """Change strategy and/or main parameters at run time (tracker state is kept)."""
@@ -211,16 +214,17 @@ def configure_session(body: SessionConfig, s: Session = Depends(get_session),
     return _info(s, sessions)
 
 
-@router.get("/sessions/{session_id}/frames/{index}")
-def frame_result(index: int, detections: bool = True, s: Session = Depends(get_session)) -> dict:
+@router.get("/sessions/{session_id}/frames/{index}", response_model=FrameJson, responses=errors(404))
+def frame_result(index: int, detections: bool = True, s: Session = Depends(get_session)) -> JSONResponse:
     """One processed frame (tracks JSONL schema, plus the raw detections)."""
     r = s.result_at(index)
     if r is None:
         raise HTTPException(404, f"frame {index} of session {s.id} is not processed (yet)")
-    return r.to_json(with_detections=detections)
+    return JSONResponse(r.to_json(with_detections=detections))  # the JSONL contract's own serializer
 
 
-@router.post("/sessions/{session_id}/target")
+@router.post("/sessions/{session_id}/target", response_model=HandedOver,
+             responses=errors(400, 404, c409="no frame has been tracked yet"))
 def hand_over_target(body: TargetHandover, s: Session = Depends(get_session),
                      sessions: SessionManager = Depends(get_sessions)) -> dict:
     """Hand the target to a track of the frame shown (null: release it). The re-id model learns
@@ -237,7 +241,7 @@ def hand_over_target(body: TargetHandover, s: Session = Depends(get_session),
     return {**_info(s, sessions), "handover": {"track_id": body.track_id, "after_frame": shown.index}}
 
 
-@router.get("/sessions/{session_id}/timeline")
+@router.get("/sessions/{session_id}/timeline", response_model=Timeline, responses=errors(404))
 def session_timeline(s: Session = Depends(get_session)) -> dict:
     """The target over the processed frames (runs of its id), the events the seek bar marks
     (target lost, ID changes, hand-overs) and the annotated keyframes."""
@@ -245,14 +249,14 @@ def session_timeline(s: Session = Depends(get_session)) -> dict:
     return timeline(s.results(), s.annotations, getattr(frames, "frame_count", None), getattr(frames, "fps", None))
 
 
-@router.get("/sessions/{session_id}/tracks/{track_id}/history")
+@router.get("/sessions/{session_id}/tracks/{track_id}/history", response_model=TrackHistory, responses=errors(404))
 def track_history_route(track_id: int, s: Session = Depends(get_session)) -> dict:
     """One person over the processed frames: range and bearing per frame, and when they were the target."""
     return track_history(s.results(), track_id)
 
 
 @router.get("/sessions/{session_id}/frame.jpg", response_class=Response,
-            responses={200: {"content": {"image/jpeg": {}}}})
+            responses={**media("image/jpeg", "the panorama with overlays"), **errors(404)})
 async def frame_image(s: Session = Depends(get_session), index: int | None = None,
                       overlays: bool = True, width: int = Query(1280, ge=64, le=8192), quality: int = Query(80, ge=10, le=100)):
     """The panorama of a frame (default: the one shown now) with overlays, as JPEG."""
@@ -273,14 +277,16 @@ def _panorama_jpeg(s: Session, index: int | None, width: int, quality: int, over
     return i, render_overlay(img, s.result_at(i), width, quality=quality, overlays=overlays)
 
 
-@router.get("/sessions/{session_id}/tracks.jsonl", response_class=Response)
+@router.get("/sessions/{session_id}/tracks.jsonl", response_class=Response,
+            responses={**media("application/x-ndjson", "tracks JSONL, one frame a line"), **errors(404)})
 def export_tracks(s: Session = Depends(get_session)):
     """All processed frames as tracks JSONL (DESIGN.md schema)."""
     return Response(tracks_text(s.results()), media_type="application/x-ndjson",
                     headers={"Content-Disposition": content_disposition(f"{_stem(s)}.tracks.jsonl")})
 
 
-@router.get("/sessions/{session_id}/recording.viser", response_class=Response)
+@router.get("/sessions/{session_id}/recording.viser", response_class=Response,
+            responses={**media("application/octet-stream", "a viser recording"), **errors(404, 503)})
 async def export_viser(s: Session = Depends(get_session), settings: Settings = Depends(get_settings)):
     """The session's 3D view as a `.viser` recording (play it with /viser/?playbackPath=...)."""
     data = await asyncio.to_thread(recording.session_recording, s, settings.trail_length)
@@ -288,7 +294,8 @@ async def export_viser(s: Session = Depends(get_session), settings: Settings = D
                     headers={"Content-Disposition": content_disposition(f"{_stem(s)}.viser")})
 
 
-@router.get("/sessions/{session_id}/recording.html", response_class=Response)
+@router.get("/sessions/{session_id}/recording.html", response_class=Response,
+            responses={**media("text/html", "a standalone player of the recording"), **errors(404, 503)})
 async def export_html(s: Session = Depends(get_session), settings: Settings = Depends(get_settings)):
     """A standalone HTML file that plays the session's 3D view (opens from disk, no server)."""
     data = await asyncio.to_thread(recording.session_recording, s, settings.trail_length)
