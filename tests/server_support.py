@@ -151,9 +151,13 @@ def extra_threads(before: set) -> list[str]:
 
 
 
-def start_serve(args: list[str], cwd: Path) -> tuple[subprocess.Popen, dict]:
-    cmd = [sys.executable, "-m", "panotrack", "serve", *args, "--port", "0", "--json"]
-    env = dict(os.environ, PYTHONUNBUFFERED="1")
+def start_serve(args: list[str], cwd: Path, command: list[str] | None = None,
+                env: dict | None = None) -> tuple[subprocess.Popen, dict]:
+    """`panotrack serve ARGS --port 0 --json` (`command`: how panotrack is run, default this
+    interpreter's `-m panotrack`; `env`: the environment, default this one's) -> the process and
+    what it printed."""
+    cmd = [*(command or [sys.executable, "-m", "panotrack"]), "serve", *args, "--port", "0", "--json"]
+    env = dict(os.environ if env is None else env, PYTHONUNBUFFERED="1")
     proc = subprocess.Popen(cmd, cwd=cwd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=env)
     buf = ""
     deadline = time.monotonic() + 60

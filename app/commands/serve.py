@@ -163,7 +163,8 @@ def _serve(args) -> int:
         say(f"panotrack: open {url}{where}")
         if settings.foxglove_port:
             say(f"panotrack: Foxglove: open ws://{settings.host}:{settings.foxglove_port} "
-                "(layout: docs/foxglove/panotrack_layout.json)")
+                "(layout: docs/foxglove/panotrack_layout.json, or write it with "
+                "`python -m panotrack.pipeline.io.foxglove_layout > panotrack_layout.json`)")
     try:
         server.run(sockets=[sock])
     except KeyboardInterrupt:
