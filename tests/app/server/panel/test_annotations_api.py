@@ -325,7 +325,7 @@ def test_a_writer_killed_mid_save_leaves_the_old_file_valid(tmp_path):
     store = AnnotationStore(tmp_path)
     store.save("clip", parse_annotations({"video": "clip.mp4", "version": 0, "images": [], "annotations": []}), 0)
     rng = random.Random(7)
-    env = {**os.environ, "PYTHONPATH": str(Path(__file__).resolve().parents[3])}
+    env = {**os.environ, "PYTHONPATH": str(Path(__file__).resolve().parents[4])}
     last_version, leftovers = 1, set()
     for i in range(10):
         p = subprocess.Popen([sys.executable, "-c", WRITER, str(tmp_path)], stdout=subprocess.PIPE, env=env, text=True)
