@@ -52,13 +52,12 @@ ERROR_DESCRIPTIONS = {
 
 
 def errors(*codes: int, **described: str) -> dict[int, dict]:
-    """The `responses=` entries of these status codes, each an ErrorBody; `described` overrides a
-    description by code (`errors(404, c409="...")`). Never 422: FastAPI declares it on every route
-    with parameters (HTTPValidationError, as main.py's handler answers it)."""
-    out = {}
-    for code in codes:
-        out[code] = {"model": ErrorBody, "description": described.get(f"c{code}", ERROR_DESCRIPTIONS[code])}
-    return out
+    """The `responses=` entries of these status codes, each an ErrorBody; `described` adds codes
+    with a description of their own (`errors(404, c409="...")`). Never 422: FastAPI declares it on
+    every route with parameters (HTTPValidationError, as main.py's handler answers it)."""
+    table = {code: ERROR_DESCRIPTIONS[code] for code in codes}
+    table.update({int(key.removeprefix("c")): text for key, text in described.items()})
+    return {code: {"model": ErrorBody, "description": text} for code, text in table.items()}
 
 
 def guard_errors() -> dict[int, dict]:

@@ -203,7 +203,7 @@ def video_frame(name: str, index: int, settings: Settings = Depends(get_settings
 
 
 @router.get("/annotations/{name}", response_model=AnnotationDocument,
-            responses={**NAME_ERRORS, **errors(409, c409="the saved file cannot be read")})
+            responses={**NAME_ERRORS, **errors(c409="the saved file cannot be read")})
 def get_annotations(name: str, settings: Settings = Depends(get_settings), panel: PanelState = Depends(get_panel)):
     v = _video(name, settings, panel)
     return _json(_load(panel, v).to_json())
@@ -324,7 +324,7 @@ def prefill_track(
 
 
 @router.get("/annotations/{name}/export/coco", response_model=CocoDocument,
-            responses={**NAME_ERRORS, **errors(409, c409="the saved file cannot be read")})
+            responses={**NAME_ERRORS, **errors(c409="the saved file cannot be read")})
 def export_coco(name: str, settings: Settings = Depends(get_settings), panel: PanelState = Depends(get_panel)):
     v = _video(name, settings, panel)
     body = json.dumps(to_coco(_load(panel, v)), indent=1)
@@ -332,7 +332,7 @@ def export_coco(name: str, settings: Settings = Depends(get_settings), panel: Pa
 
 
 @router.get("/annotations/{name}/export/csv", response_class=Response,
-            responses={**media("text/csv", "the paper-style CSV"), **NAME_ERRORS, **errors(409, c409="the saved file cannot be read")})
+            responses={**media("text/csv", "the paper-style CSV"), **NAME_ERRORS, **errors(c409="the saved file cannot be read")})
 def export_csv(
     name: str, target_only: bool = False, settings: Settings = Depends(get_settings), panel: PanelState = Depends(get_panel)
 ):

@@ -1,8 +1,8 @@
 """Demo exports of a session: `.viser` recording, standalone HTML player, tracks JSONL.
 
-The standalone HTML is viser's own single-file client (viser_adapter.py) with the recording inlined (base64) and a
-small shim in front: the client fetches `?playbackPath=<name>`, and the shim answers that fetch
-from the inlined bytes, so the file plays from disk with no server.
+The standalone HTML is viser's own single-file client (viser_adapter.py) with the recording
+inlined (base64) and a small shim in front: the client fetches `?playbackPath=<name>`, and the
+shim answers that fetch from the inlined bytes, so the file plays from disk with no server.
 """
 from __future__ import annotations
 

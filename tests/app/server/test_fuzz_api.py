@@ -122,6 +122,10 @@ def test_every_operation_declares_its_answers_and_refusals():
             body = resolved(spec, op["responses"][code]["content"]["application/json"]["schema"])
             assert body["required"][0] == "detail" and body["properties"]["detail"]["type"] == "string", (where, code)
         assert all(code in op["responses"] for code in GUARD_CODES), where
+    # a route's own refusals beside them (a few by hand)
+    assert {"404", "409"} <= set(spec["paths"]["/api/sessions/{session_id}/target"]["post"]["responses"])
+    assert {"404", "409", "413"} <= set(spec["paths"]["/api/annotations/{name}"]["put"]["responses"])
+    assert "503" in spec["paths"]["/api/sessions/{session_id}/recording.viser"]["get"]["responses"]
 
 
 def test_the_schema_check_fails_a_document_handed_on_off_its_schema(monkeypatch):
