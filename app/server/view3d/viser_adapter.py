@@ -26,8 +26,11 @@ The internals, and why each is needed:
    viser_proxy.py passes through) are the client's own conventions, as used here.
 4. viser prints its URL box even with `verbose=False`: its start and stop run with stdout
    redirected (the one URL to open is the app's).
-5. Tests and the browser benchmarks read the client's scene tree through its debugging global
-   `window.__viserSceneTree` (never the pages).
+5. Outside the server, only to observe: tests and the browser benchmarks read the client's scene
+   tree through its debugging global `window.__viserSceneTree`, and tests read the replay buffer
+   (`_websock_server._broadcast_buffer`), the message handlers (`_websock_server._incoming_handlers`)
+   and a node's click callbacks (`_impl.click_cb`). A release without them fails those tests,
+   never a running server.
 
 Fails closed: when 1 or 3 is not what this module knows (another viser or websockets release),
 `start_server` raises `ViserUnsupported` after stopping the server it made, so viser's port never
