@@ -45,7 +45,6 @@ ERROR_DESCRIPTIONS = {
     400: "a bad name or value",
     403: "a path outside the data folders",
     404: "no such session, video, frame or file",
-    409: "the request conflicts with the current state",
     413: "the body is over the size limit",
     503: "the 3D view is unavailable on this viser release (view3d/viser_adapter.py)",
 }
