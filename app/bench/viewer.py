@@ -177,8 +177,9 @@ class RecordingViewer:
         stats: dict = {}
         try:
             page = chromium.new_page(viewport=VIEWPORT)
-            page.goto(self.url)
-            wait_for(lambda: page.evaluate(COUNT_DRAWN), 60, "the recording to load")
+            # the page inlines seconds of recording: its load event is slow on a busy machine
+            page.goto(self.url, timeout=120_000)
+            wait_for(lambda: page.evaluate(COUNT_DRAWN), 120, "the recording to load")
             pin_rendering_threads(self.plan)
             # software WebGL stalls for seconds a little after the first frames (environment map,
             # shaders): steady means DRAWING_FPS or more in each of the last STEADY_CHECKS seconds
